@@ -1,0 +1,1 @@
+"""Subcommands of the ``nighttrack`` CLI; one module each (``HELP``, ``add_arguments``, ``run``)."""

@@ -1,0 +1,111 @@
+"""Files: atomic writes (finished work is never half-written) and frame reading with clear errors."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from .errors import DataFormatError, MissingDataError
+
+log = logging.getLogger(__name__)
+
+
+@contextmanager
+def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iterator[IO]:
+    """Open a temporary file beside ``path``; on success it replaces ``path`` in one rename.
+
+    An exception (or Ctrl-C) inside the block removes the temporary file and leaves ``path`` as it was.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, **kwargs) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_open(path, "wb") as f:
+        f.write(data)
+    return Path(path)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    with atomic_open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+    return Path(path)
+
+
+def atomic_write_json(path: str | os.PathLike, obj: Any, indent: int = 2) -> Path:
+    """Write ``obj`` as JSON atomically (NaN written as ``NaN``, as pysot's JSON files do)."""
+    return atomic_write_text(path, json.dumps(obj, indent=indent) + "\n")
+
+
+#: Extensions read as frames.
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def to_bgr_uint8(image: np.ndarray, source: str = "image") -> np.ndarray:
+    """Convert what OpenCV may return into H x W x 3 uint8 BGR, logging each conversion.
+
+    Grayscale (H x W or H x W x 1) is replicated, BGRA drops alpha, 16-bit is scaled by 1/257,
+    float in [0, 1] is scaled by 255. Anything else raises :class:`DataFormatError`.
+    """
+    if image.ndim == 2:
+        log.info("%s: grayscale converted to BGR", source)
+        image = np.repeat(image[:, :, None], 3, axis=2)
+    if image.ndim != 3 or image.shape[2] not in (1, 3, 4):
+        raise DataFormatError(f"{source}: expected H x W x 3 BGR, got shape {image.shape}")
+    if image.shape[2] == 1:
+        log.info("%s: single channel converted to BGR", source)
+        image = np.repeat(image, 3, axis=2)
+    elif image.shape[2] == 4:
+        log.info("%s: BGRA converted to BGR (alpha dropped)", source)
+        image = image[:, :, :3]
+    if image.dtype == np.uint16:
+        log.info("%s: 16-bit converted to 8-bit", source)
+        image = (image.astype(np.float32) / 257.0 + 0.5).astype(np.uint8)
+    elif image.dtype in (np.float32, np.float64):
+        if not np.isfinite(image).all():
+            raise DataFormatError(f"{source}: non-finite pixel values")
+        image = (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    elif image.dtype != np.uint8:
+        raise DataFormatError(f"{source}: unsupported pixel type {image.dtype} (expected uint8 or uint16)")
+    return np.ascontiguousarray(image)
+
+
+def read_image(path: str | os.PathLike) -> np.ndarray:
+    """Read a frame as H x W x 3 uint8 BGR (what ``cv2.imread`` gives), converting odd formats.
+
+    Raises:
+        MissingDataError: the file does not exist.
+        DataFormatError: the file exists but OpenCV cannot decode it.
+    """
+    import cv2
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise MissingDataError(f"{path}: image not found")
+    image = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise DataFormatError(f"{path}: unreadable image (not a format OpenCV can decode)")
+    return to_bgr_uint8(image, path)

@@ -1,0 +1,250 @@
+"""Training utilities shared by the enhancer, denoiser and tracker trainers.
+
+* Reproducibility: :func:`seed_everything`, :func:`rng_state` / :func:`set_rng_state` (Python, NumPy,
+  torch CPU and CUDA generators) so that a resumed run continues with the same random stream.
+* Checkpoints: :func:`save_training_state` writes model, optimiser, scheduler, RNG states, step and any
+  extra data (data position) atomically; :func:`load_training_state` reads them back with
+  ``weights_only=True`` (RNG states are stored as tensors and plain lists for that reason).
+* :class:`CSVLog`: one row per logged step, appended and flushed, so a killed run keeps its log; on resume
+  rows after the checkpoint's step are dropped so the log has no duplicates.
+* Distributed: :func:`init_distributed` reads the ``torchrun`` environment (``RANK``, ``WORLD_SIZE``,
+  ``LOCAL_RANK``) and starts the process group (gloo on CPU, nccl on CUDA).
+* :func:`autocast` picks bf16 on CPU (AMX) and bf16/fp16 on CUDA.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import os
+import random
+from collections.abc import Iterable, Mapping
+from contextlib import nullcontext
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .errors import CheckpointError, InputContractError
+from .io import atomic_write_bytes
+
+log = logging.getLogger(__name__)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python, NumPy and torch (all devices)."""
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)
+
+
+def rng_state() -> dict[str, Any]:
+    """Every global RNG state, in a form ``torch.load(weights_only=True)`` accepts."""
+    py = random.getstate()
+    np_state = np.random.get_state()
+    state: dict[str, Any] = {
+        "python": [py[0], list(py[1]), py[2]],
+        "numpy": [
+            np_state[0],
+            torch.from_numpy(np_state[1].astype(np.int64)),
+            int(np_state[2]),
+            int(np_state[3]),
+            float(np_state[4]),
+        ],
+        "torch": torch.get_rng_state(),
+    }
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_rng_state(state: Mapping[str, Any]) -> None:
+    """Restore what :func:`rng_state` captured."""
+    py = state["python"]
+    random.setstate((py[0], tuple(py[1]), py[2]))
+    n = state["numpy"]
+    np.random.set_state((n[0], n[1].numpy().astype(np.uint32), n[2], n[3], n[4]))
+    torch.set_rng_state(state["torch"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def generator_state(gen: torch.Generator | np.random.Generator) -> Any:
+    """State of a private generator (torch or NumPy) for a checkpoint."""
+    if isinstance(gen, torch.Generator):
+        return gen.get_state()
+    return gen.bit_generator.state
+
+
+def set_generator_state(gen: torch.Generator | np.random.Generator, state: Any) -> None:
+    """Restore a private generator's state."""
+    if isinstance(gen, torch.Generator):
+        gen.set_state(state)
+    else:
+        gen.bit_generator.state = state
+
+
+def save_training_state(
+    path: str | os.PathLike,
+    step: int,
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer | None = None,
+    scheduler: Any = None,
+    extra: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write a resumable checkpoint atomically (a killed run never leaves a half-written file)."""
+    state = {
+        "step": int(step),
+        "model": _unwrap_model(model).state_dict(),
+        "optimizer": optimizer.state_dict() if optimizer is not None else None,
+        "scheduler": scheduler.state_dict() if scheduler is not None else None,
+        "rng": rng_state(),
+        "extra": dict(extra or {}),
+    }
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def load_training_state(
+    path: str | os.PathLike,
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer | None = None,
+    scheduler: Any = None,
+    restore_rng: bool = True,
+) -> dict[str, Any]:
+    """Load a checkpoint written by :func:`save_training_state`; returns ``{'step', 'extra'}``."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(f"{path}: not a readable training checkpoint ({exc})") from exc
+    if not isinstance(state, dict) or "model" not in state or "step" not in state:
+        raise CheckpointError(f"{path}: not a nighttrack training checkpoint (no 'model'/'step')")
+    _unwrap_model(model).load_state_dict(state["model"], strict=True)
+    if optimizer is not None and state.get("optimizer") is not None:
+        optimizer.load_state_dict(state["optimizer"])
+    if scheduler is not None and state.get("scheduler") is not None:
+        scheduler.load_state_dict(state["scheduler"])
+    if restore_rng and state.get("rng") is not None:
+        set_rng_state(state["rng"])
+    return {"step": int(state["step"]), "extra": state.get("extra", {})}
+
+
+def _unwrap_model(model: torch.nn.Module) -> torch.nn.Module:
+    """The module inside DDP / torch.compile wrappers."""
+    while True:
+        if hasattr(model, "module") and isinstance(model.module, torch.nn.Module):
+            model = model.module
+        elif hasattr(model, "_orig_mod"):
+            model = model._orig_mod
+        else:
+            return model
+
+
+class CSVLog:
+    """Append-only CSV log, flushed every row.
+
+    Args:
+        path: the CSV file.
+        fields: column names; the first must be ``"step"``.
+        resume_step: when resuming, rows with ``step > resume_step`` are dropped first (they belong to
+            iterations that the checkpoint does not hold and will be redone).
+    """
+
+    def __init__(self, path: str | os.PathLike, fields: Iterable[str], resume_step: int | None = None):
+        self.path = Path(path)
+        self.fields = list(fields)
+        if self.fields[0] != "step":
+            raise ValueError("CSVLog: the first field must be 'step'")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if resume_step is not None and self.path.exists():
+            with open(self.path, newline="") as f:
+                rows = [r for r in csv.DictReader(f) if int(float(r["step"])) <= resume_step]
+            with open(self.path, "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=self.fields)
+                w.writeheader()
+                w.writerows({k: r.get(k, "") for k in self.fields} for r in rows)
+        elif not self.path.exists() or resume_step is None:
+            with open(self.path, "w", newline="") as f:
+                csv.DictWriter(f, fieldnames=self.fields).writeheader()
+
+    def write(self, **row: Any) -> None:
+        with open(self.path, "a", newline="") as f:
+            csv.DictWriter(f, fieldnames=self.fields).writerow(
+                {k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()}
+            )
+
+
+def cosine_with_warmup(
+    step: int, total: int, base_lr: float, min_lr: float = 0.0, warmup: int = 0, flat: int = 0
+) -> float:
+    """Learning rate at ``step``: linear warm-up, a flat period at ``base_lr``, then cosine to ``min_lr``.
+
+    The periods always cover ``total`` (unlike the official CGDenoiser config, whose periods stop early).
+    """
+    if warmup and step < warmup:
+        return base_lr * (step + 1) / warmup
+    start = max(warmup, flat)
+    if step < start:
+        return base_lr
+    span = max(1, total - start)
+    t = min(1.0, (step - start) / span)
+    return min_lr + 0.5 * (base_lr - min_lr) * (1.0 + np.cos(np.pi * t))
+
+
+def autocast(device: torch.device | str, precision: str):
+    """Autocast context for ``precision`` in fp32 / bf16 / fp16 (fp16 on CUDA only)."""
+    device = torch.device(device)
+    if precision == "fp32":
+        return nullcontext()
+    if precision == "bf16":
+        return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
+    if precision == "fp16":
+        if device.type != "cuda":
+            raise InputContractError("precision fp16 needs a CUDA device; use bf16 on the CPU")
+        return torch.autocast(device_type="cuda", dtype=torch.float16)
+    raise InputContractError(f"precision: expected fp32, bf16 or fp16, got {precision!r}")
+
+
+@dataclass(frozen=True)
+class DistInfo:
+    """Rank, world size and local rank of this process (1 process: 0, 1, 0)."""
+
+    rank: int = 0
+    world_size: int = 1
+    local_rank: int = 0
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+    @property
+    def enabled(self) -> bool:
+        return self.world_size > 1
+
+
+def init_distributed(device: str = "cpu") -> DistInfo:
+    """Start torch.distributed when launched by ``torchrun`` (env ``WORLD_SIZE`` > 1); else a no-op."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1:
+        return DistInfo()
+    import torch.distributed as dist
+
+    if not dist.is_initialized():
+        backend = "nccl" if str(device).startswith("cuda") else "gloo"
+        dist.init_process_group(backend=backend)
+    local = int(os.environ.get("LOCAL_RANK", "0"))
+    if str(device).startswith("cuda"):
+        torch.cuda.set_device(local)
+    return DistInfo(dist.get_rank(), dist.get_world_size(), local)
+
+
+def cleanup_distributed() -> None:
+    """Destroy the process group if one is running."""
+    import torch.distributed as dist
+
+    if dist.is_available() and dist.is_initialized():
+        dist.destroy_process_group()
