@@ -12,7 +12,8 @@ if [ ! -x .venv/bin/python ]; then
 fi
 VPY=.venv/bin/python
 if ! "$VPY" -c "import torch" >/dev/null 2>&1; then
-  "$VPY" -m pip install -q "${TORCH_SPEC:-torch==2.13.0}"
+  "$VPY" -m pip install -q "${TORCH_SPEC:-torch==2.13.0}" 2>&1 | grep -v -E "^WARNING: Location .* is ignored" || true
+  "$VPY" -c "import torch" || { echo "setup failed: torch did not install (see pip output above)" >&2; exit 1; }
 fi
 stamp=.venv/.nighttrack-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
