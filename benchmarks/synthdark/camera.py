@@ -1,0 +1,253 @@
+"""The SynthDark camera: clean sRGB -> raw Bayer -> exposed, noisy raw -> night sRGB.
+
+Unprocessing and processing follow Brooks et al. (CVPR 2019, "Unprocessing Images for Learned Raw
+Denoising"): inverse tone curve (smoothstep), inverse gamma, inverse colour correction, inverse white
+balance and digital gain with highlight preservation, RGGB mosaic; and back. The noise terms follow
+Wei et al. (CVPR 2020, "A Physics-based Noise Formation Model for Extreme Low-light Raw Denoising"):
+Poisson shot noise, Gaussian read noise, row (banding) noise and ADC quantisation; the shot/read levels
+come from the log-linear relation of Brooks et al. (see :mod:`.noise_params`).
+
+Everything is vectorised: the sRGB <-> linear curves are lookup tables, the colour matrices go through
+``cv2.transform`` and the demosaic is OpenCV's bilinear one. Raw images are H x W float32 RGGB mosaics
+with black level 0 and white level 1; colour images are H x W x 3 **BGR** uint8 (OpenCV order).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cv2
+import numpy as np
+
+from nighttrack.checks import check_frame
+from nighttrack.errors import InputContractError
+
+from .noise_params import CameraConfig, CameraParams, default_camera_config, sample_camera_params
+
+#: Processing quantises linear values to this many levels before the output lookup table.
+_LUT_LEVELS = 65535
+
+
+def smoothstep(x: np.ndarray) -> np.ndarray:
+    """The global tone curve of Brooks et al., 3x^2 - 2x^3, on values in [0, 1]."""
+    return 3.0 * x * x - 2.0 * x * x * x
+
+
+def inverse_smoothstep(y: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`smoothstep` on [0, 1]: 0.5 - sin(asin(1 - 2y) / 3)."""
+    y = np.clip(y, 0.0, 1.0)
+    return 0.5 - np.sin(np.arcsin(1.0 - 2.0 * y) / 3.0)
+
+
+@lru_cache(maxsize=8)
+def srgb_to_linear_lut(gamma: float) -> np.ndarray:
+    """256-entry float32 table: 8-bit display value -> linear value (inverse tone, then inverse gamma)."""
+    y = np.arange(256, dtype=np.float64) / 255.0
+    return np.maximum(inverse_smoothstep(y), 1e-8) ** gamma
+
+
+@lru_cache(maxsize=8)
+def linear_to_srgb_lut(gamma: float) -> np.ndarray:
+    """(_LUT_LEVELS + 1)-entry uint8 table: quantised linear value -> 8-bit display value."""
+    x = np.arange(_LUT_LEVELS + 1, dtype=np.float64) / _LUT_LEVELS
+    y = smoothstep(np.maximum(x, 1e-8) ** (1.0 / gamma))
+    return np.clip(np.round(y * 255.0), 0, 255).astype(np.uint8)
+
+
+def mosaic(rgb: np.ndarray) -> np.ndarray:
+    """RGGB Bayer mosaic of an H x W x 3 **RGB** float image -> H x W float32."""
+    out = np.empty(rgb.shape[:2], dtype=np.float32)
+    out[0::2, 0::2] = rgb[0::2, 0::2, 0]
+    out[0::2, 1::2] = rgb[0::2, 1::2, 1]
+    out[1::2, 0::2] = rgb[1::2, 0::2, 1]
+    out[1::2, 1::2] = rgb[1::2, 1::2, 2]
+    return out
+
+
+def bayer_pattern(shape: tuple[int, int], r: float, g: float, b: float) -> np.ndarray:
+    """H x W float32 map holding ``r``/``g``/``b`` at the R, G and B sites of an RGGB mosaic."""
+    out = np.full(shape, g, dtype=np.float32)
+    out[0::2, 0::2] = r
+    out[1::2, 1::2] = b
+    return out
+
+
+def demosaic(bayer: np.ndarray) -> np.ndarray:
+    """Edge-aware demosaic of an RGGB H x W mosaic -> H x W x 3 **RGB** uint16 (linear, 65535 = white).
+
+    Float input in [0, 1] is quantised to 16 bits first (below any sensor's ADC step); uint16 is used as is.
+    """
+    if bayer.dtype != np.uint16:
+        bayer = (np.clip(bayer, 0.0, 1.0) * _LUT_LEVELS + 0.5).astype(np.uint16)
+    # OpenCV names Bayer patterns by the second row's second and third pixels: RGGB is "BG".
+    return cv2.cvtColor(bayer, cv2.COLOR_BayerBG2RGB_EA)
+
+
+def quantise(raw: np.ndarray, bits: int) -> np.ndarray:
+    """Round raw values (white level 1) to the ``bits``-bit ADC grid (quantisation noise of Wei et al.)."""
+    levels = float(2**bits - 1)
+    return np.round(raw * np.float32(levels)) * np.float32(1.0 / levels)
+
+
+def add_noise(
+    raw: np.ndarray,
+    params: CameraParams,
+    rng: np.random.Generator,
+    quantize: bool = True,
+) -> np.ndarray:
+    """Add sensor noise to an exposed raw image (any shape, last two axes rows x columns; float).
+
+    Shot noise: ``shot * Poisson(raw / shot)`` (``shot_model='poisson'``) or ``raw + N(0, shot * raw)``
+    (``'gaussian'``, Brooks et al.'s approximation, faster); read noise ``N(0, read)``; row noise one
+    ``N(0, row^2)`` offset per row; then rounding to the ADC grid of ``params.bits`` bits.
+    Expected variance: ``shot * raw + read + row^2 (+ step^2 / 12)``. Values are not clipped (a real sensor
+    keeps negative readings above its black level).
+    """
+    x = np.maximum(raw, 0.0).astype(np.float32, copy=False)
+    if params.shot_model == "poisson":
+        if params.shot > 0:
+            noisy = rng.poisson(x.astype(np.float64) / params.shot).astype(np.float32)
+            noisy *= np.float32(params.shot)
+        else:
+            noisy = x.copy()
+        if params.read > 0:
+            noisy += np.float32(math.sqrt(params.read)) * rng.standard_normal(x.shape, dtype=np.float32)
+    else:  # one Gaussian draw carries shot and read variance together
+        std = np.sqrt(x * np.float32(params.shot) + np.float32(params.read))
+        noisy = x + std * rng.standard_normal(x.shape, dtype=np.float32)
+    if params.row > 0:
+        rows = rng.standard_normal(x.shape[:-1] + (1,), dtype=np.float32)
+        noisy += np.float32(params.row) * rows
+    if quantize:
+        noisy = quantise(noisy, params.bits)
+    return noisy
+
+
+@dataclass
+class NightFrame:
+    """What :func:`simulate_night` returns; all images H x W x 3 uint8 BGR.
+
+    Attributes:
+        noisy: the night frame as the camera records it (noise, 8 bits, optional JPEG).
+        clean_night: the same exposure and processing without noise (the denoising target).
+        day: the daylight original (the input).
+        params: the camera that took it.
+    """
+
+    noisy: np.ndarray
+    clean_night: np.ndarray
+    day: np.ndarray
+    params: CameraParams
+
+
+class CameraModel:
+    """One camera: unprocess a clean sRGB frame, expose it at a light level, add noise, process it back.
+
+    Args:
+        params: the sampled camera (see :func:`.noise_params.sample_camera_params`).
+        config: model constants (gamma, highlight inflection); the packaged ``camera.yaml`` by default.
+    """
+
+    def __init__(self, params: CameraParams, config: CameraConfig | None = None):
+        self.params = params
+        self.config = config or default_camera_config()
+        rgb2cam = np.asarray(params.rgb2cam, dtype=np.float64)
+        # BGR input -> camera RGB: swap the matrix columns instead of the image channels.
+        self._bgr2cam = np.ascontiguousarray(rgb2cam[:, ::-1], dtype=np.float32)
+        # camera RGB -> BGR output: invert, then reverse the rows.
+        self._cam2bgr = np.ascontiguousarray(np.linalg.inv(rgb2cam)[::-1, :], dtype=np.float32)
+        p = params
+        self._inv_gains = np.array(
+            [1.0 / (p.red_gain * p.rgb_gain), 1.0 / p.rgb_gain, 1.0 / (p.blue_gain * p.rgb_gain)],
+            dtype=np.float32,
+        )
+        self._bgr2cam_gained = np.ascontiguousarray(self._inv_gains[:, None] * self._bgr2cam)
+        self._bgr2gray = np.ascontiguousarray(self._bgr2cam.mean(axis=0, keepdims=True))
+        self._to_linear = srgb_to_linear_lut(self.config.gamma).astype(np.float32)
+        self._gains_shape: tuple[int, ...] = ()
+        self._gains = np.empty(0, dtype=np.float32)
+        self._to_srgb = linear_to_srgb_lut(self.config.gamma)
+
+    @property
+    def exposure(self) -> float:
+        """Signal scale of the night exposure: light x analogue gain."""
+        return self.params.light * self.params.gain
+
+    def unprocess(self, image_bgr: np.ndarray) -> np.ndarray:
+        """H x W x 3 uint8 BGR -> H x W float32 RGGB raw at daylight exposure, in [0, 1]."""
+        check_frame(image_bgr, "image_bgr")
+        lin = cv2.LUT(image_bgr, self._to_linear)  # H x W x 3 linear BGR
+        cam = cv2.transform(lin, self._bgr2cam_gained)  # camera RGB with the inverse gains applied
+        inflection = self.config.highlight_inflection
+        gray = cv2.transform(lin, self._bgr2gray)[..., 0] if lin.ndim == 3 else lin
+        hi = gray > inflection
+        if hi.any():  # highlights: fade the inverse gains to 1 so that saturated colours stay neutral
+            mask = np.square((gray[hi] - inflection) / (1.0 - inflection))[:, None]
+            safe = np.maximum(mask + (1.0 - mask) * self._inv_gains, self._inv_gains)
+            cam[hi] = cam[hi] / self._inv_gains * safe
+        return np.clip(mosaic(cam), 0.0, 1.0)
+
+    def expose(self, raw: np.ndarray, illumination: np.ndarray | float = 1.0) -> np.ndarray:
+        """Scale a daylight raw to the night exposure; ``illumination`` (scalar or H x W) multiplies light."""
+        return raw * (np.float32(self.exposure) * np.asarray(illumination, dtype=np.float32))
+
+    def process(self, raw: np.ndarray) -> np.ndarray:
+        """H x W RGGB raw (white level 1) -> H x W x 3 uint8 BGR: gains, demosaic, colour, gamma, tone."""
+        if raw.shape != self._gains_shape:
+            p = self.params
+            scale = _LUT_LEVELS * p.rgb_gain
+            self._gains = bayer_pattern(raw.shape, p.red_gain * scale, scale, p.blue_gain * scale)
+            self._gains_shape = raw.shape
+        q = np.clip(raw * self._gains + 0.5, 0.0, _LUT_LEVELS).astype(np.uint16)
+        bgr = cv2.transform(demosaic(q), self._cam2bgr)  # uint16 output saturates to [0, 65535]
+        return np.take(self._to_srgb, bgr)
+
+    def simulate(
+        self,
+        image_bgr: np.ndarray,
+        rng: np.random.Generator,
+        illumination: np.ndarray | float = 1.0,
+        clean: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Night version of ``image_bgr``: (noisy BGR uint8, noise-free BGR uint8 or None)."""
+        raw = self.expose(self.unprocess(image_bgr), illumination)
+        noisy = self.process(add_noise(raw, self.params, rng))
+        if self.params.jpeg_quality:
+            noisy = jpeg_roundtrip(noisy, self.params.jpeg_quality)
+        return noisy, (self.process(raw) if clean else None)
+
+
+def jpeg_roundtrip(image_bgr: np.ndarray, quality: int) -> np.ndarray:
+    """Encode and decode ``image_bgr`` as JPEG at ``quality`` (1..100)."""
+    if not 1 <= int(quality) <= 100:
+        raise InputContractError(f"jpeg_quality: expected 1..100 (0 = off), got {quality}")
+    ok, buf = cv2.imencode(".jpg", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    return cv2.imdecode(buf, cv2.IMREAD_COLOR)
+
+
+def simulate_night(
+    image_bgr: np.ndarray,
+    light: float,
+    rng: np.random.Generator,
+    params: CameraParams | None = None,
+) -> NightFrame:
+    """Turn a clean daylight frame into a night frame at ``light`` times daylight.
+
+    Args:
+        image_bgr: H x W x 3 uint8 BGR daylight frame.
+        light: scene light as a fraction of daylight, in (0, 1] (e.g. 1/4 to 1/200).
+        rng: the random generator; the same state gives byte-identical output.
+        params: the camera; drawn from ``rng`` for ``light`` when None (if given, its own ``light`` is
+            replaced by ``light``).
+
+    Returns:
+        :class:`NightFrame` with ``noisy``, ``clean_night``, ``day`` (all BGR uint8) and ``params``.
+    """
+    if params is None:
+        params = sample_camera_params(rng, light)
+    elif params.light != light:
+        params = CameraParams(**{**params.__dict__, "light": float(light)})
+    noisy, clean = CameraModel(params).simulate(image_bgr, rng)
+    return NightFrame(noisy=noisy, clean_night=clean, day=image_bgr, params=params)
