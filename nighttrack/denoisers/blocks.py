@@ -1,0 +1,143 @@
+"""The Restormer transformer block (MDTA channel attention + GDFN gated feed-forward), as CGDenoiser uses it.
+
+Attribute names follow the official code so that checkpoints load strictly: ``norm1.body``, ``attn``
+(``temperature``, ``qkv``, ``qkv_dwconv``, ``project_out``), ``norm2.body``, ``ffn`` (``project_in``,
+``dwconv``, ``project_out``). Tensors are N x C x H x W; every op here accepts any H and W.
+
+The forward is written for speed and keeps the official numerics (fp32 differences ~1e-6):
+
+* the channel LayerNorm runs as ``F.layer_norm`` on an NHWC view (no copy for channels-last inputs);
+* the channel ("transposed") attention is two batched matmuls on N x heads x (C/heads) x HW tensors;
+* the 1x1 convolutions are plain convolutions, which the channels-last CPU kernels run as GEMMs.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+#: Epsilon of the official LayerNorm variance (biased variance, added inside the square root).
+LN_EPS = 1e-5
+#: Epsilon of the L2 normalisation of queries and keys (torch ``F.normalize`` default).
+QK_EPS = 1e-12
+
+
+class WithBiasLayerNorm(nn.Module):
+    """LayerNorm over the channel axis of each pixel, with a learned weight and bias (C each)."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(channels))
+        self.bias = nn.Parameter(torch.zeros(channels))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        y = F.layer_norm(x.permute(0, 2, 3, 1), (x.shape[1],), self.weight, self.bias, LN_EPS)
+        return y.permute(0, 3, 1, 2)
+
+
+class BiasFreeLayerNorm(nn.Module):
+    """Channel LayerNorm without mean subtraction and without bias (Restormer's real-denoising variant)."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(channels))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        var = x.var(dim=1, keepdim=True, unbiased=False)
+        return x * torch.rsqrt(var + LN_EPS) * self.weight.view(1, -1, 1, 1)
+
+
+class LayerNorm(nn.Module):
+    """Wrapper holding the norm as ``body`` (official key layout ``normX.body.weight``)."""
+
+    def __init__(self, channels: int, kind: str = "WithBias"):
+        super().__init__()
+        if kind == "WithBias":
+            self.body: nn.Module = WithBiasLayerNorm(channels)
+        elif kind == "BiasFree":
+            self.body = BiasFreeLayerNorm(channels)
+        else:
+            raise ValueError(f"LayerNorm kind: expected 'WithBias' or 'BiasFree', got {kind!r}")
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body(x)
+
+
+class Attention(nn.Module):
+    """MDTA: multi-Dconv-head transposed attention (attention across channels, C/heads x C/heads maps)."""
+
+    def __init__(self, dim: int, num_heads: int, bias: bool = False):
+        super().__init__()
+        if dim % num_heads:
+            raise ValueError(f"attention: {dim} channels do not split into {num_heads} heads")
+        self.num_heads = num_heads
+        self.temperature = nn.Parameter(torch.ones(num_heads, 1, 1))
+        self.qkv = nn.Conv2d(dim, dim * 3, kernel_size=1, bias=bias)
+        self.qkv_dwconv = nn.Conv2d(dim * 3, dim * 3, kernel_size=3, padding=1, groups=dim * 3, bias=bias)
+        self.project_out = nn.Conv2d(dim, dim, kernel_size=1, bias=bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, c, h, w = x.shape
+        qkv = self.qkv_dwconv(self.qkv(x))
+        # N x 3 x heads x C/heads x HW: one reshape, no copies for contiguous NCHW.
+        qkv = qkv.reshape(n, 3, self.num_heads, c // self.num_heads, h * w)
+        q, k, v = qkv.unbind(1)
+        q = F.normalize(q, dim=-1, eps=QK_EPS)
+        k = F.normalize(k, dim=-1, eps=QK_EPS)
+        attn = torch.matmul(q, k.transpose(-2, -1)) * self.temperature
+        attn = attn.softmax(dim=-1)
+        out = torch.matmul(attn, v).reshape(n, c, h, w)
+        return self.project_out(out)
+
+
+class FeedForward(nn.Module):
+    """GDFN: 1x1 expand to 2 x hidden, depthwise 3x3, GELU(x1) * x2 gate, 1x1 back to C."""
+
+    def __init__(self, dim: int, ffn_expansion_factor: float, bias: bool = False):
+        super().__init__()
+        hidden = int(dim * ffn_expansion_factor)
+        self.project_in = nn.Conv2d(dim, hidden * 2, kernel_size=1, bias=bias)
+        self.dwconv = nn.Conv2d(
+            hidden * 2, hidden * 2, kernel_size=3, padding=1, groups=hidden * 2, bias=bias
+        )
+        self.project_out = nn.Conv2d(hidden, dim, kernel_size=1, bias=bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x1, x2 = self.dwconv(self.project_in(x)).chunk(2, dim=1)
+        return self.project_out(F.gelu(x1) * x2)
+
+
+class TransformerBlock(nn.Module):
+    """``x + MDTA(LN1(x))`` then ``x + GDFN(LN2(x))``; C channels in and out, any H x W."""
+
+    def __init__(
+        self,
+        dim: int,
+        num_heads: int = 4,
+        ffn_expansion_factor: float = 2.66,
+        bias: bool = False,
+        layer_norm: str = "WithBias",
+    ):
+        super().__init__()
+        self.norm1 = LayerNorm(dim, layer_norm)
+        self.attn = Attention(dim, num_heads, bias)
+        self.norm2 = LayerNorm(dim, layer_norm)
+        self.ffn = FeedForward(dim, ffn_expansion_factor, bias)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = x + self.attn(self.norm1(x))
+        return x + self.ffn(self.norm2(x))
+
+
+class ResidualBlocks(nn.Module):
+    """The official ``CEB`` / ``RDB`` wrapper: ``x + extract(x)``, ``extract`` a stack of blocks."""
+
+    def __init__(self, dim: int, num_blocks: int, num_heads: int = 4, ffn_expansion_factor: float = 2.66):
+        super().__init__()
+        self.extract = nn.Sequential(
+            *[TransformerBlock(dim, num_heads, ffn_expansion_factor) for _ in range(num_blocks)]
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.extract(x)

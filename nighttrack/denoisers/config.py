@@ -1,0 +1,133 @@
+"""Typed CGDenoiser configurations, stored as data in ``presets/cgd.yaml`` (architecture only).
+
+A configuration fixes the shapes of the network; the switches ``mkcr`` / ``nrtc`` select the ablation
+variants and ``with_pe`` whether the training-only posterior estimator is built.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from typing import Any
+
+import yaml
+
+from ..errors import ConfigError, UnknownNameError
+
+RESOLUTIONS = ("official", "native")
+
+
+@dataclass(frozen=True)
+class CGDConfig:
+    """Architecture of one CGDenoiser.
+
+    Attributes:
+        name: preset name (``official``, ``small``, ``tiny``) or ``custom``.
+        dim: channel width at full resolution; the condition map has 16 x dim channels at H/4 x W/4.
+        kernel_size: size of the MKCR kernels (3: the kernel learner's strided stack ends at 3 x 3).
+        kernel_num: number of MKCR kernels (20); the kernel stack has 3 x kernel_num channels.
+        ce_blocks: transformer blocks in NRTC's two conditional extractors (full, 1/2 resolution).
+        decoder_blocks: transformer blocks in the decoder's two stages (1/4, 1/2 resolution).
+        num_heads: attention heads in every block.
+        ffn_expansion_factor: GDFN hidden width factor (hidden = int(C x factor)).
+        pe_widths: hidden widths of the posterior estimator: kernel branch (two), noise-map branch (two).
+        resolution: the resolution handling the stage uses by default (``official`` or ``native``).
+        mkcr: build the kernel learner and MKCR (False: the output is the pre-denoised image).
+        nrtc: use NRTC as the conditionaliser (False: a plain convolutional encoder, see cgd.py).
+        with_pe: build the posterior estimator (needed for training and for official 222-key files).
+    """
+
+    name: str = "official"
+    dim: int = 16
+    kernel_size: int = 3
+    kernel_num: int = 20
+    ce_blocks: tuple[int, int] = (2, 4)
+    decoder_blocks: tuple[int, int] = (4, 2)
+    num_heads: int = 4
+    ffn_expansion_factor: float = 2.66
+    pe_widths: tuple[int, int, int, int] = (120, 240, 64, 256)
+    resolution: str = "official"
+    mkcr: bool = True
+    nrtc: bool = True
+    with_pe: bool = True
+    extra: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.kernel_size != 3:
+            raise ConfigError(f"cgd config {self.name}: kernel_size must be 3, got {self.kernel_size}")
+        if self.dim < 1 or self.kernel_num < 1:
+            raise ConfigError(f"cgd config {self.name}: dim and kernel_num must be positive")
+        for width in (self.dim, 4 * self.dim, 16 * self.dim):
+            if width % self.num_heads:
+                raise ConfigError(
+                    f"cgd config {self.name}: {width} channels do not split into {self.num_heads} heads"
+                )
+        if self.resolution not in RESOLUTIONS:
+            raise ConfigError(
+                f"cgd config {self.name}: resolution must be one of {RESOLUTIONS}, got {self.resolution!r}"
+            )
+
+    @property
+    def variant(self) -> str:
+        """``full``, ``mkcr`` (MKCR only, no NRTC), ``nrtc`` (NRTC only, no MKCR) or ``plain``."""
+        if self.mkcr and self.nrtc:
+            return "full"
+        if self.mkcr:
+            return "mkcr"
+        return "nrtc" if self.nrtc else "plain"
+
+    def replace(self, **changes: Any) -> CGDConfig:
+        """A copy with some fields changed (checked like a preset)."""
+        return dataclasses.replace(self, **changes)
+
+
+_FIELDS = {f.name for f in dataclasses.fields(CGDConfig)} - {"name", "extra"}
+
+
+@lru_cache(maxsize=1)
+def _presets() -> dict[str, dict[str, Any]]:
+    text = resources.files("nighttrack.denoisers").joinpath("presets/cgd.yaml").read_text()
+    data = yaml.safe_load(text)
+    if not isinstance(data, dict):
+        raise ConfigError("nighttrack/denoisers/presets/cgd.yaml: expected a mapping of presets")
+    return data
+
+
+def preset_names() -> list[str]:
+    """Names of the stored CGDenoiser configurations."""
+    return sorted(_presets())
+
+
+def config_from_dict(name: str, values: dict[str, Any], source: str = "cgd.yaml") -> CGDConfig:
+    """Build a :class:`CGDConfig` from a mapping, rejecting unknown keys and wrong types."""
+    unknown = sorted(set(values) - _FIELDS)
+    if unknown:
+        raise ConfigError(f"{source}: preset '{name}': unknown key(s) {unknown}; valid: {sorted(_FIELDS)}")
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        default = getattr(CGDConfig, key, None)
+        if isinstance(default, tuple):
+            if not isinstance(value, (list, tuple)) or len(value) != len(default):
+                raise ConfigError(f"{source}: preset '{name}': {key} must be a list of {len(default)}")
+            value = tuple(int(v) for v in value)
+        elif isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{source}: preset '{name}': {key} must be true or false")
+        elif isinstance(default, (int, float)) and not isinstance(value, (int, float)):
+            raise ConfigError(f"{source}: preset '{name}': {key} must be a number, got {value!r}")
+        kwargs[key] = value
+    return CGDConfig(name=name, **kwargs)
+
+
+def get_config(name: str = "official", **overrides: Any) -> CGDConfig:
+    """A stored configuration by name, with optional field overrides (e.g. ``mkcr=False``)."""
+    presets = _presets()
+    if name not in presets:
+        raise UnknownNameError("cgd configuration", name, presets)
+    cfg = config_from_dict(name, dict(presets[name]))
+    unknown = sorted(set(overrides) - _FIELDS)
+    if unknown:
+        raise ConfigError(f"cgd configuration '{name}': unknown option(s) {unknown}")
+    return cfg.replace(**overrides) if overrides else cfg

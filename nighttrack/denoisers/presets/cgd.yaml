@@ -1,0 +1,35 @@
+# CGDenoiser network configurations (architecture only). Keys are the fields of
+# nighttrack.denoisers.config.CGDConfig; unknown keys are an error.
+official:
+  # The released network: CGD(dim=16, kernel_size=3, kernel_num=20), 222 state_dict keys, 8,902,594 params.
+  dim: 16
+  kernel_size: 3
+  kernel_num: 20
+  ce_blocks: [2, 4]
+  decoder_blocks: [4, 2]
+  num_heads: 4
+  ffn_expansion_factor: 2.66
+  resolution: official   # the network was trained on 256x256 patches: resize crops to 256
+small:
+  # Our CPU real-time configuration: a quarter of the width, one transformer block per stage,
+  # a narrower posterior estimator (training only). Runs crops at their own size (native).
+  dim: 4
+  kernel_size: 3
+  kernel_num: 20
+  ce_blocks: [1, 1]
+  decoder_blocks: [1, 1]
+  num_heads: 2
+  ffn_expansion_factor: 2.66
+  pe_widths: [30, 60, 16, 32]
+  resolution: native
+tiny:
+  # For tests only: the smallest network with every module present.
+  dim: 4
+  kernel_size: 3
+  kernel_num: 20
+  ce_blocks: [1, 1]
+  decoder_blocks: [1, 1]
+  num_heads: 1
+  ffn_expansion_factor: 1.0
+  pe_widths: [4, 4, 4, 4]
+  resolution: native

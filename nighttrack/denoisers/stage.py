@@ -1,0 +1,129 @@
+"""CGDenoiser as a stage: any N x 3 x H x W RGB [0, 1] in, the same out.
+
+Two resolution handlings:
+
+* ``official`` (the released tracker wrapper, spec §4.3): reflect-pad bottom/right to a multiple of 8
+  (H -> ((H + 8) // 8) * 8 when H % 8 != 0), resize to 256 x 256 (bilinear, align_corners=False, no
+  antialias, as the original torchvision did), run, resize back, clamp to [0, 1], crop. The official
+  code resizes only when the *height* differs from 256 (quirk 2, ``height-only-resize``: a 256-high but
+  not 256-wide input then crashes); by default both sides are checked.
+* ``native`` (our extension): reflect-pad to a multiple of 4, run the size-agnostic network at the crop's
+  own size (no resize), clamp, crop. Cheaper for 127 x 127 templates, no resampling blur.
+
+The official inference draws fresh N(0, I) latents from torch's global RNG on every call (quirk 1,
+``stochastic-latents``); by default the latents are the prior mean (zeros) and the output is
+deterministic. ``latent="sample"`` with a ``seed`` gives reproducible samples from a private generator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import torch
+import torch.nn.functional as F
+
+from ..errors import InputContractError
+from ..stage import Stage
+from ..training import autocast
+from .cgd import CGD
+
+#: The only input size of the official network.
+OFFICIAL_SIZE = 256
+#: The named official quirks a stage can reproduce (spec §9 numbering).
+QUIRKS = ("stochastic-latents", "height-only-resize")
+PRECISIONS = ("fp32", "bf16", "fp16")
+
+
+def pad_reflect(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
+    """Pad bottom/right to h x w: reflection, or edge replication when the input is too small to reflect."""
+    ph, pw = h - x.shape[2], w - x.shape[3]
+    if ph == 0 and pw == 0:
+        return x
+    mode = "reflect" if ph < x.shape[2] and pw < x.shape[3] else "replicate"
+    return F.pad(x, (0, pw, 0, ph), mode=mode)
+
+
+def resize(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
+    """Bilinear resize with align_corners=False and no antialias (the original environment's Resize)."""
+    if x.shape[2] == h and x.shape[3] == w:
+        return x
+    return F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=False)
+
+
+def official_pad_size(n: int) -> int:
+    """The official wrapper's pad-to-8 rule: n if n % 8 == 0 else ((n + 8) // 8) * 8."""
+    return n if n % 8 == 0 else ((n + 8) // 8) * 8
+
+
+class CGDStage(Stage):
+    """The ``cgd`` stage.
+
+    Args:
+        net: the network (:class:`~nighttrack.denoisers.cgd.CGD`), exposed as ``.net``.
+        resolution: ``official`` (pad to 8, resize to 256 and back) or ``native`` (run at crop size).
+        precision: ``fp32``, ``bf16`` (CPU AMX / CUDA) or ``fp16`` (CUDA) autocast inside the stage.
+        quirks: official quirks to reproduce (see :data:`QUIRKS`).
+        channels_last: run the network in channels-last memory format (faster convolutions on CPU).
+        check_inputs: validate shape and range of every input.
+    """
+
+    name = "cgd"
+
+    def __init__(
+        self,
+        net: CGD,
+        resolution: str = "official",
+        precision: str = "fp32",
+        quirks: Iterable[str] = (),
+        channels_last: bool = True,
+        check_inputs: bool = True,
+    ):
+        super().__init__(check_inputs=check_inputs)
+        if resolution not in ("official", "native"):
+            raise InputContractError(f"cgd resolution: expected 'official' or 'native', got {resolution!r}")
+        if precision not in PRECISIONS:
+            raise InputContractError(f"cgd precision: expected one of {PRECISIONS}, got {precision!r}")
+        quirks = tuple(quirks)
+        unknown = [q for q in quirks if q not in QUIRKS]
+        if unknown:
+            raise InputContractError(f"cgd quirks: unknown {unknown}; valid: {', '.join(QUIRKS)}")
+        self.net = net
+        self.resolution = resolution
+        self.precision = precision
+        self.quirks = quirks
+        self.channels_last = channels_last
+        if "stochastic-latents" in quirks:
+            net.latent, net.generator = "sample", None
+        if channels_last:
+            self.net.to(memory_format=torch.channels_last)
+
+    def extra_repr(self) -> str:
+        return (
+            f"name={self.name!r}, config={self.net.config.name!r}, variant={self.net.config.variant!r}, "
+            f"resolution={self.resolution!r}, latent={self.net.latent!r}, precision={self.precision!r}"
+        )
+
+    def _run(self, x: torch.Tensor) -> torch.Tensor:
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        with autocast(x.device, self.precision):
+            return self.net(x).float()
+
+    def process(self, x: torch.Tensor) -> torch.Tensor:
+        h, w = x.shape[2], x.shape[3]
+        dtype = x.dtype
+        x = x.float()
+        if self.resolution == "official":
+            ph, pw = official_pad_size(h), official_pad_size(w)
+            y = pad_reflect(x, ph, pw)
+            if "height-only-resize" in self.quirks:
+                needs = ph != OFFICIAL_SIZE
+            else:
+                needs = (ph, pw) != (OFFICIAL_SIZE, OFFICIAL_SIZE)
+            if needs:
+                y = resize(self._run(resize(y, OFFICIAL_SIZE, OFFICIAL_SIZE)), ph, pw)
+            else:
+                y = self._run(y)
+        else:
+            y = self._run(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
+        return y[:, :, :h, :w].clamp(0.0, 1.0).to(dtype).contiguous()
