@@ -1,0 +1,295 @@
+"""The chain by names: enhancer -> denoiser -> Siamese tracker, and a small Python API around it.
+
+:class:`ChainSpec` holds everything that defines a chain as plain names and options (picklable and
+JSON-serialisable); calling it builds a fresh tracker whose ``preprocess`` is the
+:class:`~nighttrack.chain.StageChain` of the enhancer and denoiser. It is the tracker factory that
+:func:`nighttrack.runner.run_benchmark` sends to worker processes.
+
+Stage order (``order``):
+
+* ``paper`` (default): enhance then denoise, on the template and on the search crop.
+* ``official``: the orders of the official CGDenoiser pipelines (trackers spec §4.3): SiamRPN++
+  denoises the template before enhancing it but enhances the search crop first; every other tracker
+  denoises then enhances both crops.
+
+Example::
+
+    from nighttrack.pipeline import build_pipeline
+    from nighttrack.benchmarks import load_benchmark
+
+    pipe = build_pipeline(tracker="siamrpnpp", enhancer="dce", denoiser="cgd")
+    seq = load_benchmark("synthdark-mini").sequences[0]
+    boxes, times = pipe.run(seq)          # N x 4 (x, y, w, h) pixels, N seconds
+    print(pipe.score(seq, boxes))         # {'success_auc': ..., 'precision_20': ..., ...}
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .errors import InputContractError
+
+log = logging.getLogger(__name__)
+
+Order = Literal["paper", "official"]
+
+
+def _is_none(name: str | None) -> bool:
+    return name is None or str(name).strip().lower() in ("none", "")
+
+
+def state_digest(module: Any) -> str | None:
+    """sha256 over a module's state_dict (keys, dtypes, shapes, bytes), or ``None`` without parameters.
+
+    It identifies the weights actually loaded, however they were resolved (path, registered name,
+    bundled default).
+    """
+    import torch
+
+    if not isinstance(module, torch.nn.Module):
+        return None
+    state = module.state_dict()
+    if not state:
+        return None
+    h = hashlib.sha256()
+    for key, value in state.items():
+        t = value.detach().cpu().contiguous()
+        h.update(f"{key}:{t.dtype}:{tuple(t.shape)}".encode())
+        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
+    return h.hexdigest()
+
+
+def _file_digest(weights: str | None) -> str | None:
+    if weights is None:
+        return None
+    path = Path(os.fspath(weights)).expanduser()
+    if not path.is_file():
+        return None
+    from .weights import sha256_file
+
+    return sha256_file(path)
+
+
+@dataclass
+class ChainSpec:
+    """A chain by names; ``spec()`` builds a fresh tracker with its preprocessing chain.
+
+    Attributes:
+        tracker: tracker name (``siamrpnpp``, ``siamcar``, ``identity``); see ``nighttrack.trackers``.
+        variant: tracker configuration (``alex``, ``mobilev2``, ``r50``); ``None``: the tracker's default.
+        enhancer: enhancer name (``none``, ``dce``, ``sct``, ``darklighter``, ``gamma``, ``clahe``).
+        denoiser: denoiser name (``none``, ``cgd``, ``nlm``, ``bilateral``, ``dncnn``, ``restormer``).
+        tracker_weights, enhancer_weights, denoiser_weights: a path or registered name; ``None``: the
+            bundled trained weights of each part.
+        tracker_options: tracker hyperparameter overrides (``**hyper`` of ``build_tracker``).
+        enhancer_options, denoiser_options: options of ``build_enhancer`` / ``build_denoiser``.
+        preset: tracker hyperparameter preset name (e.g. a paper's values); ``None``: the default.
+        order: ``paper`` or ``official`` (see the module docstring).
+        channel_order: ``rgb`` (default) or ``bgr`` (official quirk: BGR crops fed to RGB networks).
+        device: ``cpu`` or ``cuda``.
+        precision: ``fp32`` or ``bf16`` (tracker and stages).
+    """
+
+    tracker: str = "siamrpnpp"
+    variant: str | None = None
+    enhancer: str = "none"
+    denoiser: str = "none"
+    tracker_weights: str | None = None
+    enhancer_weights: str | None = None
+    denoiser_weights: str | None = None
+    tracker_options: dict[str, Any] = field(default_factory=dict)
+    enhancer_options: dict[str, Any] = field(default_factory=dict)
+    denoiser_options: dict[str, Any] = field(default_factory=dict)
+    preset: str | None = None
+    order: Order = "paper"
+    channel_order: Literal["rgb", "bgr"] = "rgb"
+    device: str = "cpu"
+    precision: str = "fp32"
+
+    def __post_init__(self) -> None:
+        if self.order not in ("paper", "official"):
+            raise InputContractError(f"order: expected 'paper' or 'official', got {self.order!r}")
+        if self.channel_order not in ("rgb", "bgr"):
+            raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {self.channel_order!r}")
+        if self.precision not in ("fp32", "bf16", "fp16"):
+            raise InputContractError(f"precision: expected fp32, bf16 or fp16, got {self.precision!r}")
+        self.enhancer = "none" if _is_none(self.enhancer) else str(self.enhancer)
+        self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
+
+    # -- names --------------------------------------------------------------------------------------
+    def resolved_variant(self) -> str | None:
+        """The variant, or the tracker's default variant when ``variant`` is ``None`` (if it has any)."""
+        if self.variant is not None:
+            return self.variant
+        from nighttrack import trackers
+
+        default = getattr(trackers, "default_variant", None)
+        if default is not None:
+            try:
+                return default(self.tracker)
+            except Exception:  # noqa: BLE001 - a tracker without variants (identity)
+                return None
+        variants = trackers.list_variants(self.tracker) if hasattr(trackers, "list_variants") else []
+        return variants[0] if variants else None
+
+    @property
+    def run_name(self) -> str:
+        """The results folder name: ``tracker[-variant][+enhancer][+denoiser]`` plus non-default modes.
+
+        E.g. ``siamrpnpp-alex+dce+cgd``; ``_official-order``, ``_bgr`` and ``_bf16`` are appended when
+        those modes are on, so runs that give different numbers never share a folder.
+        """
+        variant = self.resolved_variant()
+        name = self.tracker + (f"-{variant}" if variant else "")
+        for stage in (self.enhancer, self.denoiser):
+            if not _is_none(stage):
+                name += f"+{stage}"
+        if self.order == "official" and self.has_stages:
+            name += "_official-order"
+        if self.channel_order == "bgr" and self.has_stages:
+            name += "_bgr"
+        if self.precision != "fp32":
+            name += f"_{self.precision}"
+        return name
+
+    @property
+    def has_stages(self) -> bool:
+        """True when the chain has an enhancer or a denoiser."""
+        return not (_is_none(self.enhancer) and _is_none(self.denoiser))
+
+    def replace(self, **changes: Any) -> ChainSpec:
+        """A copy with some fields changed (e.g. ``denoiser="none"`` for the without-denoiser run)."""
+        values = asdict(self)
+        values.update(changes)
+        return ChainSpec(**values)
+
+    # -- building -----------------------------------------------------------------------------------
+    def build_stages(self) -> tuple[Any, Any]:
+        """The enhancer and the denoiser stages (``None`` for ``none``), on ``device``, in eval mode."""
+        enhancer = denoiser = None
+        if not _is_none(self.enhancer):
+            from nighttrack.enhancers import build_enhancer
+
+            enhancer = build_enhancer(self.enhancer, weights=self.enhancer_weights, **self.enhancer_options)
+            enhancer = enhancer.to(self.device).eval()
+        if not _is_none(self.denoiser):
+            from nighttrack.denoisers import build_denoiser
+
+            denoiser = build_denoiser(self.denoiser, weights=self.denoiser_weights, **self.denoiser_options)
+            denoiser = denoiser.to(self.device).eval()
+        return enhancer, denoiser
+
+    def build_chain(self, stages: tuple[Any, Any] | None = None):
+        """The :class:`~nighttrack.chain.StageChain` for this spec (``None`` when it has no stage)."""
+        from .chain import StageChain
+
+        enhancer, denoiser = self.build_stages() if stages is None else stages
+        if enhancer is None and denoiser is None:
+            return None
+        paper = [s for s in (enhancer, denoiser) if s is not None]
+        if self.order == "official":
+            reverse = [s for s in (denoiser, enhancer) if s is not None]
+            template = reverse
+            search = paper if self.tracker.lower().startswith("siamrpn") else reverse
+        else:
+            template, search = paper, paper
+        return StageChain(template, search, channel_order=self.channel_order, precision=self.precision)
+
+    def build_tracker(self, chain: Any = None):
+        """A fresh tracker with the chain as its ``preprocess`` (built here unless given)."""
+        from nighttrack.trackers import build_tracker
+
+        if chain is None:
+            chain = self.build_chain()
+        return build_tracker(
+            self.tracker,
+            variant=self.variant,
+            weights=self.tracker_weights,
+            preprocess=chain,
+            device=self.device,
+            precision=self.precision,
+            preset=self.preset,
+            **self.tracker_options,
+        )
+
+    def __call__(self):
+        """Tracker factory protocol of :func:`nighttrack.runner.run_benchmark`."""
+        return self.build_tracker()
+
+    # -- records ------------------------------------------------------------------------------------
+    def describe(self, tracker: Any = None) -> dict[str, Any]:
+        """A JSON-able record for manifests: every field, plus sha256 of weights files and of the
+        state_dicts actually loaded (built here unless ``tracker`` is given)."""
+        record: dict[str, Any] = asdict(self)
+        record["run_name"] = self.run_name
+        record["resolved_variant"] = self.resolved_variant()
+        if tracker is None:
+            tracker = self.build_tracker()
+        chain = getattr(tracker, "preprocess", None)
+        stages: dict[str, Any] = {}
+        if chain is not None:
+            for stage in list(chain.template_stages) + list(chain.search_stages):
+                name = getattr(stage, "name", type(stage).__name__)
+                stages[name] = state_digest(getattr(stage, "net", stage))
+        record["template_stages"] = chain.names("template") if chain is not None else []
+        record["search_stages"] = chain.names("search") if chain is not None else []
+        record["state_sha256"] = {"tracker": state_digest(getattr(tracker, "net", None)), **stages}
+        record["file_sha256"] = {
+            "tracker": _file_digest(self.tracker_weights),
+            "enhancer": _file_digest(self.enhancer_weights),
+            "denoiser": _file_digest(self.denoiser_weights),
+        }
+        return record
+
+
+class Pipeline:
+    """A built chain: run sequences and score them in a few lines.
+
+    Attributes:
+        spec: the :class:`ChainSpec`.
+        tracker: the tracker (with the stage chain as its ``preprocess``).
+    """
+
+    def __init__(self, spec: ChainSpec):
+        self.spec = spec
+        self.tracker = spec.build_tracker()
+
+    @property
+    def name(self) -> str:
+        """The run name, e.g. ``siamrpnpp-alex+dce+cgd``."""
+        return self.spec.run_name
+
+    def run(self, sequence) -> tuple[np.ndarray, np.ndarray]:
+        """Track one :class:`~nighttrack.types.Sequence`: N x 4 boxes (x, y, w, h, pixels) and N seconds."""
+        from .runner import run_sequence
+
+        return run_sequence(self.tracker, sequence)
+
+    def score(self, sequence, boxes: np.ndarray) -> dict[str, float]:
+        """OPE scores of ``boxes`` against the sequence's ground truth (pysot rule).
+
+        Returns:
+            ``success_auc`` (mean success over 21 IoU thresholds), ``precision_20`` (share of frames
+            within 20 px) and ``norm_precision_20``, each in [0, 1].
+        """
+        from nighttrack.benchmarks import score_sequence
+
+        return score_sequence(sequence.groundtruth, boxes)
+
+
+def build_pipeline(
+    tracker: str = "siamrpnpp",
+    enhancer: str = "none",
+    denoiser: str = "none",
+    **options: Any,
+) -> Pipeline:
+    """Build the chain by names; ``options`` are the other :class:`ChainSpec` fields
+    (``variant``, ``*_weights``, ``*_options``, ``order``, ``channel_order``, ``device``, ``precision``)."""
+    return Pipeline(ChainSpec(tracker=tracker, enhancer=enhancer, denoiser=denoiser, **options))

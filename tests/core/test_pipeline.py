@@ -1,0 +1,138 @@
+"""The chain by names: run names, stage orders, digests, and the Python API (when the parts exist)."""
+
+from __future__ import annotations
+
+import pickle
+
+import pytest
+import torch
+
+from nighttrack.errors import InputContractError
+from nighttrack.pipeline import ChainSpec, state_digest
+from nighttrack.stage import Stage
+
+
+class Double(Stage):
+    """Toy enhancer: 2x, clamped."""
+
+    name = "double"
+
+    def process(self, x):
+        return (2 * x).clamp(0, 1)
+
+
+class Square(Stage):
+    """Toy denoiser: x^2."""
+
+    name = "square"
+
+    def process(self, x):
+        return x * x
+
+
+def _crop(value: float = 0.6) -> torch.Tensor:
+    return torch.full((1, 3, 8, 8), value * 255.0)
+
+
+@pytest.mark.parametrize(
+    ("fields", "expected"),
+    [
+        (dict(tracker="siamrpnpp", variant="alex", enhancer="dce", denoiser="cgd"), "siamrpnpp-alex+dce+cgd"),
+        (dict(tracker="siamrpnpp", variant="alex", enhancer="dce"), "siamrpnpp-alex+dce"),
+        (dict(tracker="siamcar", variant="r50", denoiser="cgd"), "siamcar-r50+cgd"),
+        (dict(tracker="siamrpnpp", variant="alex", enhancer="None", denoiser=""), "siamrpnpp-alex"),
+        (
+            dict(tracker="siamrpnpp", variant="alex", enhancer="dce", order="official"),
+            "siamrpnpp-alex+dce_official-order",
+        ),
+        (
+            dict(tracker="siamrpnpp", variant="alex", enhancer="dce", channel_order="bgr"),
+            "siamrpnpp-alex+dce_bgr",
+        ),
+        (dict(tracker="siamrpnpp", variant="alex", precision="bf16"), "siamrpnpp-alex_bf16"),
+        (dict(tracker="siamrpnpp", variant="alex", order="official"), "siamrpnpp-alex"),  # no stage to order
+    ],
+)
+def test_run_names(fields, expected):
+    assert ChainSpec(**fields).run_name == expected
+
+
+def test_bad_modes_are_one_line_errors():
+    with pytest.raises(InputContractError, match="order"):
+        ChainSpec(order="reverse")
+    with pytest.raises(InputContractError, match="channel_order"):
+        ChainSpec(channel_order="rbg")
+    with pytest.raises(InputContractError, match="precision"):
+        ChainSpec(precision="int8")
+
+
+def test_replace_and_pickle():
+    spec = ChainSpec(tracker="siamrpnpp", variant="alex", enhancer="dce", denoiser="cgd")
+    assert spec.replace(denoiser="none").run_name == "siamrpnpp-alex+dce"
+    assert spec.denoiser == "cgd"  # the original is unchanged
+    assert pickle.loads(pickle.dumps(spec)) == spec
+
+
+@pytest.mark.parametrize(
+    ("tracker", "order", "template", "search"),
+    [
+        ("siamrpnpp", "paper", ["double", "square"], ["double", "square"]),
+        ("siamrpnpp", "official", ["square", "double"], ["double", "square"]),  # spec §4.3: rpn pipeline
+        ("siamcar", "official", ["square", "double"], ["square", "double"]),  # all other pipelines
+        ("siamcar", "paper", ["double", "square"], ["double", "square"]),
+    ],
+)
+def test_stage_orders(tracker, order, template, search):
+    spec = ChainSpec(tracker=tracker, variant="x", enhancer="double", denoiser="square", order=order)
+    chain = spec.build_chain(stages=(Double(), Square()))
+    assert chain.names("template") == template and chain.names("search") == search
+    # numerically: 0.6 -> enhance (1.0) -> denoise (1.0), or denoise (0.36) -> enhance (0.72)
+    expect = {"double": 1.0, "square": 0.72}
+    assert float(chain(_crop(), "template").mean()) / 255 == pytest.approx(expect[template[0]], abs=1e-5)
+    assert float(chain(_crop(), "search").mean()) / 255 == pytest.approx(expect[search[0]], abs=1e-5)
+
+
+def test_chain_with_one_stage_and_none():
+    spec = ChainSpec(tracker="siamrpnpp", variant="x", enhancer="double")
+    chain = spec.build_chain(stages=(Double(), None))
+    assert chain.names("template") == ["double"] == chain.names("search")
+    assert ChainSpec(tracker="siamrpnpp").build_chain(stages=(None, None)) is None
+
+
+def test_bgr_channel_order_reaches_the_chain():
+    chain = ChainSpec(enhancer="double", channel_order="bgr").build_chain(stages=(Double(), None))
+    assert chain.channel_order == "bgr"
+
+
+def test_state_digest_tracks_the_weights():
+    net = torch.nn.Conv2d(3, 3, 1)
+    a = state_digest(net)
+    assert a == state_digest(net) and len(a) == 64
+    with torch.no_grad():
+        net.weight[0, 0, 0, 0] += 1
+    assert state_digest(net) != a
+    assert state_digest(torch.nn.ReLU()) is None and state_digest(None) is None
+
+
+def test_describe_records_stages_and_digests(tmp_path):
+    class FakeTracker:
+        def __init__(self, preprocess):
+            self.preprocess = preprocess
+            self.net = torch.nn.Linear(2, 2)
+
+    weights = tmp_path / "w.pth"
+    weights.write_bytes(b"abc")
+    spec = ChainSpec(
+        tracker="siamrpnpp", variant="x", enhancer="double", denoiser="square", tracker_weights=str(weights)
+    )
+    record = spec.describe(FakeTracker(spec.build_chain(stages=(Double(), Square()))))
+    assert record["run_name"] == "siamrpnpp-x+double+square"
+    assert record["template_stages"] == ["double", "square"]
+    assert len(record["state_sha256"]["tracker"]) == 64
+    assert record["state_sha256"]["double"] is None  # a stage without parameters
+    assert (
+        record["file_sha256"]["tracker"] == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+    )
+    import json
+
+    json.dumps(record)  # JSON-serialisable for the manifest
