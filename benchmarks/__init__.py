@@ -1,1 +1,78 @@
-"""placeholder"""
+"""Benchmarks and the OPE toolkit: readers, results files, metrics, reports, plots, audit.
+
+Public API (other parts call these names only)::
+
+    load_benchmark(path_or_name, skip_bad=False) -> Benchmark
+    read_results(path) -> np.ndarray (N x 4)
+    write_results(results_root, benchmark_name, tracker_name, sequence_name, boxes, times=None) -> Path
+    result_path(results_root, benchmark_name, tracker_name, sequence_name) -> Path
+    evaluate_tracker(benchmark, results_root, tracker_name, rule="pysot", pad=False, skip_bad=False)
+        -> TrackerEval
+    report(results_root, benchmark, trackers=None, rule="pysot", attributes=False, out=None,
+           formats=("table",)) -> Report
+    compare(report_or_results, base_tracker, stage_tracker, ...) -> Comparison
+    audit_benchmark(benchmark) -> AuditReport
+    BENCHMARKS: named benchmarks (e.g. ``synthdark-mini``), lazily resolved to a folder.
+
+Boxes are (x, y, w, h) floats in pixels, 0-based. The SynthDark generator lives in the subpackage
+``nighttrack.benchmarks.synthdark`` and is imported only when used.
+"""
+
+from .audit import AuditReport, audit_benchmark
+from .benchmark import LAYOUTS, Benchmark, detect_layout, load_benchmark
+from .boxfile import parse_boxes, read_box_file
+from .catalog import BENCHMARKS, kind_of, known_kinds
+from .compare import Comparison, compare
+from .evaluation import TrackerEval, evaluate_tracker, match_length
+from .ope import (
+    NORM_PRECISION_THRESHOLDS,
+    PRECISION_THRESHOLDS,
+    SUCCESS_THRESHOLDS,
+    Curves,
+    centre_error,
+    iou_xywh,
+    score_sequence,
+    score_sequences,
+)
+from .report import Report, report
+from .results import list_trackers, read_results, read_times, result_path, time_path, write_results
+from .rules import DEFAULT_RULE, Rule, get_rule, list_rules
+
+__all__ = [
+    "BENCHMARKS",
+    "DEFAULT_RULE",
+    "LAYOUTS",
+    "NORM_PRECISION_THRESHOLDS",
+    "PRECISION_THRESHOLDS",
+    "SUCCESS_THRESHOLDS",
+    "AuditReport",
+    "Benchmark",
+    "Comparison",
+    "Curves",
+    "Report",
+    "Rule",
+    "TrackerEval",
+    "audit_benchmark",
+    "centre_error",
+    "compare",
+    "detect_layout",
+    "evaluate_tracker",
+    "get_rule",
+    "iou_xywh",
+    "kind_of",
+    "known_kinds",
+    "list_rules",
+    "list_trackers",
+    "load_benchmark",
+    "match_length",
+    "parse_boxes",
+    "read_box_file",
+    "read_results",
+    "read_times",
+    "report",
+    "result_path",
+    "score_sequence",
+    "score_sequences",
+    "time_path",
+    "write_results",
+]

@@ -1,0 +1,161 @@
+"""Benchmark audit (spec §1.2, §8.6): the ground-truth rows on which the rule sets disagree.
+
+Per sequence: frames, annotation rows, NaN rows, all-zero rows, rows with w <= 0 or h <= 0, rows with
+x <= 0 or y <= 0 (targets touching the left/top border), the frame/annotation count mismatch, missing
+images (files listed but absent, or gaps in the numbering of the frame names) and unreadable images
+(empty files or files whose header is not an image; with ``decode=True`` every frame is decoded).
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .benchmark import Benchmark
+from .report import text_table
+
+log = logging.getLogger(__name__)
+
+#: File signatures accepted as image headers.
+IMAGE_MAGIC = (
+    b"\xff\xd8\xff",  # JPEG
+    b"\x89PNG\r\n\x1a\n",  # PNG
+    b"BM",  # BMP
+    b"II*\x00",  # TIFF little endian
+    b"MM\x00*",  # TIFF big endian
+    b"RIFF",  # WebP
+)
+#: Counters reported per sequence, in table order.
+COUNTERS = (
+    "nan_rows",
+    "zero_rows",
+    "nonpositive_size",
+    "nonpositive_origin",
+    "missing_images",
+    "unreadable_images",
+)
+
+
+@dataclass
+class SequenceAudit:
+    """Counts for one sequence; ``mismatch`` = frames - annotation rows."""
+
+    name: str
+    frames: int
+    annotations: int
+    nan_rows: int = 0
+    zero_rows: int = 0
+    nonpositive_size: int = 0
+    nonpositive_origin: int = 0
+    missing_images: int = 0
+    unreadable_images: int = 0
+
+    @property
+    def mismatch(self) -> int:
+        return self.frames - self.annotations
+
+    @property
+    def clean(self) -> bool:
+        return self.mismatch == 0 and not any(getattr(self, c) for c in COUNTERS)
+
+
+@dataclass
+class AuditReport:
+    """The audit of one benchmark; :meth:`table` prints it."""
+
+    benchmark: str
+    sequences: list[SequenceAudit] = field(default_factory=list)
+
+    def totals(self) -> dict[str, int]:
+        """Sums over sequences, plus ``mismatched_sequences``."""
+        out = {
+            k: int(sum(getattr(s, k) for s in self.sequences)) for k in ("frames", "annotations", *COUNTERS)
+        }
+        out["mismatched_sequences"] = sum(1 for s in self.sequences if s.mismatch)
+        out["sequences"] = len(self.sequences)
+        return out
+
+    def table(self, all_sequences: bool = False) -> str:
+        """Text table: the sequences with anything to report (all with ``all_sequences``) and a total."""
+        headers = ["Sequence", "Frames", "Annos", "Mismatch", "NaN", "Zero", "w/h<=0", "x/y<=0", "Missing",
+                   "Unreadable"]  # fmt: skip
+        rows = []
+        for s in self.sequences:
+            if all_sequences or not s.clean:
+                rows.append([s.name, str(s.frames), str(s.annotations), str(s.mismatch),
+                             *(str(getattr(s, c)) for c in COUNTERS)])  # fmt: skip
+        t = self.totals()
+        rows.append([f"TOTAL ({t['sequences']} seq.)", str(t["frames"]), str(t["annotations"]),
+                     f"{t['mismatched_sequences']} seq.", *(str(t[c]) for c in COUNTERS)])  # fmt: skip
+        return text_table(headers, rows, title=f"Audit of {self.benchmark}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready: ``benchmark``, ``totals``, ``sequences`` (per sequence counts and ``mismatch``)."""
+        return {
+            "benchmark": self.benchmark,
+            "totals": self.totals(),
+            "sequences": {s.name: {**asdict(s), "mismatch": s.mismatch} for s in self.sequences},
+        }
+
+
+def _numbering_gaps(frames: list[Path]) -> int:
+    numbers = []
+    for p in frames:
+        m = re.search(r"(\d+)$", p.stem)
+        if not m:
+            return 0
+        numbers.append(int(m.group(1)))
+    if len(numbers) < 2:
+        return 0
+    span = max(numbers) - min(numbers) + 1
+    return span - len(set(numbers))
+
+
+def _readable(path: Path, decode: bool) -> bool:
+    if decode:
+        import cv2
+
+        return cv2.imread(str(path), cv2.IMREAD_UNCHANGED) is not None
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except OSError:
+        return False
+    return any(head.startswith(m) for m in IMAGE_MAGIC)
+
+
+def audit_benchmark(benchmark: Benchmark, check_images: bool = True, decode: bool = False) -> AuditReport:
+    """Count the ground-truth and image problems of every sequence.
+
+    Args:
+        benchmark: from :func:`~nighttrack.benchmarks.load_benchmark`.
+        check_images: check that each frame exists and has an image header (cheap).
+        decode: decode every frame with OpenCV instead (slow on large benchmarks).
+    """
+    audit = AuditReport(benchmark.name)
+    for seq in benchmark.sequences:
+        gt = np.asarray(seq.groundtruth, dtype=np.float64)
+        nan = np.isnan(gt).any(axis=1)
+        finite = gt[~nan]
+        a = SequenceAudit(
+            seq.name,
+            frames=len(seq.frames),
+            annotations=len(gt),
+            nan_rows=int(nan.sum()),
+            zero_rows=int((finite == 0).all(axis=1).sum()),
+            nonpositive_size=int(((finite[:, 2] <= 0) | (finite[:, 3] <= 0)).sum()),
+            nonpositive_origin=int(((finite[:, 0] <= 0) | (finite[:, 1] <= 0)).sum()),
+        )
+        a.missing_images = _numbering_gaps(seq.frames)
+        if check_images or decode:
+            for p in seq.frames:
+                if not p.is_file():
+                    a.missing_images += 1
+                elif not _readable(p, decode):
+                    a.unreadable_images += 1
+        audit.sequences.append(a)
+    return audit

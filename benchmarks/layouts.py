@@ -1,0 +1,216 @@
+"""On-disk benchmark layouts and their readers (shared/specs/benchmarks.md §1).
+
+* ``data_seq`` (UAVDark135 A, DarkTrack2021, NAT2021, NAT2021-L, UAVDark70, any such folder):
+  images ``data_seq/<seq>/*``, ground truth ``anno/<seq>.txt``, optional attribute flags
+  ``attributes/<seq>.txt`` or ``anno/att/<seq>.txt``.
+* ``sequences`` (UAVDark135 B): ``Sequences/<seq>/*`` with ``anno_revise/<seq>.txt`` (else ``anno/``).
+* ``per_sequence`` (UAVDark135 C, OTB-like): ``<seq>/imgs/*`` (or ``img/``),
+  ``<seq>/groundtruth_rect.txt``, ``<seq>/attributes.txt``.
+* ``pysot_json``: ``<name>.json``; image paths relative to its folder, ``gt_rect``, ``attr`` name lists.
+
+Sequences are sorted by name (lexicographically, as the official loaders do); frames are the sorted
+image file names of the sequence folder (they need not start at 1). A frame/annotation count mismatch is
+logged, never fatal (the audit counts it).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
+from nighttrack.io import IMAGE_EXTENSIONS
+from nighttrack.types import Sequence
+
+from .boxfile import read_box_file
+
+log = logging.getLogger(__name__)
+
+#: Annotation folders of the ``sequences`` layout, in order of preference.
+SEQUENCES_ANNO_DIRS = ("anno_revise", "anno")
+#: Image sub-folders of the ``per_sequence`` layout, in order of preference.
+PER_SEQUENCE_IMAGE_DIRS = ("imgs", "img")
+PER_SEQUENCE_GT = "groundtruth_rect.txt"
+PER_SEQUENCE_ATTR = "attributes.txt"
+
+
+def list_frames(folder: Path) -> list[Path]:
+    """Image files of ``folder`` sorted by file name (zero-padded names sort in frame order)."""
+    if not folder.is_dir():
+        raise MissingDataError(f"{folder}: sequence image folder not found")
+    frames = sorted(
+        (p for p in folder.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS and p.is_file()),
+        key=lambda p: p.name,
+    )
+    if not frames:
+        raise DataFormatError(f"{folder}: empty sequence (no images)")
+    return frames
+
+
+def read_attribute_flags(path: Path, names: list[str]) -> dict[str, bool]:
+    """Read one sequence's 0/1 flags (comma, tab or whitespace separated, one or several lines).
+
+    Args:
+        path: the flag file.
+        names: attribute names in file order; when empty, names ``A0, A1, ...`` are made up.
+    """
+    tokens = path.read_text(encoding="utf-8-sig").replace(",", " ").replace("\t", " ").split()
+    flags: list[bool] = []
+    for tok in tokens:
+        try:
+            value = float(tok)
+        except ValueError:
+            raise DataFormatError(f"{path}:1: attribute flag {tok!r} is not 0 or 1") from None
+        if value not in (0.0, 1.0):
+            raise DataFormatError(f"{path}:1: attribute flag {tok!r} is not 0 or 1")
+        flags.append(value == 1.0)
+    if names and len(flags) != len(names):
+        raise DataFormatError(
+            f"{path}:1: expected {len(names)} attribute flags ({', '.join(names)}), got {len(flags)}"
+        )
+    names = names or [f"A{i}" for i in range(len(flags))]
+    return dict(zip(names, flags))
+
+
+def _check_lengths(name: str, frames: list[Path], gt: np.ndarray, gt_path: Path) -> None:
+    if len(gt) == 0:
+        raise DataFormatError(f"{gt_path}: empty annotation file")
+    if len(frames) != len(gt):
+        log.warning("%s: %d frames but %d annotation lines in %s", name, len(frames), len(gt), gt_path)
+
+
+def _attributes_for(root: Path, name: str, names: list[str]) -> dict[str, bool]:
+    for candidate in (root / "attributes" / f"{name}.txt", root / "anno" / "att" / f"{name}.txt"):
+        if candidate.is_file():
+            return read_attribute_flags(candidate, names)
+    return {}
+
+
+def _guarded(items: list[str], build: Callable[[str], Sequence], skip_bad: bool) -> Iterator[Sequence]:
+    for item in items:
+        try:
+            yield build(item)
+        except NightTrackError as exc:
+            if not skip_bad:
+                raise
+            log.warning("skipping sequence %s: %s", item, exc)
+
+
+def _subdirs(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+def read_data_seq(
+    root: Path,
+    attribute_names: list[str],
+    skip_bad: bool = False,
+    images: str = "data_seq",
+    anno: str = "anno",
+) -> list[Sequence]:
+    """``<root>/<images>/<seq>/*`` with ``<root>/<anno>/<seq>.txt`` (``data_seq`` and ``sequences``)."""
+    image_root, anno_root = root / images, root / anno
+
+    def build(name: str) -> Sequence:
+        frames = list_frames(image_root / name)
+        gt_path = anno_root / f"{name}.txt"
+        gt = read_box_file(gt_path)
+        _check_lengths(name, frames, gt, gt_path)
+        return Sequence(name, frames, gt, _attributes_for(root, name, attribute_names))
+
+    return list(_guarded(_subdirs(image_root), build, skip_bad))
+
+
+def read_sequences_layout(root: Path, attribute_names: list[str], skip_bad: bool = False) -> list[Sequence]:
+    """UAVDark135 layout B: ``Sequences/<seq>/`` with ``anno_revise/<seq>.txt`` (else ``anno/``)."""
+    anno = next((d for d in SEQUENCES_ANNO_DIRS if (root / d).is_dir()), None)
+    if anno is None:
+        raise MissingDataError(f"{root}: no annotation folder ({' or '.join(SEQUENCES_ANNO_DIRS)})")
+    return read_data_seq(root, attribute_names, skip_bad, images="Sequences", anno=anno)
+
+
+def read_per_sequence(root: Path, attribute_names: list[str], skip_bad: bool = False) -> list[Sequence]:
+    """UAVDark135 layout C: ``<seq>/imgs/`` + ``<seq>/groundtruth_rect.txt`` + ``<seq>/attributes.txt``."""
+
+    def build(name: str) -> Sequence:
+        folder = root / name
+        image_dir = next((folder / d for d in PER_SEQUENCE_IMAGE_DIRS if (folder / d).is_dir()), None)
+        if image_dir is None:
+            raise MissingDataError(f"{folder}: no image folder ({' or '.join(PER_SEQUENCE_IMAGE_DIRS)})")
+        frames = list_frames(image_dir)
+        gt_path = folder / PER_SEQUENCE_GT
+        gt = read_box_file(gt_path)
+        _check_lengths(name, frames, gt, gt_path)
+        attr_path = folder / PER_SEQUENCE_ATTR
+        attrs = read_attribute_flags(attr_path, attribute_names) if attr_path.is_file() else {}
+        return Sequence(name, frames, gt, attrs)
+
+    names = [n for n in _subdirs(root) if is_per_sequence_dir(root / n)]
+    return list(_guarded(names, build, skip_bad))
+
+
+def is_per_sequence_dir(folder: Path) -> bool:
+    """True when ``folder`` looks like one sequence of layout C."""
+    return (folder / PER_SEQUENCE_GT).is_file() or any((folder / d).is_dir() for d in PER_SEQUENCE_IMAGE_DIRS)
+
+
+def load_json_index(path: Path) -> dict:
+    """Parse a pysot JSON index, accepting bare ``NaN``/``Infinity`` tokens; errors name file and line."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8-sig"))
+    except FileNotFoundError:
+        raise MissingDataError(f"{path}: index file not found") from None
+    except json.JSONDecodeError as exc:
+        raise DataFormatError(f"{path}:{exc.lineno}: invalid JSON index ({exc.msg})") from None
+    if not isinstance(data, dict):
+        raise DataFormatError(f"{path}:1: expected an object keyed by sequence name")
+    return data
+
+
+def read_pysot_json(
+    path: Path, attribute_names: list[str], skip_bad: bool = False
+) -> tuple[list[Sequence], list[str]]:
+    """A pysot-toolkit JSON index ``<name>.json``: image paths relative to its folder.
+
+    Returns:
+        The sequences and the attribute names (``attribute_names`` if given, else the union of the
+        ``attr`` lists in first-seen order).
+    """
+    data = load_json_index(path)
+    root = path.parent
+    seen: list[str] = list(attribute_names)
+
+    def build(name: str) -> Sequence:
+        record = data[name]
+        where = f"{path}: sequence '{name}'"
+        if not isinstance(record, dict):
+            raise DataFormatError(f"{where}: expected an object")
+        for key in ("img_names", "gt_rect"):
+            if key not in record:
+                raise DataFormatError(f"{where}: missing key '{key}'")
+        frames = [root / p for p in record["img_names"]]
+        if not frames:
+            raise DataFormatError(f"{where}: empty sequence (no img_names)")
+        try:
+            gt = np.asarray(
+                [[np.nan] * 4 if r is None or len(r) == 0 else r for r in record["gt_rect"]], dtype=np.float64
+            )
+        except (TypeError, ValueError):
+            raise DataFormatError(f"{where}: key 'gt_rect' is not a list of [x, y, w, h]") from None
+        if gt.ndim != 2 or gt.shape[1] != 4:
+            raise DataFormatError(f"{where}: key 'gt_rect' is not a list of [x, y, w, h]")
+        if len(frames) != len(gt):
+            log.warning("%s: %d img_names but %d gt_rect rows", where, len(frames), len(gt))
+        attrs = [str(a) for a in record.get("attr", []) or []]
+        for a in attrs:
+            if a not in seen:
+                seen.append(a)
+        return Sequence(name, frames, gt, {a: True for a in attrs})
+
+    sequences = list(_guarded(sorted(data), build, skip_bad))
+    for seq in sequences:  # every sequence knows every flag
+        seq.attributes = {a: seq.attributes.get(a, False) for a in seen}
+    return sequences, seen

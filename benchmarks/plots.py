@@ -1,0 +1,173 @@
+"""OPE plots, headless (Agg canvas, no pyplot state), PNG and PDF, written atomically.
+
+pysot conventions (spec §5): success plot over overlap thresholds 0..1 with legend ``[AUC] name``;
+precision plot over 0..50 px with legend ``[P@20] name``; normalised precision over 0..0.5 with the
+value at 0.20; legends sorted by that value, descending; y limit = data max + 0.03. Any number of
+trackers (colours and line styles cycle). The comparison plot draws the base tracker dashed and its
+with-stage variants solid, one colour per pair.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from nighttrack.io import atomic_open
+
+from .ope import NORM_PRECISION_THRESHOLDS, PRECISION_INDEX, PRECISION_THRESHOLDS, SUCCESS_THRESHOLDS
+
+if TYPE_CHECKING:
+    from .compare import Comparison
+    from .evaluation import TrackerEval
+    from .report import Report
+
+log = logging.getLogger(__name__)
+
+#: Image formats written for every plot.
+PLOT_FORMATS = ("png", "pdf")
+#: Figure size in inches and PNG resolution.
+FIGSIZE = (6.0, 4.5)
+DPI = 150
+#: Line styles cycled after the 10 colours of matplotlib's ``tab10``.
+LINESTYLES = ("-", "--", "-.", ":")
+#: Headroom above the highest curve (pysot: +0.03).
+Y_MARGIN = 0.03
+
+#: kind -> (x values, x label, title word, x ticks step, legend location, score getter)
+_KINDS = {
+    "success": (SUCCESS_THRESHOLDS, "Overlap threshold", "Success", 0.1, "lower left"),
+    "precision": (PRECISION_THRESHOLDS, "Location error threshold", "Precision", 5.0, "lower right"),
+    "norm_precision": (
+        NORM_PRECISION_THRESHOLDS,
+        "Normalized location error threshold",
+        "Normalized precision",
+        0.05,
+        "lower right",
+    ),  # fmt: skip
+}
+
+
+def _curve(ev: TrackerEval, kind: str) -> tuple[np.ndarray, float]:
+    if kind == "success":
+        return ev.success_curve, ev.success_auc
+    if kind == "precision":
+        return ev.precision_curve, float(ev.precision_curve[PRECISION_INDEX])
+    return ev.norm_precision_curve, float(ev.norm_precision_curve[PRECISION_INDEX])
+
+
+def _style(i: int) -> tuple[str, str]:
+    from matplotlib import colormaps
+
+    colours = colormaps["tab10"].colors
+    return colours[i % len(colours)], LINESTYLES[(i // len(colours)) % len(LINESTYLES)]
+
+
+def _save(fig, stem: Path, formats: Iterable[str]) -> list[Path]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    written = []
+    for fmt in formats:
+        path = stem.with_name(f"{stem.name}.{fmt}")
+        with atomic_open(path, "wb") as f:
+            fig.savefig(f, format=fmt, dpi=DPI, bbox_inches="tight")
+        written.append(path)
+    return written
+
+
+def _axes(kind: str, title: str):
+    from matplotlib.figure import Figure
+
+    xs, xlabel, word, step, _ = _KINDS[kind]
+    fig = Figure(figsize=FIGSIZE)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("Success rate" if kind == "success" else word)
+    ax.set_title(f"{word} plots of OPE {title}")
+    ax.set_xlim(float(xs[0]), float(xs[-1]))
+    ax.set_xticks(np.arange(float(xs[0]), float(xs[-1]) + step / 2, step))
+    ax.grid(visible=True, alpha=0.4)
+    return fig, ax
+
+
+def plot_curves(
+    evals: Mapping[str, TrackerEval],
+    kind: str,
+    out_stem: Path,
+    title: str,
+    formats: Iterable[str] = PLOT_FORMATS,
+) -> list[Path]:
+    """One plot of ``kind`` (``success``, ``precision``, ``norm_precision``) for several trackers.
+
+    Args:
+        evals: tracker name -> scores.
+        out_stem: file path without extension; one file per format is written.
+        title: appended to "<Kind> plots of OPE".
+    """
+    xs, _, _, _, loc = _KINDS[kind]
+    fig, ax = _axes(kind, title)
+    curves = {name: _curve(ev, kind) for name, ev in evals.items()}
+    ymax = 0.0
+    for i, (name, (curve, value)) in enumerate(sorted(curves.items(), key=lambda kv: (-kv[1][1], kv[0]))):
+        colour, ls = _style(i)
+        ax.plot(xs, curve, color=colour, linestyle=ls, linewidth=2, label=f"[{value:.3f}] {name}")
+        ymax = max(ymax, float(np.nanmax(curve)) if len(curve) else 0.0)
+    ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
+    ax.legend(loc=loc, fontsize="small")
+    return _save(fig, out_stem, formats)
+
+
+def plot_report(report: Report, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
+    """Success, precision and normalised precision plots for ``ALL`` and each reported attribute.
+
+    Files: ``<out_dir>/{success,precision,norm_precision}_<ALL|attribute>.{png,pdf}``.
+    """
+    from .report import ALL
+
+    written = []
+    for attr in [ALL, *report.attribute_names]:
+        view = report.view(attr)
+        if not any(ev.sequences for ev in view.values()):
+            log.info("attribute %s: no sequences; no plot", attr)
+            continue
+        title = f"on {report.benchmark}" if attr == ALL else f"- {attr}"
+        for kind in _KINDS:
+            written += plot_curves(view, kind, Path(out_dir) / f"{kind}_{attr}", title, formats)
+    return written
+
+
+def plot_comparison(comp: Comparison, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
+    """Base tracker dashed, each with-stage variant solid; one plot per kind.
+
+    Files: ``<out_dir>/compare_{success,precision,norm_precision}.{png,pdf}``.
+    """
+    written = []
+    base_ev = comp.evals[comp.base]
+    for kind in _KINDS:
+        xs, _, _, _, loc = _KINDS[kind]
+        fig, ax = _axes(kind, f"on {base_ev.benchmark}")
+        curve, value = _curve(base_ev, kind)
+        ax.plot(
+            xs,
+            curve,
+            color="black",
+            linestyle="--",
+            linewidth=2,
+            label=f"[{value:.3f}] {comp.label(comp.base)}",
+        )
+        ymax = float(np.nanmax(curve))
+        for i, name in enumerate(comp.stages):
+            curve, value = _curve(comp.evals[name], kind)
+            colour, _ = _style(i)
+            ax.plot(
+                xs, curve, color=colour, linestyle="-", linewidth=2, label=f"[{value:.3f}] {comp.label(name)}"
+            )
+            ymax = max(ymax, float(np.nanmax(curve)))
+        ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
+        ax.legend(loc=loc, fontsize="small")
+        written += _save(fig, Path(out_dir) / f"compare_{kind}", formats)
+    return written

@@ -1,0 +1,271 @@
+"""Reports over a results folder: ranked table (text, CSV, JSON, LaTeX), per-attribute tables, plots.
+
+The JSON is one object keyed by tracker name; each value holds ``success_auc``, ``precision_20``,
+``norm_precision_20``, ``success_curve`` (21), ``precision_curve`` (51), ``norm_precision_curve`` (51),
+``frames``, ``fps``, ``rule``, ``benchmark``, ``sequences`` (per sequence ``success_auc``,
+``precision_20``, ``norm_precision_20``, ``frames``) and, with attributes, ``attributes`` (per attribute
+the same scores and curves plus ``sequences``, the count). Other tools read these names: keep them.
+Tables print 3 decimals (pysot's ``{:.3f}``); JSON and CSV keep full precision.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from nighttrack.errors import InputContractError, UnknownNameError
+from nighttrack.io import atomic_write_json, atomic_write_text
+
+from .benchmark import Benchmark, load_benchmark
+from .evaluation import TrackerEval, evaluate_tracker
+from .results import list_trackers
+from .rules import Rule, get_rule
+
+log = logging.getLogger(__name__)
+
+#: Output formats of :func:`report` and their file names under ``out``.
+FORMATS = {"table": "report.txt", "csv": "report.csv", "json": "report.json", "latex": "report.tex"}
+#: Pseudo-attribute name for the whole benchmark (as pysot names it).
+ALL = "ALL"
+#: Decimals printed in tables (pysot's ``{:.3f}``).
+DECIMALS = 3
+
+
+def _f(value: float | None) -> str:
+    return "-" if value is None else f"{value:.{DECIMALS}f}"
+
+
+def _eval_dict(ev: TrackerEval) -> dict:
+    return {
+        "success_auc": ev.success_auc,
+        "precision_20": ev.precision_20,
+        "norm_precision_20": ev.norm_precision_20,
+        "success_curve": ev.success_curve.tolist(),
+        "precision_curve": ev.precision_curve.tolist(),
+        "norm_precision_curve": ev.norm_precision_curve.tolist(),
+        "frames": ev.frames,
+    }
+
+
+def text_table(headers: Sequence[str], rows: Iterable[Sequence[str]], title: str = "") -> str:
+    """A pysot-style fixed-width text table with ``|`` separators."""
+    rows = [list(r) for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
+    line = "-" * (sum(widths) + 3 * len(widths) + 1)
+
+    def fmt(cells: Sequence[str]) -> str:
+        first = f"| {cells[0]:<{widths[0]}} |"
+        return first + "".join(f" {c:>{w}} |" for c, w in zip(cells[1:], widths[1:]))
+
+    out = ([title] if title else []) + [line, fmt(headers), line] + [fmt(r) for r in rows] + [line]
+    return "\n".join(out)
+
+
+def _latex_escape(text: str) -> str:
+    for a, b in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("%", r"\%"), ("&", r"\&"), ("#", r"\#")):
+        text = text.replace(a, b)
+    return text
+
+
+@dataclass
+class Report:
+    """Scores of several trackers on one benchmark under one rule set.
+
+    Attributes:
+        benchmark: benchmark name.
+        rule: rule-set name.
+        evals: tracker name -> :class:`~nighttrack.benchmarks.evaluation.TrackerEval`, ranked by AUC.
+        attribute_names: attributes reported (empty unless ``attributes=True`` and the benchmark has some).
+        files: files written by :func:`report`.
+    """
+
+    benchmark: str
+    rule: str
+    evals: dict[str, TrackerEval]
+    attribute_names: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        ranked = sorted(self.evals.values(), key=lambda e: (-e.success_auc, e.tracker))
+        self.evals = {e.tracker: e for e in ranked}
+
+    def view(self, attribute: str = ALL) -> dict[str, TrackerEval]:
+        """Tracker -> scores over the whole benchmark (``ALL``) or one attribute, ranked by AUC."""
+        if attribute == ALL:
+            return self.evals
+        views = {name: ev.attribute(attribute) for name, ev in self.evals.items()}
+        return dict(sorted(views.items(), key=lambda kv: (-kv[1].success_auc, kv[0])))
+
+    @property
+    def has_fps(self) -> bool:
+        return any(e.fps is not None for e in self.evals.values())
+
+    def table(self, attribute: str = ALL) -> str:
+        """The ranked text table (3 decimals): tracker, success AUC, P@20, norm. P@20, frames[, FPS]."""
+        headers = ["Tracker", "Success", "Prec@20", "NormP@20", "Frames"] + (["FPS"] if self.has_fps else [])
+        rows = []
+        for name, ev in self.view(attribute).items():
+            row = [name, _f(ev.success_auc), _f(ev.precision_20), _f(ev.norm_precision_20), str(ev.frames)]
+            if self.has_fps:
+                row.append("-" if ev.fps is None else f"{ev.fps:.1f}")
+            rows.append(row)
+        n_seq = len(next(iter(self.view(attribute).values())).sequences) if self.evals else 0
+        where = self.benchmark if attribute == ALL else f"{self.benchmark} - {attribute}"
+        return text_table(headers, rows, title=f"OPE on {where} ({n_seq} seq., rule {self.rule})")
+
+    @property
+    def text(self) -> str:
+        """The whole-benchmark table, then one table per reported attribute."""
+        shown = [
+            a for a in self.attribute_names if any(e.attribute(a).sequences for e in self.evals.values())
+        ]
+        return "\n\n".join(self.table(a) for a in [ALL, *shown])
+
+    def __str__(self) -> str:
+        return self.text
+
+    def to_dict(self) -> dict:
+        """The JSON object: tracker name -> scores (key names in the module docstring)."""
+        out = {}
+        for name, ev in self.evals.items():
+            entry = _eval_dict(ev)
+            entry.update(fps=ev.fps, rule=self.rule, benchmark=self.benchmark, sequences=ev.sequence_scores())
+            if self.attribute_names:
+                entry["attributes"] = {}
+                for attr in self.attribute_names:
+                    sub = ev.attribute(attr)
+                    entry["attributes"][attr] = {**_eval_dict(sub), "sequences": len(sub.sequences)}
+            if ev.warnings:
+                entry["warnings"] = list(ev.warnings)
+            out[name] = entry
+        return out
+
+    def to_csv(self) -> str:
+        """One row per tracker and attribute (``ALL`` first), full precision."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["tracker", "attribute", "sequences", "frames", "success_auc", "precision_20",
+                    "norm_precision_20", "fps", "rule", "benchmark"])  # fmt: skip
+        for attr in [ALL, *self.attribute_names]:
+            for name, ev in self.view(attr).items():
+                fps = self.evals[name].fps if attr == ALL else None
+                w.writerow([name, attr, len(ev.sequences), ev.frames, repr(ev.success_auc),
+                            repr(ev.precision_20), repr(ev.norm_precision_20),
+                            "" if fps is None else repr(fps), self.rule, self.benchmark])  # fmt: skip
+        return buf.getvalue()
+
+    def to_latex(self, attribute: str = ALL) -> str:
+        """A booktabs ``tabular`` (3 decimals), the best value of each score column in bold."""
+        view = self.view(attribute)
+        cols = ("success_auc", "precision_20", "norm_precision_20")
+        best = {c: max((round(getattr(e, c), DECIMALS) for e in view.values()), default=None) for c in cols}
+        lines = [
+            f"% OPE on {self.benchmark} ({attribute}), rule {self.rule}",
+            r"\begin{tabular}{lccc}",
+            r"\toprule",
+            r"Tracker & Succ. & Prec. & Norm. Prec. \\",
+            r"\midrule",
+        ]
+        for name, ev in view.items():
+            cells = []
+            for c in cols:
+                v = round(getattr(ev, c), DECIMALS)
+                cells.append(rf"\textbf{{{v:.{DECIMALS}f}}}" if v == best[c] else f"{v:.{DECIMALS}f}")
+            lines.append(f"{_latex_escape(name)} & " + " & ".join(cells) + r" \\")
+        lines += [r"\bottomrule", r"\end{tabular}"]
+        return "\n".join(lines) + "\n"
+
+    def render(self, fmt: str) -> str:
+        """The report as ``table``, ``csv``, ``json`` or ``latex`` text."""
+        import json
+
+        if fmt == "table":
+            return self.text
+        if fmt == "csv":
+            return self.to_csv()
+        if fmt == "json":
+            return json.dumps(self.to_dict(), indent=2)
+        if fmt == "latex":
+            return "\n".join(self.to_latex(a) for a in [ALL, *self.attribute_names])
+        raise UnknownNameError("report format", fmt, FORMATS)
+
+    def write(
+        self, out: str | os.PathLike, formats: Iterable[str] = ("table", "json"), plots: bool = True
+    ) -> list[Path]:
+        """Write the chosen formats (atomically) and, with ``plots``, PNG+PDF plots under ``out/plots``."""
+        out = Path(out)
+        written = []
+        for fmt in dict.fromkeys(formats):
+            if fmt not in FORMATS:
+                raise UnknownNameError("report format", fmt, FORMATS)
+            path = out / FORMATS[fmt]
+            if fmt == "json":
+                written.append(atomic_write_json(path, self.to_dict()))
+            else:
+                written.append(atomic_write_text(path, self.render(fmt).rstrip("\n") + "\n"))
+        if plots and self.evals:
+            from .plots import plot_report
+
+            written += plot_report(self, out / "plots")
+        self.files += written
+        return written
+
+
+def evaluate_all(
+    results_root: str | os.PathLike,
+    benchmark: Benchmark,
+    trackers: Sequence[str] | None = None,
+    rule: str | Rule = "pysot",
+    pad: bool = False,
+    skip_bad: bool = False,
+) -> dict[str, TrackerEval]:
+    """:func:`~nighttrack.benchmarks.evaluation.evaluate_tracker` for each tracker (all found if ``None``)."""
+    names = list(trackers) if trackers else list_trackers(results_root, benchmark.name)
+    return {n: evaluate_tracker(benchmark, results_root, n, rule, pad, skip_bad) for n in names}
+
+
+def report(
+    results_root: str | os.PathLike,
+    benchmark: Benchmark | str | os.PathLike,
+    trackers: Sequence[str] | None = None,
+    rule: str | Rule = "pysot",
+    attributes: bool = False,
+    out: str | os.PathLike | None = None,
+    formats: Sequence[str] = ("table",),
+    pad: bool = False,
+    skip_bad: bool = False,
+    plots: bool = True,
+) -> Report:
+    """Score every tracker under ``<results_root>/<benchmark>/`` and optionally write the report files.
+
+    Args:
+        results_root: results root in the pysot layout (or the benchmark's results folder itself).
+        benchmark: a :class:`Benchmark`, a path or a registered name.
+        trackers: tracker folder names; ``None`` = every tracker folder found.
+        rule: rule set (see :func:`~nighttrack.benchmarks.rules.list_rules`).
+        attributes: add per-attribute tables, JSON entries and plots (benchmarks with attribute flags).
+        out: folder for the files; ``None`` writes nothing. With ``out`` the JSON is always written.
+        formats: any of ``table``, ``csv``, ``json``, ``latex`` (files ``report.txt/.csv/.json/.tex``).
+        pad, skip_bad: the length and bad-input policies of ``evaluate_tracker``.
+        plots: with ``out``, write success / precision / normalised precision plots (PNG and PDF).
+
+    Returns:
+        The :class:`Report`; ``report.text`` is the ranked table.
+    """
+    if not isinstance(benchmark, Benchmark):
+        benchmark = load_benchmark(benchmark, skip_bad=skip_bad)
+    rule = get_rule(rule)
+    if attributes and not benchmark.attribute_names:
+        log.warning("%s has no attribute flags; per-attribute results skipped", benchmark.name)
+    if trackers is not None and not trackers:
+        raise InputContractError("report: empty tracker list")
+    evals = evaluate_all(results_root, benchmark, trackers, rule, pad, skip_bad)
+    rep = Report(benchmark.name, rule.name, evals, list(benchmark.attribute_names) if attributes else [])
+    if out is not None:
+        rep.write(out, formats=[*formats, "json"], plots=plots)
+    return rep

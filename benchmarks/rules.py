@@ -1,0 +1,90 @@
+"""OPE rule sets as data (``rules.json``): where the public toolkits differ (spec §3.3).
+
+``pysot`` (default) is the STVIR/pysot rule behind the SCT, UDAT and CGDenoiser numbers; the others
+reproduce pysot-toolkit, got10k's ExperimentOTB and ExperimentUAV123, and the OTB/UAV123 MATLAB toolkit.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields
+from functools import lru_cache
+from importlib import resources
+
+from nighttrack.errors import ConfigError, UnknownNameError
+
+#: Default rule set.
+DEFAULT_RULE = "pysot"
+
+_CHOICES = {
+    "success_mask": ("none", "wh_positive", "all_positive", "centre_positive"),
+    "precision_mask": ("none", "wh_positive", "all_positive", "centre_positive"),
+    "frame0": ("tracker", "groundtruth"),
+    "repair": ("none", "carry_previous"),
+    "norm_precision": ("pysot", "got10k"),
+}
+
+
+@dataclass(frozen=True)
+class Rule:
+    """One toolkit's scoring conventions (each field documented in ``rules.json``'s ``_comment``).
+
+    Attributes:
+        name: rule-set name (``--rule``).
+        description: which toolkit it reproduces.
+        success_mask: GT rows valid for the success curve; invalid rows are misses.
+        precision_mask: GT rows valid for the precision curves; invalid rows are hits.
+        drop_nan_gt: drop GT rows with any NaN (then the denominator counts valid rows only).
+        frame0: ``"tracker"`` keeps the tracker's frame-0 line; ``"groundtruth"`` replaces it by the GT.
+        repair: ``"carry_previous"`` gives a bad prediction the previous frame's box (OTB MATLAB).
+        clip_iou: clip IoU to [0, 1].
+        union_eps: added to the union (got10k: machine epsilon).
+        norm_precision: normalised-centre-error definition, ``"pysot"`` or ``"got10k"``.
+    """
+
+    name: str
+    description: str
+    success_mask: str
+    precision_mask: str
+    drop_nan_gt: bool
+    frame0: str
+    repair: str
+    clip_iou: bool
+    union_eps: float
+    norm_precision: str
+
+
+@lru_cache(maxsize=1)
+def rule_sets() -> dict[str, Rule]:
+    """All rule sets of ``rules.json``, keyed by name."""
+    text = resources.files(__package__).joinpath("rules.json").read_text(encoding="utf-8")
+    data = json.loads(text)["rules"]
+    expected = {f.name for f in fields(Rule)} - {"name"}
+    out: dict[str, Rule] = {}
+    for name, entry in data.items():
+        if set(entry) != expected:
+            raise ConfigError(
+                f"rules.json: rule '{name}' has keys {sorted(entry)}, expected {sorted(expected)}"
+            )
+        for key, choices in _CHOICES.items():
+            if entry[key] not in choices:
+                raise ConfigError(f"rules.json: rule '{name}': {key}={entry[key]!r} not in {choices}")
+        out[name] = Rule(name=name, **entry)
+    return out
+
+
+def list_rules() -> list[str]:
+    """Rule-set names, default first."""
+    names = list(rule_sets())
+    return [DEFAULT_RULE] + [n for n in names if n != DEFAULT_RULE]
+
+
+def get_rule(rule: str | Rule) -> Rule:
+    """The :class:`Rule` named ``rule`` (a :class:`Rule` is returned as is)."""
+    if isinstance(rule, Rule):
+        return rule
+    sets = rule_sets()
+    key = str(rule).strip().lower()
+    if key not in sets:
+        raise UnknownNameError("rule", rule, sets)
+    return sets[key]

@@ -1,0 +1,84 @@
+"""``nighttrack report``: OPE tables, JSON, CSV, LaTeX and plots over a folder of pysot-format results."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "score a results folder (pysot layout) on a benchmark: table, JSON, CSV, LaTeX, plots"
+DESCRIPTION = (
+    "Score every tracker folder under RESULTS/<benchmark>/ against the benchmark's ground truth with one "
+    "OPE rule set, print the ranked table (3 decimals) and write report.json, the chosen formats and "
+    "the success / precision / normalised precision plots (PNG and PDF) to --out. With --base and "
+    "--stage, also print and write the with/without-stage comparison with relative gains."
+)
+
+#: Report formats (see nighttrack.benchmarks.report.FORMATS).
+FORMAT_CHOICES = ("table", "csv", "json", "latex")
+#: Rule sets (see nighttrack/benchmarks/rules.json); kept here so --help imports nothing heavy.
+RULE_CHOICES = ("pysot", "pysot-toolkit", "got10k-otb", "got10k-uav", "otb-matlab")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--results", required=True, type=Path, help="results root (pysot layout)")
+    parser.add_argument(
+        "--benchmark", required=True, help="benchmark folder, pysot .json index, or registered name"
+    )
+    parser.add_argument("--trackers", nargs="+", default=None, metavar="NAME", help="default: all found")
+    parser.add_argument(
+        "--rule", default="pysot", choices=RULE_CHOICES, help="OPE rule set (default pysot, the STVIR rule)"
+    )
+    parser.add_argument("--attributes", action="store_true", help="per-attribute tables, JSON and plots")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default RESULTS/_reports/<benchmark>/<rule>); report.json is always written",
+    )
+    parser.add_argument(
+        "--format",
+        dest="formats",
+        nargs="+",
+        default=["table"],
+        choices=FORMAT_CHOICES,
+        help="what to print and write (default table)",
+    )
+    parser.add_argument("--no-plots", action="store_true", help="do not write plots")
+    parser.add_argument(
+        "--pad", action="store_true", help="pad results shorter than the ground truth with NaN"
+    )
+    parser.add_argument(
+        "--skip-bad", action="store_true", help="warn and skip bad sequences instead of failing"
+    )
+    parser.add_argument("--base", default=None, help="comparison: the tracker without the stage")
+    parser.add_argument("--stage", nargs="+", default=None, metavar="NAME", help="comparison: with the stage")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nighttrack.benchmarks import compare, load_benchmark, report
+    from nighttrack.errors import InputContractError
+
+    if (args.base is None) != (args.stage is None):
+        raise InputContractError("report: --base and --stage go together")
+    benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
+    out = args.out or args.results / "_reports" / benchmark.name / args.rule
+    rep = report(
+        args.results,
+        benchmark,
+        trackers=args.trackers,
+        rule=args.rule,
+        attributes=args.attributes,
+        out=out,
+        formats=args.formats,
+        pad=args.pad,
+        skip_bad=args.skip_bad,
+        plots=not args.no_plots,
+    )
+    for fmt in args.formats:
+        print(rep.render(fmt).rstrip("\n"))
+    if args.base is not None:
+        comp = compare(rep, args.base, args.stage, out=out, plots=not args.no_plots)
+        print()
+        print(comp.table())
+    print(f"\nwrote {len(rep.files)} files to {out}")
+    return 0
