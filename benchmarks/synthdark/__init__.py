@@ -1,1 +1,37 @@
-"""SynthDark: a physically based low-light camera model, a night benchmark generator and training pairs."""
+"""SynthDark: a physically based low-light camera model, a night benchmark generator and training pairs.
+
+Public API (imports are lazy: ``import nighttrack.benchmarks.synthdark`` loads nothing heavy):
+
+* :func:`simulate_night`, :class:`CameraModel`, :class:`NightFrame`, :func:`sample_camera_params`
+* :func:`generate_benchmark`, :func:`default_benchmark`
+* :func:`generate_pairs`, :func:`read_pairs`
+* :func:`read_sidd_medium`, :func:`read_sidd_blocks`
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "CameraModel": "camera",
+    "NightFrame": "camera",
+    "simulate_night": "camera",
+    "add_noise": "camera",
+    "CameraParams": "noise_params",
+    "sample_camera_params": "noise_params",
+    "generate_benchmark": "generate",
+    "default_benchmark": "generate",
+    "generate_pairs": "pairs",
+    "read_pairs": "pairs",
+    "read_sidd_medium": "sidd",
+    "read_sidd_blocks": "sidd",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

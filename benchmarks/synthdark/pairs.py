@@ -1,0 +1,229 @@
+"""Noisy/clean training pairs in Restormer's crop layout (what the official CGDenoiser training reads).
+
+Layout written by :func:`generate_pairs`::
+
+    OUT/train/input_crops/000001.png   noisy
+    OUT/train/target_crops/000001.png  clean (same file name)
+    OUT/val/input_crops/...            validation split (the first ``round(count * val_fraction)`` pairs)
+    OUT/val/target_crops/...
+    OUT/pairs.json                     manifest: mode, seed, and every pair's camera and brightening
+
+Modes: ``sidd`` (normally exposed noisy/clean pairs, like SIDD) and ``enhanced`` (a dark noisy frame
+brightened by a known gain or curve, its clean night version brightened the same way: the noise a
+denoiser meets after an enhancer). Pair ``i`` depends only on ``(seed, i)``, so any number of workers
+gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import shutil
+import tempfile
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import yaml
+
+from nighttrack.errors import DataFormatError, InputContractError, MissingDataError, UnknownNameError
+from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json
+
+from .camera import CameraModel, add_noise, jpeg_roundtrip
+from .noise_params import default_camera_config, sample_camera_params
+from .scenes import random_crop
+
+log = logging.getLogger(__name__)
+
+MODES = ("sidd", "enhanced")
+MANIFEST = "pairs.json"
+INPUT_DIR, TARGET_DIR = "input_crops", "target_crops"
+
+
+@lru_cache(maxsize=1)
+def pair_presets() -> dict[str, Any]:
+    """The packaged ``pairs.yaml``."""
+    return yaml.safe_load(resources.files(__package__).joinpath("pairs.yaml").read_text(encoding="utf-8"))
+
+
+def brighten(image: np.ndarray, curve: str, strength: float, iterations: int = 8) -> np.ndarray:
+    """Apply a known brightening to an H x W x 3 float image in [0, 1] (returns float in [0, 1]).
+
+    ``gain``: ``x * strength``; ``gamma``: ``x ** (1 / strength)``; ``le-curve``: ``iterations`` times
+    ``x + a x (1 - x)`` with ``a = strength`` in [0, 1] (Zero-DCE's light-enhancement curve).
+    """
+    if curve == "gain":
+        out = image * strength
+    elif curve == "gamma":
+        out = np.power(np.maximum(image, 0.0), 1.0 / strength)
+    elif curve == "le-curve":
+        out = image
+        for _ in range(iterations):
+            out = out + strength * out * (1.0 - out)
+    else:
+        raise UnknownNameError("brightening curve", curve, ("gain", "gamma", "le-curve"))
+    return np.clip(out, 0.0, 1.0)
+
+
+def _solve_strength(mean_in: float, target: float, curve: str, iterations: int) -> float:
+    """The strength that takes a mean value ``mean_in`` to about ``target`` (closed form or bisection)."""
+    mean_in = min(max(mean_in, 1e-4), 0.999)
+    if curve == "gain":
+        return max(1.0, target / mean_in)
+    if curve == "gamma":
+        return max(1.0, math.log(mean_in) / math.log(target))
+    lo, hi = 0.0, 1.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        v = mean_in
+        for _ in range(iterations):
+            v = v + mid * v * (1 - v)
+        lo, hi = (mid, hi) if v < target else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Pair ``index``: (noisy BGR uint8, clean BGR uint8, its parameters), from ``(seed, index)`` only."""
+    rng = np.random.default_rng([int(seed), int(index)])
+    cfg = pair_presets()[mode]
+    day = random_crop(rng, size)
+    if mode == "sidd":
+        lo, hi = cfg["gain_range"]
+        gain = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        light = default_camera_config().exposure_target / gain  # the exposure that sets this gain
+        params = sample_camera_params(rng, min(light, 1.0), jpeg_quality=cfg["jpeg_quality"])
+        cam = CameraModel(params)
+        raw = cam.unprocess(day)  # normal exposure: the analogue gain makes up for less light
+        noisy = cam.process(add_noise(raw, params, rng))
+        clean = cam.process(raw)
+        info: dict[str, Any] = {"camera": params.to_dict()}
+    else:
+        lo, hi = cfg["light_range"]
+        light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        params = sample_camera_params(rng, light, jpeg_quality=cfg["jpeg_quality"])
+        cam = CameraModel(params)
+        raw = cam.expose(cam.unprocess(day))
+        noisy_night = cam.process(add_noise(raw, params, rng)).astype(np.float32) / 255.0
+        clean_night = cam.process(raw).astype(np.float32) / 255.0
+        curve = str(cfg["curves"][int(rng.integers(len(cfg["curves"])))])
+        target = rng.uniform(*cfg["target_mean_range"])
+        strength = _solve_strength(float(clean_night.mean()), target, curve, cfg["le_iterations"])
+        noisy = (brighten(noisy_night, curve, strength, cfg["le_iterations"]) * 255 + 0.5).astype(np.uint8)
+        clean = (brighten(clean_night, curve, strength, cfg["le_iterations"]) * 255 + 0.5).astype(np.uint8)
+        info = {"camera": params.to_dict(), "curve": curve, "strength": strength}
+    if params.jpeg_quality:
+        noisy = jpeg_roundtrip(noisy, params.jpeg_quality)
+    return noisy, clean, info
+
+
+def _write_range(args: tuple[Path, int, int, int, str, int, int]) -> list[dict[str, Any]]:
+    root, start, stop, size, mode, seed, n_val = args
+    out = []
+    for i in range(start, stop):
+        noisy, clean, info = make_pair(i, size, mode, seed)
+        split = "val" if i < n_val else "train"
+        name = f"{i + 1:06d}.png"
+        for sub, img in ((INPUT_DIR, noisy), (TARGET_DIR, clean)):
+            ok, buf = cv2.imencode(".png", img)
+            (root / split / sub / name).write_bytes(buf.tobytes())
+        out.append({"file": f"{split}/{INPUT_DIR}/{name}", **info})
+    return out
+
+
+def generate_pairs(
+    out: Path,
+    count: int,
+    size: int = 256,
+    mode: str = "sidd",
+    seed: int = 0,
+    val_fraction: float = 0.1,
+    workers: int = 1,
+    overwrite: bool = False,
+) -> Path:
+    """Write ``count`` noisy/clean pairs of ``size`` x ``size`` pixels (PNG, BGR) in Restormer's layout.
+
+    The folder appears complete or not at all: files are written into a temporary folder beside ``out``
+    that is renamed at the end. Returns ``out``. Raises :class:`InputContractError` on bad arguments or
+    an existing ``out`` (unless ``overwrite``).
+    """
+    out = Path(out)
+    if mode not in MODES:
+        raise UnknownNameError("pair mode", mode, MODES)
+    if count < 1 or size < 16 or size % 2:
+        raise InputContractError(
+            f"count >= 1 and an even size >= 16 expected, got count={count}, size={size}"
+        )
+    if not 0.0 <= val_fraction < 1.0:
+        raise InputContractError(f"val_fraction: expected [0, 1), got {val_fraction}")
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
+    n_val = int(round(count * val_fraction))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        for split in ("train", "val"):
+            for sub in (INPUT_DIR, TARGET_DIR):
+                (tmp / split / sub).mkdir(parents=True)
+        chunk = max(1, math.ceil(count / max(1, workers) / 4))
+        jobs = [(tmp, s, min(s + chunk, count), size, mode, seed, n_val) for s in range(0, count, chunk)]
+        if workers > 1:
+            import multiprocessing as mp
+
+            with mp.get_context("fork").Pool(workers) as pool:
+                records = [r for part in pool.map(_write_range, jobs) for r in part]
+        else:
+            records = [r for job in jobs for r in _write_range(job)]
+        manifest = {
+            "generator": "nighttrack.benchmarks.synthdark.generate_pairs",
+            "mode": mode,
+            "count": count,
+            "size": size,
+            "seed": seed,
+            "val_fraction": val_fraction,
+            "train": count - n_val,
+            "val": n_val,
+            "pairs": records,
+        }
+        atomic_write_json(tmp / MANIFEST, manifest)
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    log.info("wrote %d %s pairs (%d train, %d val) to %s", count, mode, count - n_val, n_val, out)
+    return out
+
+
+def _pair_folder(folder: Path) -> list[tuple[Path, Path]]:
+    inputs, targets = folder / INPUT_DIR, folder / TARGET_DIR
+    if not targets.is_dir():
+        raise MissingDataError(f"{targets}: missing (expected {INPUT_DIR}/ and {TARGET_DIR}/ side by side)")
+    names = sorted(p.name for p in inputs.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
+    target_names = {p.name for p in targets.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS}
+    missing = [n for n in names if n not in target_names]
+    if missing:
+        raise DataFormatError(f"{inputs / missing[0]}: no clean counterpart in {targets}")
+    extra = sorted(target_names - set(names))
+    if extra:
+        raise DataFormatError(f"{targets / extra[0]}: no noisy counterpart in {inputs}")
+    return [(inputs / n, targets / n) for n in names]
+
+
+def read_pairs(root: str | os.PathLike, split: str = "train") -> list[tuple[Path, Path]]:
+    """(noisy_path, clean_path) pairs, sorted by name, of a crop-layout folder.
+
+    ``root`` is either a split folder holding ``input_crops/`` and ``target_crops/`` or a dataset folder
+    holding ``<split>/input_crops`` etc. (``split`` is ``train`` or ``val``).
+    Raises :class:`MissingDataError` / :class:`DataFormatError` naming the folder or the unpaired file.
+    """
+    root = Path(root)
+    if (root / INPUT_DIR).is_dir():
+        return _pair_folder(root)
+    if (root / split / INPUT_DIR).is_dir():
+        return _pair_folder(root / split)
+    raise MissingDataError(f"{root}: no {INPUT_DIR}/ or {split}/{INPUT_DIR}/ folder (Restormer crop layout)")
