@@ -1,1 +1,84 @@
-"""placeholder"""
+"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow) and SiamCAR, plus ``identity``.
+
+Public API::
+
+    build_tracker(name, variant=None, weights=None, preprocess=None, device="cpu", precision="fp32",
+                  preset=None, **hyper) -> tracker   # .net, .init(frame, box), .track(frame)
+    TRACKERS, list_trackers(), list_variants(name), list_presets(name, variant)
+    build_chain(enhancer=None, denoiser=None, stage_order="paper", channel_order="rgb") -> StageChain
+
+Frames are H x W x 3 uint8 BGR, boxes (x, y, w, h) px 0-based. ``hyper`` overrides any field of the
+variant's params (``penalty_k=0.2``, ``instance_size=255``) and takes ``official=True`` (reproduce the
+official quirks) and ``fast=True`` (inference-optimised network: BN folded, channels-last).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from nighttrack.registry import Registry
+
+from .chain_order import STAGE_ORDERS, build_chain
+from .presets import list_presets, list_variants
+
+TRACKERS = Registry("tracker")
+TRACKERS.add(
+    "siamrpnpp",
+    "nighttrack.trackers.factory:build_siamrpnpp",
+    help="SiamRPN++ (pysot)",
+    aliases=("siamrpn++", "siamrpn"),
+)
+TRACKERS.add("siamcar", "nighttrack.trackers.factory:build_siamcar", help="SiamCAR (ResNet-50, CAR head)")
+TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
+
+
+def build_tracker(
+    name: str,
+    variant: str | None = None,
+    weights: Any = None,
+    preprocess: Any = None,
+    device: str = "cpu",
+    precision: str = "fp32",
+    preset: str | None = None,
+    **hyper: Any,
+) -> Any:
+    """Build a tracker by registered name (``siamrpnpp``, ``siamcar``, ``identity``).
+
+    Args:
+        name: tracker family.
+        variant: configuration (``list_variants(name)``); default: the family's default
+            (``siamrpnpp``: ``alex-narrow`` with our bundled SynthDark weights; ``siamcar``: ``r50``).
+        weights: checkpoint path or registered name (``WEIGHTS``); ``None``: the variant's default
+            (bundled for ``alex-narrow``; random init, logged, for the official variants).
+        preprocess: a :class:`nighttrack.chain.StageChain` for the template / search crops.
+        device: ``"cpu"`` or a CUDA device.
+        precision: ``"fp32"`` (exact) or ``"bf16"`` (autocast).
+        preset: a named override set (``list_presets(name, variant)``), e.g. ``sct``, ``cgdenoiser``.
+        **hyper: params overrides, plus ``official`` and ``fast`` (bool).
+    """
+    return TRACKERS.build(
+        name,
+        variant=variant,
+        weights=weights,
+        preprocess=preprocess,
+        device=device,
+        precision=precision,
+        preset=preset,
+        **hyper,
+    )
+
+
+def list_trackers() -> list[str]:
+    """Registered tracker names."""
+    return TRACKERS.names()
+
+
+__all__ = [
+    "STAGE_ORDERS",
+    "TRACKERS",
+    "build_chain",
+    "build_tracker",
+    "list_presets",
+    "list_trackers",
+    "list_variants",
+]

@@ -1,0 +1,141 @@
+"""What every Siamese tracker shares: frame and box checks, the crop, the chain on the crop, the device.
+
+Frames are H x W x 3 uint8 BGR. Grayscale and BGRA frames are converted (documented, logged once) by
+:func:`nighttrack.io.to_bgr_uint8`; a frame of another size than the first raises. Boxes are
+(x, y, w, h) float px, 0-based. Crops go to the network as 1 x 3 x S x S float32, BGR, 0-255 (pysot's
+convention) after the optional :class:`~nighttrack.chain.StageChain` (template once, search every frame).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from contextlib import nullcontext
+
+import numpy as np
+import torch
+from torch import nn
+
+from nighttrack.chain import StageChain
+from nighttrack.checks import check_box
+from nighttrack.errors import InputContractError
+from nighttrack.io import to_bgr_uint8
+from nighttrack.types import Box, TrackResult
+
+from .crop import get_subwindow, pad_colour
+
+log = logging.getLogger(__name__)
+
+PRECISIONS = ("fp32", "bf16")
+
+
+class SiameseTracker:
+    """Base class: subclasses implement :meth:`_init` and :meth:`_track` on checked frames.
+
+    Args:
+        net: the network (exposed as ``.net``).
+        preprocess: chain applied to the template crop at init and to each search crop, or ``None``.
+        device: torch device for the network and the chain (``"cpu"``, ``"cuda"``, ``"cuda:1"``).
+        precision: ``"fp32"`` (exact) or ``"bf16"`` (autocast on the device; the fast mode).
+        official: reproduce the official quirks named in the docs (see ``docs/trackers.md``).
+    """
+
+    name = "siamese"
+
+    def __init__(
+        self,
+        net: nn.Module,
+        preprocess: StageChain | None = None,
+        device: str | torch.device = "cpu",
+        precision: str = "fp32",
+        official: bool = False,
+    ):
+        if precision not in PRECISIONS:
+            raise InputContractError(f"precision: expected one of {', '.join(PRECISIONS)}, got {precision!r}")
+        self.device = torch.device(device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise InputContractError(f"device {device!r}: CUDA is not available on this machine; use 'cpu'")
+        self.net = net.to(self.device).eval()
+        self.preprocess = preprocess.to(self.device).eval() if preprocess is not None else None
+        self.precision = precision
+        self.official = official
+        self.channels_last = False
+        self._shape: tuple[int, int] | None = None
+        self._warned: set[str] = set()
+
+    # -- input checks -----------------------------------------------------------------------------
+    def _frame(self, frame: np.ndarray) -> np.ndarray:
+        if not isinstance(frame, np.ndarray):
+            raise InputContractError(
+                f"frame: expected an H x W x 3 uint8 BGR array, got {type(frame).__name__}"
+            )
+        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
+            frame = to_bgr_uint8(frame, "frame")
+        if self._shape is not None and frame.shape[:2] != self._shape:
+            raise InputContractError(
+                f"frame: size {frame.shape[1]}x{frame.shape[0]} differs from the first frame's "
+                f"{self._shape[1]}x{self._shape[0]}; call init() again for a new sequence"
+            )
+        return frame
+
+    # -- crops ------------------------------------------------------------------------------------
+    def _autocast(self):
+        if self.precision == "bf16":
+            return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
+        return nullcontext()
+
+    def crop(
+        self, frame: np.ndarray, center: Sequence[float], model_size: int, original_size: int, kind: str
+    ) -> torch.Tensor:
+        """Crop, then the chain: 1 x 3 x model_size^2 float32 tensor on the device, BGR 0-255."""
+        patch = get_subwindow(frame, center, model_size, original_size, self._avg)
+        x = torch.from_numpy(np.ascontiguousarray(patch.transpose(2, 0, 1))[None].astype(np.float32))
+        x = x.to(self.device)
+        if self.preprocess is not None and not self.preprocess.empty:
+            x = self.preprocess(x, kind=kind)
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        return x
+
+    # -- public API -------------------------------------------------------------------------------
+    def init(self, frame: np.ndarray, box: Sequence[float]) -> None:
+        """Start on ``frame`` (H x W x 3 uint8 BGR) with the target at ``box`` (x, y, w, h px).
+
+        Raises:
+            InputContractError: w or h <= 0, a non-finite box, or a box entirely outside the frame.
+        """
+        self._shape = None
+        frame = self._frame(frame)
+        x, y, w, h = check_box(box, frame.shape, "init box")
+        self._shape = frame.shape[:2]
+        self._avg = pad_colour(frame, official=self.official)
+        with torch.inference_mode(), self._autocast():
+            self._init(frame, (x, y, w, h))
+
+    def track(self, frame: np.ndarray) -> TrackResult:
+        """Locate the target in ``frame``; never a NaN box (a degenerate step keeps the last box, score 0)."""
+        if self._shape is None:
+            raise InputContractError("track() called before init()")
+        frame = self._frame(frame)
+        with torch.inference_mode(), self._autocast(), np.errstate(over="ignore", invalid="ignore"):
+            result = self._track(frame)
+        if not (np.all(np.isfinite(result.box)) and np.isfinite(result.score)):
+            if "nan" not in self._warned:
+                log.warning("%s: degenerate response (non-finite box); keeping the last box", self.name)
+                self._warned.add("nan")
+            self._restore_last()
+            return TrackResult(self.last_box(), 0.0)
+        return result
+
+    # -- subclass hooks ---------------------------------------------------------------------------
+    def _init(self, frame: np.ndarray, box: Box) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _track(self, frame: np.ndarray) -> TrackResult:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _restore_last(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def last_box(self) -> Box:  # pragma: no cover - abstract
+        raise NotImplementedError

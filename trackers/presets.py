@@ -1,0 +1,192 @@
+"""Typed hyperparameter presets, read from the YAML files in ``presets/`` (package data).
+
+Each tracker family has one file with ``variants``; each variant has a ``model`` (architecture,
+:class:`~nighttrack.trackers.models.ModelConfig`), a ``track`` block (test-time hyperparameters, a
+:class:`RPNParams` or :class:`CARParams`) and named ``presets`` (small overrides per paper / benchmark).
+Unknown keys raise :class:`~nighttrack.errors.ConfigError`; unknown names raise ``UnknownNameError``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from nighttrack.errors import ConfigError, UnknownNameError
+
+from .models import ModelConfig
+
+PRESET_DIR = Path(__file__).resolve().parent / "presets"
+
+
+@dataclass(frozen=True)
+class RPNParams:
+    """SiamRPN++ test-time hyperparameters (pysot ``cfg.TRACK`` / ``cfg.ANCHOR``).
+
+    Attributes:
+        exemplar_size: template crop side in px (127).
+        instance_size: search crop side in px (255 or 287).
+        base_size: added to the score size (8 for R50/MobileNetV2, 0 for AlexNet).
+        context_amount: context margin as a fraction of (w + h) (0.5).
+        penalty_k: scale/ratio change penalty strength.
+        window_influence: weight of the cosine (Hann) window in [0, 1].
+        lr: box-size update rate in [0, 1].
+        stride: total network stride in px (8).
+        ratios: anchor aspect ratios h/w.
+        scales: anchor scales (in stride units).
+    """
+
+    exemplar_size: int = 127
+    instance_size: int = 255
+    base_size: int = 8
+    context_amount: float = 0.5
+    penalty_k: float = 0.04
+    window_influence: float = 0.44
+    lr: float = 0.4
+    stride: int = 8
+    ratios: tuple[float, ...] = (0.33, 0.5, 1.0, 2.0, 3.0)
+    scales: tuple[float, ...] = (8.0,)
+
+    @property
+    def score_size(self) -> int:
+        """(instance - exemplar) // stride + 1 + base_size (trackers.md §3.2)."""
+        return (self.instance_size - self.exemplar_size) // self.stride + 1 + self.base_size
+
+
+@dataclass(frozen=True)
+class CARParams:
+    """SiamCAR test-time hyperparameters (``cfg.TRACK`` plus one ``HP_SEARCH`` row).
+
+    Attributes:
+        exemplar_size, instance_size, context_amount, stride: as for :class:`RPNParams`.
+        score_size: the map side; the official tracker takes it as given (25 default), ours derives it
+            as (instance - exemplar) // stride + 1 + 8 unless ``official`` is set.
+        region_s, region_l: fractions of the exemplar size bounding the coarse ltrb (0.1, 0.44).
+        hanming: use the Hann window.
+        lr, penalty_k, window_lr: the per-dataset hp row.
+    """
+
+    exemplar_size: int = 127
+    instance_size: int = 255
+    score_size: int = 25
+    context_amount: float = 0.5
+    stride: int = 8
+    region_s: float = 0.1
+    region_l: float = 0.44
+    hanming: bool = True
+    lr: float = 0.4
+    penalty_k: float = 0.2
+    window_lr: float = 0.3
+
+
+PARAMS = {"siamrpnpp": RPNParams, "siamcar": CARParams}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One configuration: architecture, test-time parameters and where they came from."""
+
+    tracker: str
+    name: str
+    model: ModelConfig
+    params: Any
+    preset: str
+    help: str = ""
+
+
+def make_params(cls: type, data: dict[str, Any], source: str) -> Any:
+    """Build a frozen params dataclass from a mapping, rejecting unknown keys and bad types."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown key(s) {', '.join(unknown)}; valid: {', '.join(sorted(fields))}"
+        )
+    out = {}
+    for key, value in data.items():
+        default = fields[key].default
+        try:
+            if isinstance(default, bool):
+                if not isinstance(value, bool):
+                    raise TypeError
+                out[key] = value
+            elif isinstance(default, tuple):
+                out[key] = tuple(float(v) for v in value)
+            elif isinstance(default, int):
+                if float(value) != int(value):
+                    raise TypeError
+                out[key] = int(value)
+            else:
+                out[key] = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{source}: {key} must be {type(default).__name__}, got {value!r}") from None
+    return cls(**out)
+
+
+@cache
+def _read(tracker: str) -> dict[str, Any]:
+    path = PRESET_DIR / f"{tracker}.yaml"
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    if not isinstance(data, dict) or "variants" not in data:
+        raise ConfigError(f"{path}: expected a mapping with 'variants'")
+    return data
+
+
+def list_variants(tracker: str) -> list[str]:
+    """Variant names of ``tracker`` (``siamrpnpp``: alex, mobilev2, r50, alex-narrow; ``siamcar``: r50)."""
+    if tracker not in PARAMS:
+        return []
+    return sorted(_read(tracker)["variants"])
+
+
+def default_variant(tracker: str) -> str:
+    return str(_read(tracker)["default_variant"])
+
+
+def list_presets(tracker: str, variant: str) -> list[str]:
+    """Preset names of one variant (e.g. ``pysot``, ``sct``, ``cgdenoiser``, ``uav123``)."""
+    return sorted(_variant_data(tracker, variant).get("presets", {}))
+
+
+def _variant_data(tracker: str, variant: str) -> dict[str, Any]:
+    variants = _read(tracker)["variants"]
+    if variant not in variants:
+        raise UnknownNameError(f"{tracker} variant", variant, variants)
+    return variants[variant]
+
+
+def load_variant(
+    tracker: str,
+    variant: str | None = None,
+    preset: str | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Variant:
+    """Resolve ``tracker``/``variant``/``preset`` plus keyword overrides into a :class:`Variant`.
+
+    Raises:
+        UnknownNameError: unknown tracker, variant or preset.
+        ConfigError: an override or YAML key that the params dataclass does not have, or a bad type.
+    """
+    if tracker not in PARAMS:
+        raise UnknownNameError("tracker family", tracker, PARAMS)
+    variant = variant or default_variant(tracker)
+    data = _variant_data(tracker, variant)
+    source = f"{tracker}.yaml:{variant}"
+    model = ModelConfig.from_mapping(data["model"], f"{source}.model")
+    presets = data.get("presets", {})
+    preset = preset or data.get("default_preset")
+    track = dict(data["track"])
+    if preset is not None:
+        if preset not in presets:
+            raise UnknownNameError(f"{tracker}/{variant} preset", preset, presets)
+        track.update(presets[preset] or {})
+    track.update(overrides or {})
+    params = make_params(PARAMS[tracker], track, f"{source} (preset {preset}, options)")
+    return Variant(tracker, variant, model, params, str(preset), data.get("help", ""))

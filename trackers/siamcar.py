@@ -1,0 +1,146 @@
+"""SiamCAR's tracker maths (trackers.md §3.5): upsampled scores, two-pass peak search, hp rows.
+
+Quirks reproduced with ``official=True``: ``car_coarse_clip`` (the coarse cell index is clipped to
+[0, score_size] instead of score_size - 1), ``car_score_size`` (score_size is taken from the preset,
+not derived from the search size), ``half_pixel`` and ``avg_truncate``. Never reproduced: the
+NumPy 2 ``ndarray.ptp`` crash (``np.ptp`` is used).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import torch.nn.functional as F
+
+from nighttrack.errors import ConfigError
+from nighttrack.types import Box, TrackResult
+
+from .base import SiameseTracker
+from .crop import context_size
+from .presets import CARParams
+from .siamrpn import DEGENERATE, change, padded_size
+
+#: SiamCAR's score size is derived as (instance - exemplar) // stride + 1 + this (8 for ResNet-50).
+CAR_BASE_SIZE = 8
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    return max(lo, min(v, hi))
+
+
+class SiamCARTracker(SiameseTracker):
+    """SiamCAR (ResNet-50 + CAR head) with the official post-processing.
+
+    Args:
+        net: a :class:`~nighttrack.trackers.models.SiamCARModel`.
+        params: test-time hyperparameters incl. the per-dataset ``lr``, ``penalty_k``, ``window_lr``.
+        official: reproduce the quirks listed in the module docstring.
+    """
+
+    name = "siamcar"
+
+    def __init__(
+        self, net, params: CARParams, preprocess=None, device="cpu", precision="fp32", official=False
+    ):
+        super().__init__(net, preprocess, device, precision, official)
+        derived = (params.instance_size - params.exemplar_size) // params.stride + 1 + CAR_BASE_SIZE
+        self.score_size = params.score_size if official else derived
+        self.params = params
+        h = np.hanning(self.score_size)
+        self.window = np.outer(h, h)
+        self.upsize = (self.score_size - 1) * params.stride + 1
+
+    def _init(self, frame: np.ndarray, box: Box) -> None:
+        x, y, w, h = box
+        p = self.params
+        self.center = np.array([x + (w - 1) / 2, y + (h - 1) / 2])
+        self.size = np.array([w, h], dtype=np.float64)
+        s_z = round(context_size(w, h, p.context_amount))
+        z = self.crop(frame, self.center, p.exemplar_size, s_z, "template")
+        self.zf = self.net.template(z)
+        self._last = (self.center.copy(), self.size.copy())
+
+    def _penalty(self, w, h, scale_z: float) -> np.ndarray:
+        s_c = change(padded_size(w, h) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z))
+        r_c = change((self.size[0] / self.size[1]) / (w / h))
+        return np.exp(-(r_c * s_c - 1) * self.params.penalty_k)
+
+    def _track(self, frame: np.ndarray) -> TrackResult:
+        p = self.params
+        self._last = (self.center.copy(), self.size.copy())
+        s_z = context_size(self.size[0], self.size[1], p.context_amount)
+        scale_z = p.exemplar_size / s_z
+        s_x = s_z * (p.instance_size / p.exemplar_size)
+        x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
+        out = self.net.track(x, self.zf)
+        s = self.score_size
+        if out["cls"].shape[-1] != s:
+            raise ConfigError(
+                f"siamcar: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
+                f"score_size is {s}; set score_size = (instance - 127) // 8 + 9"
+            )
+        cls = F.softmax(out["cls"].float(), dim=1)[0, 1].cpu().numpy()
+        cen = out["cen"].float()[0, 0].cpu().numpy()
+        spread = np.ptp(cen)
+        if spread > 0 or self.official:
+            cen = (cen - cen.min()) / spread
+        else:  # a flat centerness map carries no preference (the official code divides by 0)
+            cen = np.ones_like(cen)
+        lrtbs = out["loc"].float()[0].cpu().numpy()  # 4 x S x S: l, t, r, b
+
+        penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)
+        p_score = penalty * cls * cen
+        hp_score = p_score * (1 - p.window_lr) + self.window * p.window_lr if p.hanming else p_score
+        up = (self.upsize, self.upsize)
+        hp_up = cv2.resize(hp_score, up, interpolation=cv2.INTER_CUBIC)
+        p_up = cv2.resize(p_score, up, interpolation=cv2.INTER_CUBIC)
+        cls_up = cv2.resize(cls, up, interpolation=cv2.INTER_CUBIC)
+        lrtbs_hw = np.ascontiguousarray(lrtbs.transpose(1, 2, 0))
+        lrtbs_up = cv2.resize(lrtbs_hw, up, interpolation=cv2.INTER_CUBIC)
+
+        # coarse location on the windowed score, then the fine peak inside a box mask (no window)
+        r_hp, c_hp = np.unravel_index(int(hp_up.argmax()), hp_up.shape)
+        ratio = self.upsize / s
+        top = s if self.official else s - 1
+        r = int(_clip(int(round(r_hp / ratio)), 0, top))
+        c = int(_clip(int(round(c_hp / ratio)), 0, top))
+        lo, hi = int(p.region_s * p.exemplar_size), int(p.region_l * p.exemplar_size)
+        region = lrtbs_hw[min(r, s - 1), min(c, s - 1)]
+        left = int(min(c_hp, _clip(region[0], lo, hi)) / 2.0)
+        top_ = int(min(r_hp, _clip(region[1], lo, hi)) / 2.0)
+        right = int(min(self.upsize - c_hp, _clip(region[2], lo, hi)) / 2.0)
+        bottom = int(min(self.upsize - r_hp, _clip(region[3], lo, hi)) / 2.0)
+        mask = np.zeros_like(p_up)
+        mask[r_hp - top_ : r_hp + bottom + 1, c_hp - left : c_hp + right + 1] = 1
+        r_up, c_up = np.unravel_index(int((p_up * mask).argmax()), p_up.shape)
+
+        offset = int((p.instance_size - (s - 1) * p.stride) / 2)
+        disp_r = (r_up + offset - (p.instance_size - 1) / 2) / scale_z
+        disp_c = (c_up + offset - (p.instance_size - 1) / 2) / scale_z
+        new_cx = disp_c + self.center[0]
+        new_cy = disp_r + self.center[1]
+        ltrb = lrtbs_up[r_up, c_up]
+        ave_w = (ltrb[0] + ltrb[2]) / scale_z
+        ave_h = (ltrb[1] + ltrb[3]) / scale_z
+        penalty2 = float(self._penalty(ave_w, ave_h, scale_z))
+        lr = penalty2 * float(cls_up[r_up, c_up]) * p.lr
+        width = lr * ave_w + (1 - lr) * self.size[0]
+        height = lr * ave_h + (1 - lr) * self.size[1]
+        if not np.isfinite([new_cx, new_cy, width, height]).all():
+            return DEGENERATE
+        img_h, img_w = frame.shape[:2]
+        self.center = np.array([_clip(float(new_cx), 0, img_w), _clip(float(new_cy), 0, img_h)])
+        self.size = np.array([_clip(float(width), 0, img_w), _clip(float(height), 0, img_h)])
+        if not self.official:  # a zero-size box would make the next crop (and scale_z) degenerate
+            self.size = np.maximum(self.size, 1.0)
+        return TrackResult(self.last_box(), float(np.clip(cls_up[r_up, c_up], 0.0, 1.0)))
+
+    def last_box(self) -> Box:
+        cx, cy = self.center
+        w, h = self.size
+        if self.official:
+            return (float(cx - w / 2), float(cy - h / 2), float(w), float(h))
+        return (float(cx - (w - 1) / 2), float(cy - (h - 1) / 2), float(w), float(h))
+
+    def _restore_last(self) -> None:
+        self.center, self.size = self._last

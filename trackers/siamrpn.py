@@ -1,0 +1,141 @@
+"""pysot's SiamRPNTracker maths (trackers.md §3.1-3.3) on our network and crop.
+
+Per frame: crop the search region (s_x = s_z * instance / exemplar), run the network with the template
+kernels computed once at init, decode anchors, apply the scale/ratio penalty and the Hann window, pick
+the best anchor, update the centre fully and the size with lr = penalty * score * LR, clip.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from nighttrack.errors import ConfigError
+from nighttrack.types import Box, TrackResult
+
+from .anchors import grid_anchors, hann_window
+from .base import SiameseTracker
+from .crop import context_size
+from .presets import RPNParams
+
+#: Minimum box side (px) after clipping, as in pysot.
+MIN_SIDE = 10
+#: What a step returns when the response is not finite (replaced by the last box, score 0).
+DEGENERATE = TrackResult((float("nan"),) * 4, 0.0)
+
+
+def change(r: np.ndarray) -> np.ndarray:
+    """max(r, 1 / r): a ratio's distance from 1, symmetric in r and 1 / r."""
+    return np.maximum(r, 1.0 / r)
+
+
+def padded_size(w: np.ndarray | float, h: np.ndarray | float) -> np.ndarray:
+    """sqrt((w + p)(h + p)) with p = (w + h) / 2."""
+    pad = (w + h) * 0.5
+    return np.sqrt((w + pad) * (h + pad))
+
+
+def decode_scores(cls: torch.Tensor) -> np.ndarray:
+    """1 x 2A x S x S logits -> foreground probabilities, length A*S*S in (anchor, row, col) order."""
+    a2 = cls.shape[1]
+    logits = cls.float()[0].reshape(2, (a2 // 2) * cls.shape[2] * cls.shape[3])
+    return F.softmax(logits, dim=0)[1].cpu().numpy()
+
+
+def decode_boxes(loc: torch.Tensor, anchors: np.ndarray) -> np.ndarray:
+    """1 x 4A x S x S deltas -> 4 x (A*S*S) (cx, cy, w, h) in search-patch px around the patch centre."""
+    delta = loc.float()[0].reshape(4, -1).cpu().numpy()
+    out = np.empty_like(delta)
+    out[0] = delta[0] * anchors[:, 2] + anchors[:, 0]
+    out[1] = delta[1] * anchors[:, 3] + anchors[:, 1]
+    out[2] = np.exp(delta[2]) * anchors[:, 2]
+    out[3] = np.exp(delta[3]) * anchors[:, 3]
+    return out
+
+
+class SiamRPNTracker(SiameseTracker):
+    """SiamRPN++ (alex / mobilev2 / r50 networks) with pysot's post-processing.
+
+    Args:
+        net: a :class:`~nighttrack.trackers.models.SiamRPNModel`.
+        params: the test-time hyperparameters.
+        official: also reproduce ``half_pixel`` (the returned x, y are cx - w / 2 while the centre
+            came in as x + (w - 1) / 2, trackers.md §3.3) and ``avg_truncate``; the default returns
+            cx - (w - 1) / 2 so a still target keeps its box.
+        preprocess, device, precision: see :class:`~nighttrack.trackers.base.SiameseTracker`.
+    """
+
+    name = "siamrpnpp"
+
+    def __init__(
+        self, net, params: RPNParams, preprocess=None, device="cpu", precision="fp32", official=False
+    ):
+        super().__init__(net, preprocess, device, precision, official)
+        self.params = params
+        self.score_size = params.score_size
+        self.anchors = grid_anchors(self.score_size, params.stride, params.ratios, params.scales)
+        self.anchor_num = len(params.ratios) * len(params.scales)
+        self.window = hann_window(self.score_size, self.anchor_num)
+
+    def _init(self, frame: np.ndarray, box: Box) -> None:
+        x, y, w, h = box
+        p = self.params
+        self.center = np.array([x + (w - 1) / 2, y + (h - 1) / 2])
+        self.size = np.array([w, h], dtype=np.float64)
+        s_z = round(context_size(w, h, p.context_amount))
+        z = self.crop(frame, self.center, p.exemplar_size, s_z, "template")
+        self.kernels = self.net.template(z)
+        self._last = (self.center.copy(), self.size.copy())
+
+    def _track(self, frame: np.ndarray) -> TrackResult:
+        p = self.params
+        self._last = (self.center.copy(), self.size.copy())
+        s_z = context_size(self.size[0], self.size[1], p.context_amount)
+        scale_z = p.exemplar_size / s_z
+        s_x = s_z * (p.instance_size / p.exemplar_size)
+        x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
+        out = self.net.track(x, self.kernels)
+        if out["cls"].shape[-1] != self.score_size:
+            raise ConfigError(
+                f"{self.name}: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
+                f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
+            )
+        score = decode_scores(out["cls"])
+        pred = decode_boxes(out["loc"], self.anchors)
+
+        s_c = change(
+            padded_size(pred[2], pred[3]) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z)
+        )
+        r_c = change((self.size[0] / self.size[1]) / (pred[2] / pred[3]))
+        penalty = np.exp(-(r_c * s_c - 1) * p.penalty_k)
+        pscore = penalty * score
+        pscore = pscore * (1 - p.window_influence) + self.window * p.window_influence
+        best = int(np.argmax(pscore))
+
+        bbox = pred[:, best] / scale_z
+        lr = penalty[best] * score[best] * p.lr
+        cx = bbox[0] + self.center[0]
+        cy = bbox[1] + self.center[1]
+        width = self.size[0] * (1 - lr) + bbox[2] * lr
+        height = self.size[1] * (1 - lr) + bbox[3] * lr
+        if not np.isfinite([cx, cy, width, height]).all():
+            return DEGENERATE  # the base class keeps the last box with score 0
+        img_h, img_w = frame.shape[:2]
+        cx = max(0.0, min(float(cx), img_w))
+        cy = max(0.0, min(float(cy), img_h))
+        width = max(float(MIN_SIDE), min(float(width), img_w))
+        height = max(float(MIN_SIDE), min(float(height), img_h))
+        self.center = np.array([cx, cy])
+        self.size = np.array([width, height])
+        return TrackResult(self.last_box(), float(score[best]))
+
+    def last_box(self) -> Box:
+        cx, cy = self.center
+        w, h = self.size
+        if self.official:
+            return (float(cx - w / 2), float(cy - h / 2), float(w), float(h))
+        return (float(cx - (w - 1) / 2), float(cy - (h - 1) / 2), float(w), float(h))
+
+    def _restore_last(self) -> None:
+        self.center, self.size = self._last
