@@ -124,30 +124,26 @@ class ChainSpec:
         self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
 
     # -- names --------------------------------------------------------------------------------------
-    def resolved_variant(self) -> str | None:
-        """The variant, or the tracker's default variant when ``variant`` is ``None`` (if it has any)."""
+    def resolved(self, tracker: Any = None) -> ChainSpec:
+        """A copy whose ``variant`` is the one the tracker really uses (its ``variant`` attribute) when
+        this spec leaves it to the default; the tracker is built unless given."""
         if self.variant is not None:
-            return self.variant
-        from nighttrack import trackers
-
-        default = getattr(trackers, "default_variant", None)
-        if default is not None:
-            try:
-                return default(self.tracker)
-            except Exception:  # noqa: BLE001 - a tracker without variants (identity)
-                return None
-        variants = trackers.list_variants(self.tracker) if hasattr(trackers, "list_variants") else []
-        return variants[0] if variants else None
+            return self
+        if tracker is None:
+            tracker = self.build_tracker()
+        variant = getattr(tracker, "variant", None)
+        return self.replace(variant=str(variant)) if variant else self
 
     @property
     def run_name(self) -> str:
         """The results folder name: ``tracker[-variant][+enhancer][+denoiser]`` plus non-default modes.
 
+        With ``variant=None`` the name has no variant part; :meth:`resolved` fills in the default first.
+
         E.g. ``siamrpnpp-alex+dce+cgd``; ``_official-order``, ``_bgr`` and ``_bf16`` are appended when
         those modes are on, so runs that give different numbers never share a folder.
         """
-        variant = self.resolved_variant()
-        name = self.tracker + (f"-{variant}" if variant else "")
+        name = self.tracker + (f"-{self.variant}" if self.variant else "")
         for stage in (self.enhancer, self.denoiser):
             if not _is_none(stage):
                 name += f"+{stage}"
@@ -187,20 +183,28 @@ class ChainSpec:
         return enhancer, denoiser
 
     def build_chain(self, stages: tuple[Any, Any] | None = None):
-        """The :class:`~nighttrack.chain.StageChain` for this spec (``None`` when it has no stage)."""
-        from .chain import StageChain
+        """The :class:`~nighttrack.chain.StageChain` for this spec (``None`` when it has no stage).
+
+        Built by ``nighttrack.trackers.build_chain``; ``order="official"`` maps to its
+        ``cgdenoiser-siamrpn`` order for SiamRPN++ and ``cgdenoiser-other`` for the other trackers.
+        """
+        from nighttrack.trackers import build_chain
 
         enhancer, denoiser = self.build_stages() if stages is None else stages
         if enhancer is None and denoiser is None:
             return None
-        paper = [s for s in (enhancer, denoiser) if s is not None]
         if self.order == "official":
-            reverse = [s for s in (denoiser, enhancer) if s is not None]
-            template = reverse
-            search = paper if self.tracker.lower().startswith("siamrpn") else reverse
+            siamrpn = self.tracker.lower().startswith("siamrpn")
+            stage_order = "cgdenoiser-siamrpn" if siamrpn else "cgdenoiser-other"
         else:
-            template, search = paper, paper
-        return StageChain(template, search, channel_order=self.channel_order, precision=self.precision)
+            stage_order = "paper"
+        return build_chain(
+            enhancer,
+            denoiser,
+            stage_order=stage_order,
+            channel_order=self.channel_order,
+            precision=self.precision,
+        )
 
     def build_tracker(self, chain: Any = None):
         """A fresh tracker with the chain as its ``preprocess`` (built here unless given)."""
@@ -228,10 +232,11 @@ class ChainSpec:
         """A JSON-able record for manifests: every field, plus sha256 of weights files and of the
         state_dicts actually loaded (built here unless ``tracker`` is given)."""
         record: dict[str, Any] = asdict(self)
-        record["run_name"] = self.run_name
-        record["resolved_variant"] = self.resolved_variant()
         if tracker is None:
             tracker = self.build_tracker()
+        record["run_name"] = self.run_name
+        record["tracker_variant"] = getattr(tracker, "variant", self.variant)
+        record["tracker_preset"] = getattr(tracker, "preset", self.preset)
         chain = getattr(tracker, "preprocess", None)
         stages: dict[str, Any] = {}
         if chain is not None:
@@ -258,8 +263,8 @@ class Pipeline:
     """
 
     def __init__(self, spec: ChainSpec):
-        self.spec = spec
         self.tracker = spec.build_tracker()
+        self.spec = spec.resolved(self.tracker)
 
     @property
     def name(self) -> str:
@@ -272,16 +277,23 @@ class Pipeline:
 
         return run_sequence(self.tracker, sequence)
 
-    def score(self, sequence, boxes: np.ndarray) -> dict[str, float]:
-        """OPE scores of ``boxes`` against the sequence's ground truth (pysot rule).
+    def score(self, sequence, boxes: np.ndarray, rule: str = "pysot") -> dict[str, float]:
+        """OPE scores of ``boxes`` (N x 4, x, y, w, h px) against the sequence's ground truth.
 
         Returns:
-            ``success_auc`` (mean success over 21 IoU thresholds), ``precision_20`` (share of frames
-            within 20 px) and ``norm_precision_20``, each in [0, 1].
+            ``success_auc`` (mean success over the 21 IoU thresholds), ``precision_20`` (share of frames
+            with centre error <= 20 px) and ``norm_precision_20``, each in [0, 1], under ``rule``.
         """
-        from nighttrack.benchmarks import score_sequence
+        from nighttrack.benchmarks import TrackerEval, score_sequence
 
-        return score_sequence(sequence.groundtruth, boxes)
+        ev = TrackerEval(
+            self.name, "-", rule, [sequence.name], score_sequence(sequence.groundtruth, boxes, rule)
+        )
+        return {
+            "success_auc": float(ev.success_auc),
+            "precision_20": float(ev.precision_20),
+            "norm_precision_20": float(ev.norm_precision_20),
+        }
 
 
 def build_pipeline(

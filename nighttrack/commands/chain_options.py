@@ -1,0 +1,113 @@
+"""Command-line options shared by ``eval``, ``ablate``, ``bench`` and ``track``: the chain by names.
+
+Not a command itself (it is not in the CLI's table); imports nothing heavy.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from nighttrack.errors import InputContractError
+
+
+def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
+    """``["k=v", ...]`` -> ``{k: v}``; values are read as YAML scalars (``3``, ``0.5``, ``false``, ``mean``).
+
+    Raises:
+        InputContractError: an item without ``=`` (names the flag and the item).
+    """
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise InputContractError(f"{flag}: expected KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = yaml.safe_load(value) if value.strip() else ""
+        except yaml.YAMLError:
+            out[key.strip()] = value
+    return out
+
+
+def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = "siamrpnpp") -> None:
+    """The chain: tracker, enhancer, denoiser, their weights and options, order, device, precision."""
+    g = parser.add_argument_group("chain")
+    g.add_argument("--tracker", default=default_tracker, help=f"tracker name (default {default_tracker})")
+    g.add_argument("--variant", default=None, help="tracker configuration, e.g. alex, mobilev2, r50")
+    g.add_argument(
+        "--enhancer", default="none", help="enhancer name: none, dce, sct, darklighter, gamma, clahe"
+    )
+    g.add_argument("--denoiser", default="none", help="denoiser name: none, cgd, nlm, bilateral, dncnn, ...")
+    g.add_argument("--tracker-weights", default=None, metavar="W", help="path or registered name")
+    g.add_argument("--enhancer-weights", default=None, metavar="W", help="path or registered name")
+    g.add_argument("--denoiser-weights", default=None, metavar="W", help="path or registered name")
+    g.add_argument("--tracker-option", action="append", metavar="K=V", help="tracker hyperparameter")
+    g.add_argument("--enhancer-option", action="append", metavar="K=V", help="enhancer option")
+    g.add_argument(
+        "--denoiser-option", action="append", metavar="K=V", help="denoiser option, e.g. latent=mean"
+    )
+    g.add_argument("--preset", default=None, help="tracker hyperparameter preset (default: the variant's)")
+    g.add_argument(
+        "--order",
+        choices=("paper", "official"),
+        default="paper",
+        help="stage order: paper (enhance then denoise) or official (the official pipelines' orders)",
+    )
+    g.add_argument(
+        "--channel-order",
+        choices=("rgb", "bgr"),
+        default="rgb",
+        help="rgb (default) or bgr (official quirk: BGR crops fed to networks trained on RGB)",
+    )
+    g.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    g.add_argument("--precision", choices=("fp32", "bf16", "fp16"), default="fp32", help="default fp32")
+
+
+def chain_spec(args: argparse.Namespace, **changes: Any):
+    """The :class:`~nighttrack.pipeline.ChainSpec` the parsed arguments describe."""
+    from nighttrack.pipeline import ChainSpec
+
+    values = dict(
+        tracker=args.tracker,
+        variant=args.variant,
+        enhancer=args.enhancer,
+        denoiser=args.denoiser,
+        tracker_weights=args.tracker_weights,
+        enhancer_weights=args.enhancer_weights,
+        denoiser_weights=args.denoiser_weights,
+        tracker_options=parse_options(args.tracker_option, "--tracker-option"),
+        enhancer_options=parse_options(args.enhancer_option, "--enhancer-option"),
+        denoiser_options=parse_options(args.denoiser_option, "--denoiser-option"),
+        preset=args.preset,
+        order=args.order,
+        channel_order=args.channel_order,
+        device=args.device,
+        precision=args.precision,
+    )
+    values.update(changes)
+    return ChainSpec(**values)
+
+
+def add_benchmark_argument(parser: argparse.ArgumentParser) -> None:
+    """``--benchmark PATH|NAME`` (default: SynthDark mini, generated on first use) and ``--skip-bad``."""
+    parser.add_argument(
+        "--benchmark",
+        default=None,
+        metavar="PATH|NAME",
+        help="benchmark folder, JSON index or registered name (default: SynthDark mini, made on first use)",
+    )
+    parser.add_argument("--skip-bad", action="store_true", help="skip malformed sequences with a warning")
+
+
+def load_benchmark_arg(args: argparse.Namespace):
+    """The benchmark that ``--benchmark`` names, or SynthDark mini (generated into the cache once)."""
+    from nighttrack.benchmarks import load_benchmark
+
+    source = args.benchmark
+    if source is None:
+        from nighttrack.benchmarks.synthdark import default_benchmark
+
+        source = default_benchmark()
+    return load_benchmark(source, skip_bad=getattr(args, "skip_bad", False))

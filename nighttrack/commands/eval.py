@@ -1,0 +1,148 @@
+"""``nighttrack eval``: run a chain over a benchmark (OPE), write pysot results, print the report."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from dataclasses import replace
+from pathlib import Path
+
+from nighttrack.errors import NightTrackError
+
+from .chain_options import add_benchmark_argument, add_chain_arguments, chain_spec, load_benchmark_arg
+
+HELP = "run a chain (enhancer -> denoiser -> tracker) over a benchmark and report OPE scores"
+DESCRIPTION = (
+    "Run the chain over every sequence of a benchmark (default: SynthDark mini, generated on first use), "
+    "write pysot results files (resumable: complete sequences are skipped), then print the OPE report "
+    "and, when the same tracker's results without the denoiser (or the enhancer) exist, the comparison."
+)
+
+log = logging.getLogger(__name__)
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """Execution options shared with ``ablate``: results, resume, workers, executor."""
+    g = parser.add_argument_group("run")
+    g.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
+    g.add_argument("--overwrite", action="store_true", help="run complete sequences again")
+    g.add_argument("--workers", type=int, default=2, help="worker processes (default 2; 1 = serial)")
+    g.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
+    g.add_argument(
+        "--executor",
+        choices=("process", "serial", "dask"),
+        default="process",
+        help="process pool (default), serial, or a dask.distributed cluster",
+    )
+    g.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
+    g.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
+    g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
+    g.add_argument("--rule", default="pysot", help="OPE rule set of the report (default pysot)")
+    g.add_argument("--no-report", action="store_true", help="only run; skip the report")
+    g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_chain_arguments(parser)
+    add_benchmark_argument(parser)
+    parser.add_argument(
+        "--name", default=None, help="run name (default: from the chain, e.g. siamrpnpp-alex+dce)"
+    )
+    add_run_arguments(parser)
+
+
+def select_sequences(benchmark, names: list[str] | None) -> list:
+    """The benchmark's sequences, or those named (each checked: an unknown name lists the valid ones)."""
+    if not names:
+        return list(benchmark.sequences)
+    return [benchmark[name] for name in names]
+
+
+def run_chain(spec, benchmark, args: argparse.Namespace, name: str | None = None, tracker=None):
+    """Run ``spec`` over the benchmark's sequences with the run options of ``args``; returns the RunSummary.
+
+    ``tracker`` (built from ``spec``) is used only for the manifest record; the runner builds its own.
+    """
+    from nighttrack.runner import run_benchmark
+
+    run_name = name or spec.run_name
+    record = spec.describe(tracker)
+    return run_benchmark(
+        spec,
+        benchmark.sequences,
+        args.results,
+        benchmark.name,
+        run_name,
+        overwrite=args.overwrite,
+        executor=args.executor,
+        workers=args.workers,
+        threads=args.threads,
+        seed=args.seed,
+        scheduler=args.scheduler,
+        progress=args.progress,
+        manifest=record,
+    )
+
+
+def companions(spec, results_root: Path, benchmark_name: str) -> list[tuple[str, str]]:
+    """Runs of the same tracker without the denoiser / without the enhancer that already have results.
+
+    Returns ``(label, run_name)`` pairs, e.g. ``("without denoiser", "siamrpnpp-alex+dce")``.
+    """
+    out = []
+    if spec.denoiser != "none":
+        out.append(("without denoiser", spec.replace(denoiser="none").run_name))
+    if spec.enhancer != "none":
+        out.append(("without enhancer", spec.replace(enhancer="none").run_name))
+    if spec.has_stages:
+        out.append(("without stages", spec.replace(enhancer="none", denoiser="none").run_name))
+    seen, found = set(), []
+    for label, run in out:
+        if run not in seen and (results_root / benchmark_name / run).is_dir():
+            seen.add(run)
+            found.append((label, run))
+    return found
+
+
+def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> None:
+    """The OPE report of this run (table, JSON, plots) and the with/without comparisons that apply."""
+    from nighttrack.benchmarks import compare, report
+
+    reports = args.results / "reports" / benchmark.name
+    rep = report(args.results, benchmark, trackers=[run_name], rule=args.rule, out=reports / run_name)
+    print(rep.table())
+    for path in rep.files:
+        print(f"wrote {path}")
+    for label, other in companions(spec, args.results, benchmark.name):
+        try:
+            comp = compare(args.results, other, run_name, benchmark=benchmark, rule=args.rule,
+                           out=reports / f"{run_name}_vs_{other}")  # fmt: skip
+        except NightTrackError as exc:  # the other run is incomplete or stale: say so, keep this report
+            log.warning("no comparison with %s: %s", other, exc)
+            continue
+        print(f"\n{label}:")
+        print(comp.table())
+        for path in comp.files:
+            print(f"wrote {path}")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    torch.set_num_threads(max(1, args.threads))
+    spec = chain_spec(args)
+    benchmark = load_benchmark_arg(args)
+    if args.sequences:
+        benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
+    tracker = spec.build_tracker()  # bad names and weights fail here, before any work
+    spec = spec.resolved(tracker)
+    run_name = args.name or spec.run_name
+    summary = run_chain(spec, benchmark, args, run_name, tracker)
+    print(summary.text())
+    if summary.failed:
+        print(f"{len(summary.failed)} sequences failed; fix them and rerun (finished sequences are kept)")
+        return 1
+    if not args.no_report:
+        print()
+        print_report(spec, benchmark, args, run_name)
+    return 0

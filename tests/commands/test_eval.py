@@ -1,0 +1,103 @@
+"""``nighttrack eval`` end to end on a tiny on-disk benchmark: results, report, resume, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from nighttrack.cli import main
+from tests.commands.bench_fixture import make_benchmark
+
+pytest.importorskip("nighttrack.trackers")
+
+
+def _eval(capsys, *argv):
+    rc = main(["eval", *argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_eval_identity_writes_results_report_and_resumes(tmp_path, capsys):
+    bench = make_benchmark(tmp_path)
+    res = tmp_path / "res"
+    rc, out, err = _eval(
+        capsys, "--tracker", "identity", "--benchmark", str(bench), "--results", str(res), "--workers", "2"
+    )
+    assert rc == 0, err
+    assert "2 run, 0 already done, 0 failed" in out
+    assert "OPE on toybench" in out and "identity" in out
+    for seq in ("seq0", "seq1"):
+        lines = (res / "toybench" / "identity" / f"{seq}.txt").read_text().splitlines()
+        assert len(lines) == 6
+        assert (res / "toybench" / "identity" / f"{seq}_time.txt").is_file()
+    manifest = json.loads((res / "toybench" / "identity" / "manifest.json").read_text())
+    assert manifest["chain"]["tracker"] == "identity" and manifest["software"]["torch"]
+    report_json = res / "reports" / "toybench" / "identity" / "report.json"
+    scores = json.loads(report_json.read_text())["identity"]
+    assert 0.0 <= scores["success_auc"] <= 1.0 and len(scores["success_curve"]) == 21
+    assert str(report_json) in out  # the report's files are listed
+    # seq0's square moves 1 px/frame, seq1's 2 px/frame: a static box loses more on seq1
+    seqs = scores["sequences"]
+    assert seqs["seq0"]["success_auc"] > seqs["seq1"]["success_auc"]
+    rc, out, _ = _eval(capsys, "--tracker", "identity", "--benchmark", str(bench), "--results", str(res))
+    assert rc == 0 and "0 run, 2 already done" in out
+
+
+def test_eval_corrupt_frame_lists_failure(tmp_path, capsys):
+    bench = make_benchmark(tmp_path)
+    bad = bench / "data_seq" / "seq1" / "00003.jpg"
+    bad.write_bytes(b"garbage")
+    res = tmp_path / "res"
+    rc, out, _ = _eval(
+        capsys, "--tracker", "identity", "--benchmark", str(bench), "--results", str(res), "--workers", "2"
+    )
+    assert rc == 1
+    assert "FAILED seq1" in out and str(bad) in out
+    assert (res / "toybench" / "identity" / "seq0.txt").is_file()
+    assert not (res / "toybench" / "identity" / "seq1.txt").exists()
+
+
+def test_eval_sequence_subset(tmp_path, capsys):
+    bench = make_benchmark(tmp_path, sequences=3)
+    res = tmp_path / "res"
+    rc, out, err = _eval(
+        capsys,
+        "--tracker",
+        "identity",
+        "--benchmark",
+        str(bench),
+        "--results",
+        str(res),
+        "--sequences",
+        "seq2",
+    )
+    assert rc == 0, err
+    assert "1 run" in out and "(1 seq." in out
+    assert sorted(
+        p.name for p in (res / "toybench" / "identity").glob("seq*.txt") if "_time" not in p.name
+    ) == ["seq2.txt"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--tracker", "siamrpnx"], "unknown tracker 'siamrpnx'"),
+        (["--tracker", "identity", "--enhancer", "dcee"], "unknown enhancer 'dcee'"),
+        (["--tracker", "identity", "--denoiser", "cgdd"], "unknown denoiser 'cgdd'"),
+        (["--tracker", "identity", "--sequences", "nope"], "unknown sequence of toybench 'nope'"),
+        (["--tracker", "identity", "--denoiser-option", "latent"], "--denoiser-option: expected KEY=VALUE"),
+    ],
+)
+def test_eval_bad_names_are_one_line_errors(tmp_path, capsys, argv, message):
+    bench = make_benchmark(tmp_path, sequences=1, frames=3)
+    rc, out, err = _eval(capsys, *argv, "--benchmark", str(bench), "--results", str(tmp_path / "r"))
+    assert rc == 2
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_eval_unknown_benchmark_name(tmp_path, capsys):
+    rc, _, err = _eval(
+        capsys, "--tracker", "identity", "--benchmark", "uavdark999", "--results", str(tmp_path)
+    )
+    assert rc == 2 and "unknown benchmark 'uavdark999'" in err
