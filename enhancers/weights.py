@@ -1,0 +1,49 @@
+"""Registered enhancer checkpoints (file, source URL, sha256, licence); nothing is downloaded here."""
+
+from __future__ import annotations
+
+from nighttrack.weights import WeightsSpec
+
+_ZERO_DCE = "https://github.com/Li-Chongyi/Zero-DCE_extension/raw/09f202b690f82da939b8e6ec8535960ae97ad8bd"
+_SCT = "https://github.com/vision4robotics/SCT/raw/88956a58a6a07c94190e6cee4bba18f18760705d"
+_DARKLIGHTER = "https://github.com/vision4robotics/DarkLighter/raw/e8658f446c54264981c02c06a6e10b668fd066bc"
+
+#: Registered name -> WeightsSpec. ``dce/nighttrack`` is bundled and is the default of ``dce``.
+WEIGHTS: dict[str, WeightsSpec] = {
+    spec.name: spec
+    for spec in (
+        WeightsSpec(
+            name="dce/nighttrack",
+            file="dce_nighttrack.safetensors",
+            license="Apache-2.0 (trained by nighttrack; see docs/enhancers.md)",
+            bundled="weights/dce_nighttrack.safetensors",
+            package="nighttrack.enhancers",
+            notes="our zero-reference DCE++ weights, preset dce-cpu; command and log in enhancers/weights/",
+        ),
+        WeightsSpec(
+            name="dce/official",
+            file="zero_dce_pp_Epoch99.pth",
+            url=f"{_ZERO_DCE}/Zero-DCE++/snapshots_Zero_DCE++/Epoch99.pth",
+            sha256="ca8855b90df9a80fa4195a831f33d3476b1964f787eb70602797c773067f3b84",
+            license="CC BY-NC 4.0 (non-commercial use only; keep the attribution)",
+            notes="Li, Guo, Loy, TPAMI 2021; 52,395 bytes; same bytes as CGDenoiser checkpoint/DCE/model.pth",
+        ),
+        WeightsSpec(
+            name="sct/official",
+            file="sct_model_latest.pth",
+            url=f"{_SCT}/SCT/log/SCT/models/model_latest.pth",
+            license="none stated (the SCT repository has no LICENSE file): do not redistribute",
+            notes="plain state_dict of 108 keys (about 31.7 MB in fp32)",
+        ),
+        WeightsSpec(
+            name="darklighter/official",
+            file="darklighter_Epoch193.pth",
+            url=f"{_DARKLIGHTER}/snapshots/Epoch193.pth",
+            license="none stated (the DarkLighter repository has no LICENSE file): do not redistribute",
+            notes="the checkpoint the official test script uses; 304,045 bytes, sha256 starts da720ff9",
+        ),
+    )
+}
+
+#: Default registered weights per enhancer (None: random initialisation).
+DEFAULT_WEIGHTS: dict[str, str | None] = {"dce": "dce/nighttrack", "sct": None, "darklighter": None}

@@ -1,0 +1,74 @@
+"""``nighttrack train enhancer {dce,darklighter} --images DIR``: zero-reference training."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+HELP = "zero-reference training of DCE++ / DarkLighter on a folder of dark images"
+DESCRIPTION = (
+    "Train DCE++ or DarkLighter with the official zero-reference losses and optimiser on the images under "
+    "--images (searched recursively). Checkpoints (<out>/last.pt) are written atomically; running the "
+    "same command again resumes exactly. The result is <out>/final.safetensors (official keys)."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", choices=["dce", "darklighter"], help="network to train")
+    parser.add_argument("--images", required=True, help="folder of dark training images")
+    parser.add_argument("--out", required=True, help="output folder (checkpoints, log.csv, final weights)")
+    parser.add_argument(
+        "--preset", default=None, help="training preset (default: dce-cpu / darklighter-official)"
+    )
+    parser.add_argument("--steps", type=int, default=None, help="total optimiser steps")
+    parser.add_argument("--batch-size", type=int, default=None)
+    parser.add_argument("--crop-size", type=int, default=None, help="training crop side (pixels)")
+    parser.add_argument(
+        "--image-size", type=int, default=None, help="images are resized to this square at load"
+    )
+    parser.add_argument("--lr", type=float, default=None)
+    parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--no-resume", action="store_true", help="start again even if <out>/last.pt exists")
+    parser.add_argument("--max-steps", type=int, default=None, help="stop after this many steps in this call")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import torch
+
+    from nighttrack.enhancers.train import load_train_config, train
+    from nighttrack.errors import ConfigError
+    from nighttrack.io import atomic_write_text
+
+    torch.set_num_threads(max(1, args.threads))
+    preset = args.preset or ("dce-cpu" if args.model == "dce" else "darklighter-official")
+    cfg = load_train_config(
+        preset,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        crop_size=args.crop_size,
+        image_size=args.image_size,
+        lr=args.lr,
+        seed=args.seed,
+    )
+    if cfg.model != args.model:
+        raise ConfigError(f"preset '{preset}' trains {cfg.model}, not {args.model}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    command = "nighttrack " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
+    if command:
+        atomic_write_text(out / "command.txt", command + "\n")
+    result = train(
+        cfg,
+        args.images,
+        out,
+        resume=not args.no_resume,
+        progress=not args.no_progress,
+        max_steps=args.max_steps,
+    )
+    print(f"{cfg.model}: wrote {result}")
+    return 0
