@@ -94,6 +94,17 @@ def _axes(kind: str, title: str):
     return fig, ax
 
 
+def legend_labels(evals: Mapping[str, TrackerEval], kind: str) -> list[str]:
+    """Legend entries ``[0.xxx] name`` of a plot of ``kind``, in legend order (score descending)."""
+    return [label for label, _, _ in _ranked(evals, kind)]
+
+
+def _ranked(evals: Mapping[str, TrackerEval], kind: str) -> list[tuple[str, str, np.ndarray]]:
+    curves = {name: _curve(ev, kind) for name, ev in evals.items()}
+    order = sorted(curves.items(), key=lambda kv: (-kv[1][1], kv[0]))
+    return [(f"[{value:.3f}] {name}", name, curve) for name, (curve, value) in order]
+
+
 def plot_curves(
     evals: Mapping[str, TrackerEval],
     kind: str,
@@ -110,11 +121,10 @@ def plot_curves(
     """
     xs, _, _, _, loc = _KINDS[kind]
     fig, ax = _axes(kind, title)
-    curves = {name: _curve(ev, kind) for name, ev in evals.items()}
     ymax = 0.0
-    for i, (name, (curve, value)) in enumerate(sorted(curves.items(), key=lambda kv: (-kv[1][1], kv[0]))):
+    for i, (label, _, curve) in enumerate(_ranked(evals, kind)):
         colour, ls = _style(i)
-        ax.plot(xs, curve, color=colour, linestyle=ls, linewidth=2, label=f"[{value:.3f}] {name}")
+        ax.plot(xs, curve, color=colour, linestyle=ls, linewidth=2, label=label)
         ymax = max(ymax, float(np.nanmax(curve)) if len(curve) else 0.0)
     ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
     ax.legend(loc=loc, fontsize="small")

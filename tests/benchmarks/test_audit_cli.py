@@ -1,0 +1,94 @@
+"""audit_benchmark counts, and the report / audit commands (one-line errors, exit codes, files)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from nighttrack.benchmarks import audit_benchmark, load_benchmark, write_results
+
+from nighttrack.cli import main
+
+from .helpers import make_data_seq, write_boxes, write_image
+
+
+@pytest.fixture
+def dirty(tmp_path):
+    root = tmp_path / "DarkTrack2021"
+    make_data_seq(root, {"car_1": 6, "car_2": 3}, digits=6)
+    gt = np.array(
+        [[1, 2, 3, 4], [np.nan] * 4, [0, 0, 0, 0], [0, 5, 3, 4], [5, -1, 3, 4], [5, 5, 0, 4]], float
+    )
+    write_boxes(root / "anno" / "car_1.txt", gt)
+    frames = root / "data_seq" / "car_2"
+    (frames / "000002.jpg").unlink()  # a gap in the numbering
+    (frames / "000003.jpg").write_bytes(b"not an image")
+    write_image(frames / "000004.jpg")
+    return root
+
+
+def test_audit_counts(dirty):
+    audit = audit_benchmark(load_benchmark(dirty))
+    a, b = audit.sequences
+    assert (a.name, a.frames, a.annotations, a.mismatch) == ("car_1", 6, 6, 0)
+    assert (a.nan_rows, a.zero_rows, a.nonpositive_size, a.nonpositive_origin) == (1, 1, 2, 3)
+    assert (b.frames, b.annotations, b.mismatch, b.missing_images, b.unreadable_images) == (3, 3, 0, 1, 1)
+    totals = audit.totals()
+    assert totals["nan_rows"] == 1 and totals["sequences"] == 2 and totals["unreadable_images"] == 1
+    text = audit.table()
+    assert "car_1" in text and "TOTAL (2 seq.)" in text
+    assert audit.to_dict()["sequences"]["car_2"]["missing_images"] == 1
+
+
+def test_audit_decode_and_json_images(tmp_path, dirty):
+    assert audit_benchmark(load_benchmark(dirty), decode=True).sequences[1].unreadable_images == 1
+    assert audit_benchmark(load_benchmark(dirty), check_images=False).sequences[1].unreadable_images == 0
+    idx = tmp_path / "idx.json"
+    idx.write_text(json.dumps({"s": {"img_names": ["s/1.jpg", "s/2.jpg"], "gt_rect": [[1, 1, 2, 2]] * 2}}))
+    write_image(tmp_path / "s" / "1.jpg")
+    assert audit_benchmark(load_benchmark(idx)).sequences[0].missing_images == 1
+
+
+def test_audit_command(tmp_path, dirty, capsys):
+    assert main(["audit", str(dirty), "--all", "--json", str(tmp_path / "a.json")]) == 0
+    out = capsys.readouterr().out
+    assert "Audit of DarkTrack2021" in out and "car_2" in out
+    assert json.loads((tmp_path / "a.json").read_text())["totals"]["zero_rows"] == 1
+
+
+def test_report_command(tmp_path, dirty, capsys):
+    bench = load_benchmark(dirty)
+    res = tmp_path / "results"
+    for s in bench:
+        write_results(res, bench.name, "trk", s.name, np.nan_to_num(s.groundtruth) + 1.0)
+        write_results(res, bench.name, "trk+cgd", s.name, np.nan_to_num(s.groundtruth))
+    out = tmp_path / "rep"
+    rc = main(["report", "--results", str(res), "--benchmark", str(dirty), "--out", str(out),
+               "--format", "table", "json", "--base", "trk", "--stage", "trk+cgd"])  # fmt: skip
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert "OPE on DarkTrack2021" in printed and "| trk+cgd" in printed and "%)" in printed
+    data = json.loads((out / "report.json").read_text())
+    assert set(data) == {"trk", "trk+cgd"} and (out / "plots" / "success_ALL.pdf").is_file()
+    assert (out / "compare.txt").is_file()
+    # default output folder, no --out
+    assert main(["report", "--results", str(res), "--benchmark", str(dirty), "--no-plots"]) == 0
+    assert (res / "_reports" / "DarkTrack2021" / "pysot" / "report.json").is_file()
+
+
+def test_report_command_bad_input_is_one_line(tmp_path, dirty, capsys):
+    bench = load_benchmark(dirty)
+    res = tmp_path / "results"
+    for s in bench:
+        write_results(res, bench.name, "trk", s.name, np.ones((len(s.groundtruth), 4)))
+    (res / bench.name / "trk" / "car_2.txt").write_text("1,2,3,4\n1,2,3\n1,2,3,4\n")
+    rc = main(["report", "--results", str(res), "--benchmark", str(dirty), "--no-plots"])
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("nighttrack: error:")]
+    assert rc == 2 and len(errors) == 1 and "car_2.txt:2: expected 4 fields" in errors[0]
+    assert "Traceback" not in err
+    rc = main(["report", "--results", str(res), "--benchmark", str(dirty), "--no-plots", "--skip-bad"])
+    assert rc == 0 and "| trk" in capsys.readouterr().out
+    assert main(["report", "--results", str(res), "--benchmark", str(tmp_path / "nope")]) == 2
+    assert "benchmark not found" in capsys.readouterr().err
