@@ -1,0 +1,78 @@
+"""``nighttrack train tracker siamrpnpp --variant alex --data DIR ... --out DIR``: train SiamRPN++."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "train SiamRPN++ from scratch on sequence pairs (resumable)"
+DESCRIPTION = (
+    "Train SiamRPN++ with pysot's pairs, augmentations, anchor targets and losses, from scratch. "
+    "--data takes any benchmark folder nighttrack reads (e.g. SynthDark's day/ and night copies) or a "
+    "GOT-10k train/ folder; give it several times. <out>/checkpoint.pt is written atomically; the same "
+    "command resumes exactly. The result is <out>/model.safetensors (official keys). Under torchrun, "
+    "each process trains one DDP rank."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("name", choices=["siamrpnpp"], help="tracker family to train")
+    parser.add_argument(
+        "--variant", default="alex-narrow", help="configuration (alex, alex-narrow, mobilev2, r50)"
+    )
+    parser.add_argument("--data", action="append", required=True, help="training sequences (repeatable)")
+    parser.add_argument(
+        "--out", required=True, help="output folder (checkpoint.pt, log.csv, model.safetensors)"
+    )
+    parser.add_argument("--config", default="siamrpnpp-cpu", help="training config in presets/train.yaml")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a training config field, e.g. --set batch_size=32 (repeatable)",
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--precision", choices=["fp32", "bf16", "fp16"], default="fp32")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--max-steps", type=int, default=None, help="stop after this step (resumable)")
+    parser.add_argument("--checkpoint-every", type=int, default=50)
+    parser.add_argument("--log-every", type=int, default=10)
+    parser.add_argument("--fp32-weights", action="store_true", help="store the final weights in fp32")
+
+
+def _overrides(items: list[str]) -> dict[str, str]:
+    from nighttrack.errors import ConfigError
+
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from nighttrack.trackers.train import load_training_sequences, train
+
+    torch.set_num_threads(max(1, args.threads))
+    sequences = load_training_sequences(args.data)
+    final = train(
+        sequences,
+        args.out,
+        variant=args.variant,
+        config=args.config,
+        overrides=_overrides(args.set),
+        seed=args.seed,
+        precision=args.precision,
+        device=args.device,
+        max_steps=args.max_steps,
+        checkpoint_every=args.checkpoint_every,
+        log_every=args.log_every,
+        half_weights=not args.fp32_weights,
+    )
+    print(f"trained on {len(sequences)} sequences; weights: {final if final.exists() else '(not finished)'}")
+    return 0

@@ -1,0 +1,274 @@
+"""Train SiamRPN++ from scratch on sequence pairs (pysot's recipe, trackers.md §6), resumable and seeded.
+
+``train(...)`` samples pairs (:mod:`.train_data`), labels anchors and computes pysot's losses
+(:mod:`.targets`), and runs SGD with pysot's warm-up then log-decay learning rate per epoch, gradient
+clipping and skipping of NaN / huge losses. Every ``checkpoint_every`` steps it writes
+``checkpoint.pt`` atomically (model, optimiser, RNG states, the sampler's generator) and appends to
+``log.csv``; a rerun with the same arguments resumes exactly where it stopped. bf16 autocast is an
+option; DDP runs when launched by ``torchrun`` (gloo on CPU, one sampler stream per rank).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from collections.abc import Sequence as Seq
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from nighttrack.errors import ConfigError, UnknownNameError
+from nighttrack.training import (
+    CSVLog,
+    autocast,
+    cleanup_distributed,
+    generator_state,
+    init_distributed,
+    load_training_state,
+    save_training_state,
+    seed_everything,
+    set_generator_state,
+)
+from nighttrack.types import Sequence
+from nighttrack.weights import save_state_dict
+
+from .models import build_model
+from .presets import PRESET_DIR, load_variant, make_params
+from .targets import anchor_target, rpn_losses, training_anchors
+from .train_data import PairSampler, read_got10k_train
+
+log = logging.getLogger(__name__)
+
+LOG_FIELDS = ["step", "epoch", "lr", "loss", "cls_loss", "loc_loss", "skipped", "pairs_per_s"]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """pysot's TRAIN / DATASET / augmentation settings (see ``presets/train.yaml`` for each value)."""
+
+    exemplar_size: int = 127
+    search_size: int = 255
+    output_size: int = 17
+    stride: int = 8
+    epochs: int = 20
+    batch_size: int = 16
+    base_lr: float = 0.01
+    end_lr: float = 0.0005
+    warmup_epochs: int = 5
+    warmup_start_lr: float = 0.005
+    momentum: float = 0.9
+    weight_decay: float = 0.0001
+    grad_clip: float = 10.0
+    cls_weight: float = 1.0
+    loc_weight: float = 1.2
+    thr_high: float = 0.6
+    thr_low: float = 0.3
+    pos_num: int = 16
+    total_num: int = 64
+    neg_num: int = 16
+    neg: float = 0.05
+    frame_range: int = 100
+    template_shift: float = 4.0
+    template_scale: float = 0.05
+    template_blur: float = 0.0
+    template_color: float = 1.0
+    search_shift: float = 64.0
+    search_scale: float = 0.18
+    search_blur: float = 0.2
+    search_color: float = 1.0
+    context_amount: float = 0.5
+    pairs_per_epoch: int = 600000
+    loss_skip: float = 10000.0
+
+
+@cache
+def _train_yaml() -> dict[str, Any]:
+    return yaml.safe_load((PRESET_DIR / "train.yaml").read_text(encoding="utf-8"))
+
+
+def load_train_config(name: str = "siamrpnpp-cpu", overrides: dict[str, Any] | None = None) -> TrainConfig:
+    """A named training configuration from ``presets/train.yaml`` plus typed overrides."""
+    configs = _train_yaml()["configs"]
+    if name not in configs:
+        raise UnknownNameError("training config", name, configs)
+    data = dict(configs[name])
+    data.update(overrides or {})
+    return make_params(TrainConfig, data, f"train.yaml:{name}")
+
+
+def lr_at_epoch(cfg: TrainConfig, epoch: int) -> float:
+    """pysot's schedule: geometric warm-up ``warmup_start_lr`` -> ``base_lr`` over ``warmup_epochs``,
+    then log-spaced ``base_lr`` -> ``end_lr`` over the remaining epochs."""
+    if epoch < cfg.warmup_epochs:
+        mult = (cfg.base_lr / cfg.warmup_start_lr) ** (1.0 / cfg.warmup_epochs)
+        return cfg.warmup_start_lr * mult**epoch
+    rest = max(1, cfg.epochs - cfg.warmup_epochs)
+    lrs = np.logspace(math.log10(cfg.base_lr), math.log10(cfg.end_lr), rest)
+    return float(lrs[min(epoch - cfg.warmup_epochs, rest - 1)])
+
+
+def load_training_sequences(paths: Seq[str | Path], skip_bad: bool = True) -> list[Sequence]:
+    """Sequences from each path: a GOT-10k ``train/`` folder, or any layout ``load_benchmark`` reads."""
+    out: list[Sequence] = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir() and any((d / "groundtruth.txt").is_file() for d in path.iterdir() if d.is_dir()):
+            out += read_got10k_train(path)
+        else:
+            from nighttrack.benchmarks import load_benchmark
+
+            out += load_benchmark(p, skip_bad=skip_bad).sequences
+    return out
+
+
+def _targets(boxes, negative, anchors, cfg, rng):
+    cls, delta, weight = zip(*(anchor_target(anchors, b, n, cfg, rng) for b, n in zip(boxes, negative)))
+    return (
+        torch.from_numpy(np.stack(cls)),
+        torch.from_numpy(np.stack(delta)),
+        torch.from_numpy(np.stack(weight)),
+    )
+
+
+def train(
+    sequences: Seq[Sequence],
+    out_dir: str | Path,
+    variant: str = "alex-narrow",
+    config: str = "siamrpnpp-cpu",
+    overrides: dict[str, Any] | None = None,
+    seed: int = 0,
+    precision: str = "fp32",
+    device: str = "cpu",
+    max_steps: int | None = None,
+    checkpoint_every: int = 50,
+    log_every: int = 10,
+    half_weights: bool = True,
+) -> Path:
+    """Train (or resume) a SiamRPN++ ``variant`` on ``sequences``; returns the final weights file.
+
+    Writes into ``out_dir``: ``checkpoint.pt`` (resumable), ``log.csv``, ``config.json`` and, at the end,
+    ``model.safetensors`` (a plain state_dict with the official keys, fp16 if ``half_weights``).
+    ``max_steps`` stops early (the run stays resumable).
+    """
+    from nighttrack.io import atomic_write_json
+
+    cfg = load_train_config(config, overrides)
+    spec = load_variant("siamrpnpp", variant)
+    p = spec.params
+    score = (cfg.search_size - cfg.exemplar_size) // cfg.stride + 1 + p.base_size
+    if score != cfg.output_size:
+        raise ConfigError(
+            f"size not match: (search {cfg.search_size} - exemplar {cfg.exemplar_size}) // {cfg.stride}"
+            f" + 1 + base_size {p.base_size} = {score}, but output_size is {cfg.output_size}"
+        )
+    dist = init_distributed(device)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    seed_everything(seed + dist.rank)
+    net = build_model(spec.model).to(device)
+    model: torch.nn.Module = net
+    if dist.enabled:
+        model = torch.nn.parallel.DistributedDataParallel(net)
+    opt = torch.optim.SGD(
+        net.parameters(), lr=cfg.warmup_start_lr, momentum=cfg.momentum, weight_decay=cfg.weight_decay
+    )
+    sampler = PairSampler(sequences, cfg, _train_yaml()["color_pca"], seed=seed + 1000 * dist.rank)
+    anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
+    steps_per_epoch = max(1, cfg.pairs_per_epoch // (cfg.batch_size * dist.world_size))
+    total = cfg.epochs * steps_per_epoch
+    ckpt = out / "checkpoint.pt"
+    start = 0
+    if ckpt.is_file():
+        state = load_training_state(ckpt, net, opt)
+        start = state["step"]
+        set_generator_state(sampler.rng, state["extra"]["sampler"][dist.rank])
+        log.info("resumed %s at step %d", ckpt, start)
+    if dist.is_main:
+        atomic_write_json(
+            out / "config.json",
+            {
+                "variant": variant,
+                "config": config,
+                "seed": seed,
+                "precision": precision,
+                "train": dataclasses.asdict(cfg),
+                "sequences": len(sampler.sequences),
+                "world_size": dist.world_size,
+            },
+        )
+    csv = CSVLog(out / "log.csv", LOG_FIELDS, resume_step=start) if dist.is_main else None
+    stop = total if max_steps is None else min(total, max_steps)
+    model.train()
+    t0, seen, skipped = time.perf_counter(), 0, 0
+    step = start
+    for step in range(start, stop):
+        epoch = step // steps_per_epoch
+        lr = lr_at_epoch(cfg, epoch)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        z, x, boxes, negative = sampler.batch(cfg.batch_size)
+        label, delta, weight = _targets(boxes, negative, anchors, cfg, sampler.rng)
+        z, x = torch.from_numpy(z).to(device), torch.from_numpy(x).to(device)
+        with autocast(device, precision):
+            outs = model(z, x)
+        loss_cls, loss_loc = rpn_losses(
+            outs["cls"], outs["loc"], label.to(device), delta.to(device), weight.to(device)
+        )
+        loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc
+        opt.zero_grad(set_to_none=True)
+        if not torch.isfinite(loss.detach()) or float(loss.detach()) > cfg.loss_skip:
+            skipped += 1
+        else:
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), cfg.grad_clip)
+            opt.step()
+        seen += cfg.batch_size
+        done = step + 1
+        if csv is not None and (done % log_every == 0 or done == stop):
+            rate = seen / max(time.perf_counter() - t0, 1e-9)
+            csv.write(
+                step=done,
+                epoch=epoch,
+                lr=lr,
+                loss=float(loss.detach()),
+                cls_loss=float(loss_cls.detach()),
+                loc_loss=float(loss_loc.detach()),
+                skipped=skipped,
+                pairs_per_s=rate,
+            )
+            log.info(
+                "step %d/%d epoch %d lr %.5f loss %.4f (cls %.4f loc %.4f)",
+                done,
+                total,
+                epoch,
+                lr,
+                float(loss.detach()),
+                float(loss_cls.detach()),
+                float(loss_loc.detach()),
+            )
+        if done % checkpoint_every == 0 or done == stop:
+            _checkpoint(ckpt, done, net, opt, sampler, dist)
+    final = out / "model.safetensors"
+    if dist.is_main and stop == total:
+        save_state_dict(net, final, half=half_weights)
+    cleanup_distributed()
+    return final
+
+
+def _checkpoint(path: Path, step: int, net, opt, sampler: PairSampler, dist) -> None:
+    states = [generator_state(sampler.rng)]
+    if dist.enabled:
+        import torch.distributed as tdist
+
+        gathered: list[Any] = [None] * dist.world_size
+        tdist.all_gather_object(gathered, states[0])
+        states = gathered
+    if dist.is_main:
+        save_training_state(path, step, net, opt, extra={"sampler": states})
