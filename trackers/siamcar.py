@@ -90,6 +90,8 @@ class SiamCARTracker(SiameseTracker):
 
         penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)
         p_score = penalty * cls * cen
+        if not np.isfinite(p_score).all():
+            return DEGENERATE  # e.g. a flat centerness map in official mode (0 / 0)
         hp_score = p_score * (1 - p.window_lr) + self.window * p.window_lr if p.hanming else p_score
         up = (self.upsize, self.upsize)
         hp_up = cv2.resize(hp_score, up, interpolation=cv2.INTER_CUBIC)

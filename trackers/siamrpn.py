@@ -112,6 +112,8 @@ class SiamRPNTracker(SiameseTracker):
         pscore = penalty * score
         pscore = pscore * (1 - p.window_influence) + self.window * p.window_influence
         best = int(np.argmax(pscore))
+        if not np.isfinite(pscore[best]):
+            return DEGENERATE
 
         bbox = pred[:, best] / scale_z
         lr = penalty[best] * score[best] * p.lr
