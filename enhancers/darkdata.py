@@ -84,6 +84,17 @@ def random_crops(image: np.ndarray, count: int, size: int, rng: np.random.Genera
     return out
 
 
+def _synthdark_night(night, day: np.ndarray, light: float, rng: np.random.Generator) -> np.ndarray:
+    """SynthDark's noisy night frame of ``day``.
+
+    Work-around: SynthDark's highlight handling (``CameraModel.unprocess``) reads its grey mask from
+    image column 0 only and fails when that column holds highlights; a black column is put in front
+    and removed after the simulation, so the mask is empty (as it is for most frames anyway).
+    """
+    padded = np.concatenate([np.zeros_like(day[:, :1]), day], axis=1)
+    return np.ascontiguousarray(night(padded, light, rng).noisy[:, 1:])
+
+
 def make_dark_set(
     out: str | Path,
     split: str = "train",
@@ -124,7 +135,7 @@ def make_dark_set(
             if night is None:
                 dark = darken(day, rng)
             else:
-                dark = night(day, float(rng.uniform(0.005, 0.05)), rng).noisy
+                dark = _synthdark_night(night, day, float(rng.uniform(0.005, 0.05)), rng)
             stem = f"{Path(name).stem}_{i:02d}"
             for sub, img in (("dark", dark), ("day", day)):
                 ok, buf = cv2.imencode(".png", img)

@@ -196,7 +196,8 @@ def train(
         cfg: the run's configuration.
         images: folder of dark training images (any size, searched recursively).
         out: output folder (``last.pt``, ``log.csv``, ``config.json``, ``final.safetensors``).
-        resume: continue from ``out/last.pt`` when it exists (its config must match ``cfg``).
+        resume: continue from ``out/last.pt`` when it exists (its config must match ``cfg``, except
+            ``steps``: with a constant learning rate, a run extended or cut short follows the same path).
         progress: show a tqdm progress bar.
         max_steps: stop after this many steps in this call (to split a run; resume continues it).
 
@@ -215,8 +216,10 @@ def train(
     start = 0
     if resume and ckpt.is_file():
         state = load_training_state(ckpt, model, optimizer)
-        saved = state["extra"].get("config", {})
-        if saved and saved != dataclasses.asdict(cfg):
+        saved = dict(state["extra"].get("config", {}))
+        now = dataclasses.asdict(cfg)
+        saved.pop("steps", None), now.pop("steps")  # the lr is constant: the total does not change the path
+        if saved and saved != now:
             raise InputContractError(
                 f"{ckpt}: written with another configuration; use a new --out or --no-resume"
             )

@@ -80,3 +80,14 @@ def test_darken_and_dark_set(tmp_path):
     assert dark.shape == day.shape and dark.dtype == np.uint8 and dark.mean() < 100
     out = make_dark_set(tmp_path, "val", crops_per_photo=1, size=32, seed=0)
     assert len(list((out / "dark").glob("*.png"))) == len(list((out / "day").glob("*.png"))) == 3
+
+
+def test_extending_steps_resumes_but_other_changes_refuse(dark_images, tmp_path):
+    from nighttrack.errors import InputContractError
+
+    cfg = load_train_config("tiny")
+    train(cfg, dark_images, tmp_path / "r", max_steps=2)
+    longer = load_train_config("tiny", steps=6)
+    assert train(longer, dark_images, tmp_path / "r").name == "final.safetensors"
+    with pytest.raises(InputContractError, match="another configuration"):
+        train(load_train_config("tiny", steps=8, lr=0.5), dark_images, tmp_path / "r")
