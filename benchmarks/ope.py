@@ -96,6 +96,28 @@ class Curves:
     frames: np.ndarray
 
 
+def _threshold_index(x: np.ndarray, thresholds: np.ndarray, scale: float) -> np.ndarray:
+    """Number of ``thresholds`` strictly below each ``x`` (``searchsorted(..., side="left")``), for uniform
+    thresholds ``k / scale``: a candidate ``ceil(x * scale)``, then an exact one-step correction against the
+    thresholds themselves, so ties resolve bit for bit as a direct comparison would. ``x`` holds no NaN."""
+    n = len(thresholds)
+    c = x * scale
+    np.ceil(c, out=c)
+    np.clip(c, 0, n, out=c)
+    k = c.astype(np.intp)
+    ext = np.concatenate(([-np.inf], thresholds, [np.inf]))
+    k += ext[1:][k] < x  # thresholds[k] < x: one more below
+    k -= ext[k] >= x  # thresholds[k - 1] >= x: one fewer
+    return k
+
+
+def _integer_threshold_index(x: np.ndarray, n: int) -> np.ndarray:
+    """The same for the integer thresholds 0..n-1: ``ceil(x)`` is exact, no correction needed."""
+    c = np.ceil(x)
+    np.clip(c, 0, n, out=c)
+    return c.astype(np.intp)
+
+
 def _rates(index: np.ndarray, seq_id: np.ndarray, n_seq: int, n_thr: int, above: bool) -> np.ndarray:
     """Per-sequence counts from per-frame threshold indices (0..n_thr).
 
@@ -107,19 +129,62 @@ def _rates(index: np.ndarray, seq_id: np.ndarray, n_seq: int, n_thr: int, above:
     return np.cumsum(hist, axis=1)[:, :n_thr]
 
 
+def _valid_cols(x, y, w, h, cx, cy, kind: str) -> np.ndarray:
+    """:func:`valid_mask` on column vectors (``cx``, ``cy``: the centres)."""
+    if kind == "none":
+        return np.ones(len(x), dtype=bool)
+    if kind == "wh_positive":
+        m = w > 0
+        m &= h > 0
+    elif kind == "all_positive":
+        m = x > 0
+        m &= y > 0
+        m &= w > 0
+        m &= h > 0
+    elif kind == "centre_positive":
+        m = cx > 0
+        m &= cy > 0
+    else:
+        raise ValueError(f"unknown mask kind {kind!r}")
+    return m
+
+
+def _centre(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """x + (w - 1) / 2 (same rounding as the reference: addition commutes exactly)."""
+    c = np.subtract(w, 1.0)
+    c /= 2.0
+    c += x
+    return c
+
+
+def _distance(dx: np.ndarray, dy: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+    """sqrt(dx**2 + dy**2), overwriting ``dx`` (and ``tmp``)."""
+    dx *= dx
+    dx += np.multiply(dy, dy, out=tmp)
+    return np.sqrt(dx, out=dx)
+
+
 def _repair_carry_previous(gt: np.ndarray, pred: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    """OTB MATLAB repair: frame i >= 1 with w <= 0, h <= 0 or an all-NaN box, and a GT without NaN,
-    takes the (already repaired) box of frame i - 1. MATLAB's ``if`` on a vector needs every element
-    true, so a box with only some NaN fields is not repaired."""
-    with np.errstate(invalid="ignore"):
-        bad = (pred[:, 2] <= 0) | (pred[:, 3] <= 0) | np.isnan(pred).all(axis=1)
-    replace = bad & ~np.isnan(gt).any(axis=1)
+    """OTB MATLAB repair on 4 x N column arrays: frame i >= 1 with w <= 0, h <= 0 or an all-NaN box, and
+    a GT without NaN, takes the (already repaired) box of frame i - 1. MATLAB's ``if`` on a vector needs
+    every element true, so a box with only some NaN fields is not repaired."""
+    nan_p = np.isnan(pred)
+    bad = (pred[2] <= 0) | (pred[3] <= 0) | (nan_p[0] & nan_p[1] & nan_p[2] & nan_p[3])
+    nan_g = np.isnan(gt)
+    replace = bad & ~(nan_g[0] | nan_g[1] | nan_g[2] | nan_g[3])
     replace[starts] = False
     if not replace.any():
         return pred
-    source = np.where(replace, 0, np.arange(len(pred)))
+    source = np.where(replace, 0, np.arange(pred.shape[1]))
     np.maximum.accumulate(source, out=source)
-    return pred[source]
+    return pred[:, source]
+
+
+def _columns(arrays: SequenceABC[np.ndarray]) -> np.ndarray:
+    """Concatenate N_s x 4 arrays into one C-contiguous 4 x N float64 array (fast column access)."""
+    out = np.empty((4, sum(len(a) for a in arrays)), dtype=np.float64)
+    np.concatenate(arrays, axis=0, out=out.T, casting="same_kind")
+    return out
 
 
 def score_sequences(
@@ -140,50 +205,85 @@ def score_sequences(
     n_seq = len(groundtruths)
     lengths = np.fromiter((len(g) for g in groundtruths), dtype=np.int64, count=n_seq)
     if n_seq == 0:
-        empty = np.zeros((0, 21)), np.zeros((0, 51)), np.zeros((0, 51))
-        return Curves(*empty, frames=lengths)
+        return Curves(np.zeros((0, 21)), np.zeros((0, 51)), np.zeros((0, 51)), frames=lengths)
     for g, p in zip(groundtruths, predictions):
         if len(g) != len(p):
             raise ValueError(f"prediction has {len(p)} rows for {len(g)} ground-truth rows")
-    gt = np.concatenate(groundtruths).astype(np.float64, copy=False)
-    pred = np.concatenate(predictions).astype(np.float64, copy=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return _score(_columns(groundtruths), _columns(predictions), lengths, rule)
+
+
+def _score(gt: np.ndarray, pred: np.ndarray, lengths: np.ndarray, rule: Rule) -> Curves:
+    n_seq = len(lengths)
     starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
     seq_id = np.repeat(np.arange(n_seq), lengths)
     if rule.frame0 == "groundtruth":
-        pred[starts] = gt[starts]  # pred is a fresh array (np.concatenate copies)
+        pred[:, starts] = gt[:, starts]
     if rule.repair == "carry_previous":
         pred = _repair_carry_previous(gt, pred, starts)
     if rule.drop_nan_gt:
-        keep = ~np.isnan(gt).any(axis=1)
-        gt, pred, seq_id = gt[keep], pred[keep], seq_id[keep]
+        nan_g = np.isnan(gt)
+        keep = ~(nan_g[0] | nan_g[1] | nan_g[2] | nan_g[3])
+        gt, pred, seq_id = gt[:, keep], pred[:, keep], seq_id[keep]
         frames = np.bincount(seq_id, minlength=n_seq)
     else:
         frames = lengths
+    gx, gy, gw, gh = gt
+    px, py, pw, ph = pred
+    # In-place arithmetic throughout: each full-length temporary costs as much as the operation itself.
+    # The order of every floating-point operation is the reference's (pysot's), so results are identical.
+    tmp = np.empty_like(gx)
 
-    iou = iou_xywh(gt, pred, clip=rule.clip_iou, union_eps=rule.union_eps)
-    iou[~valid_mask(gt, rule.success_mask) | np.isnan(iou)] = -1.0  # invalid or NaN: a miss
-    k_iou = np.searchsorted(SUCCESS_THRESHOLDS, iou, side="left")  # thresholds strictly below IoU
+    # success: IoU > t; invalid GT or NaN IoU -> -1 (a miss at every threshold)
+    inter = np.add(gx, gw)
+    np.minimum(inter, np.add(px, pw, out=tmp), out=inter)
+    inter -= np.maximum(gx, px, out=tmp)
+    np.maximum(inter, 0.0, out=inter)
+    ih = np.add(gy, gh)
+    np.minimum(ih, np.add(py, ph, out=tmp), out=ih)
+    ih -= np.maximum(gy, py, out=tmp)
+    np.maximum(ih, 0.0, out=ih)
+    inter *= ih
+    union = np.multiply(gw, gh, out=ih)
+    union += np.multiply(pw, ph, out=tmp)
+    union -= inter
+    if rule.union_eps:
+        union += rule.union_eps
+    iou = np.divide(inter, union, out=inter)
+    if rule.clip_iou:
+        np.clip(iou, 0.0, 1.0, out=iou)
+    gcx, gcy = _centre(gx, gw), _centre(gy, gh)
+    bad = ~_valid_cols(gx, gy, gw, gh, gcx, gcy, rule.success_mask)
+    bad |= np.isnan(iou)
+    np.copyto(iou, -1.0, where=bad)
+    k_iou = _threshold_index(iou, SUCCESS_THRESHOLDS, 20.0)
 
-    p_mask = valid_mask(gt, rule.precision_mask)
-    cle = centre_error(gt, pred)
-    cle[np.isnan(cle)] = np.inf  # NaN prediction: a miss
-    cle[~p_mask] = -1.0  # invalid GT: a hit at every threshold
-    k_cle = np.searchsorted(PRECISION_THRESHOLDS, cle, side="left")  # first threshold >= error
+    # precision: error <= d; invalid GT -> -1 (a hit everywhere); NaN -> +inf (a miss)
+    pcx, pcy = _centre(px, pw), _centre(py, ph)
+    p_mask = _valid_cols(gx, gy, gw, gh, gcx, gcy, rule.precision_mask)
+    cle = _distance(np.subtract(gcx, pcx, out=iou), np.subtract(gcy, pcy, out=union), tmp)
+    np.copyto(cle, np.inf, where=np.isnan(cle))
+    np.copyto(cle, -1.0, where=~p_mask)
+    k_cle = _integer_threshold_index(cle, len(PRECISION_THRESHOLDS))
 
+    # normalised precision: centres over the GT size, then the distance
     if rule.norm_precision == "pysot":
-        size = gt[:, 2:] + PYSOT_NORM_EPS
-        gc, pc = centres(gt) / size, centres(pred) / size
-        with np.errstate(invalid="ignore"):
-            n_mask = (gc > 0).all(axis=1) if rule.precision_mask == "centre_positive" else p_mask
-    else:  # got10k master: centre difference over max(1, GT size), no mask
-        size = np.maximum(gt[:, 2:], 1.0)
-        gc, pc = centres(gt) / size, centres(pred) / size
+        sw, sh = np.add(gw, PYSOT_NORM_EPS), np.add(gh, PYSOT_NORM_EPS)
+    else:  # got10k master: over max(1, GT size), no mask
+        sw, sh = np.maximum(gw, 1.0), np.maximum(gh, 1.0)
+    gcx /= sw
+    gcy /= sh
+    if rule.norm_precision == "pysot" and rule.precision_mask == "centre_positive":
+        n_mask = gcx > 0
+        n_mask &= gcy > 0
+    else:
         n_mask = p_mask
-    d = gc - pc
-    ncle = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-    ncle[np.isnan(ncle)] = np.inf
-    ncle[~n_mask] = -1.0
-    k_ncle = np.searchsorted(NORM_PRECISION_THRESHOLDS, ncle, side="left")
+    np.subtract(gcx, np.divide(pcx, sw, out=pcx), out=gcx)
+    np.subtract(gcy, np.divide(pcy, sh, out=pcy), out=gcy)
+    ncle = _distance(gcx, gcy, tmp)
+    np.copyto(ncle, np.inf, where=np.isnan(ncle))
+    np.copyto(ncle, -1.0, where=~n_mask)
+    k_ncle = _threshold_index(ncle, NORM_PRECISION_THRESHOLDS, 100.0)
 
     denom = np.maximum(frames, 1)[:, None].astype(np.float64)
     return Curves(
