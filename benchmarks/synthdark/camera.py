@@ -85,6 +85,17 @@ def demosaic(bayer: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(bayer, cv2.COLOR_BayerBG2RGB_EA)
 
 
+def standard_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """float32 N(0, 1) samples of ``shape``, seeded from ``rng`` (torch's sampler: ~2.5x numpy's speed).
+
+    Deterministic for a given ``rng`` state and torch version.
+    """
+    import torch
+
+    gen = torch.Generator().manual_seed(int(rng.integers(0, 2**63 - 1)))
+    return torch.randn(tuple(shape), generator=gen, dtype=torch.float32).numpy()
+
+
 def quantise(raw: np.ndarray, bits: int) -> np.ndarray:
     """Round raw values (white level 1) to the ``bits``-bit ADC grid (quantisation noise of Wei et al.)."""
     levels = float(2**bits - 1)
@@ -113,12 +124,12 @@ def add_noise(
         else:
             noisy = x.copy()
         if params.read > 0:
-            noisy += np.float32(math.sqrt(params.read)) * rng.standard_normal(x.shape, dtype=np.float32)
+            noisy += np.float32(math.sqrt(params.read)) * standard_normal(rng, x.shape)
     else:  # one Gaussian draw carries shot and read variance together
         std = np.sqrt(x * np.float32(params.shot) + np.float32(params.read))
-        noisy = x + std * rng.standard_normal(x.shape, dtype=np.float32)
+        noisy = x + std * standard_normal(rng, x.shape)
     if params.row > 0:
-        rows = rng.standard_normal(x.shape[:-1] + (1,), dtype=np.float32)
+        rows = standard_normal(rng, x.shape[:-1] + (1,))
         noisy += np.float32(params.row) * rows
     if quantize:
         noisy = quantise(noisy, params.bits)
@@ -181,7 +192,8 @@ class CameraModel:
         lin = cv2.LUT(image_bgr, self._to_linear)  # H x W x 3 linear BGR
         cam = cv2.transform(lin, self._bgr2cam_gained)  # camera RGB with the inverse gains applied
         inflection = self.config.highlight_inflection
-        gray = cv2.transform(lin, self._bgr2gray)[..., 0] if lin.ndim == 3 else lin
+        gray = cv2.transform(lin, self._bgr2gray)  # H x W (OpenCV drops the single channel axis)
+        gray = gray.reshape(image_bgr.shape[:2])
         hi = gray > inflection
         if hi.any():  # highlights: fade the inverse gains to 1 so that saturated colours stay neutral
             mask = np.square((gray[hi] - inflection) / (1.0 - inflection))[:, None]

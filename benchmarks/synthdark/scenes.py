@@ -30,7 +30,7 @@ TARGET_PATCH_SIDE = 128
 def scene_catalog() -> dict[str, Any]:
     """The packaged ``scenes.yaml`` (photo lists and the target catalogue)."""
     text = resources.files(__package__).joinpath("scenes.yaml").read_text(encoding="utf-8")
-    return yaml.safe_load(text)
+    return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
 
 
 def photo_dir() -> Path:
@@ -73,9 +73,11 @@ def value_noise(rng: np.random.Generator, h: int, w: int, octaves: int = 5, base
 
 
 def _tint(gray: np.ndarray, colour: np.ndarray) -> np.ndarray:
-    """Grey H x W (uint8 or float in [0, 1]) times a BGR colour -> H x W x 3 uint8."""
-    g = gray.astype(np.float32) / (255.0 if gray.dtype == np.uint8 else 1.0)
-    return np.clip(g[:, :, None] * colour[None, None, :] * 2.0, 0, 255).astype(np.uint8)
+    """Grey H x W (uint8, or float in [0, 1]) times twice a BGR colour -> H x W x 3 uint8 (saturating)."""
+    if gray.dtype != np.uint8:
+        gray = (np.clip(gray, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    m = np.asarray(colour, dtype=np.float32).reshape(3, 1) * np.float32(2.0 / 255.0)
+    return cv2.transform(gray[:, :, None], m)
 
 
 def _texture(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
@@ -94,7 +96,7 @@ def make_background(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
         [[60, 120, 80], [90, 110, 120], [70, 100, 110], [100, 100, 100]]
     ) * rng.uniform(0.8, 1.2)
     noise = value_noise(rng, h, w)
-    base = 0.6 * _texture(rng, h, w).astype(np.float32) / 255.0 + 0.4 * noise
+    base = cv2.addWeighted(_texture(rng, h, w).astype(np.float32), 0.6 / 255.0, noise, 0.4, 0.0)
     img = _tint(base, ground_colour.astype(np.float32))
     road = _tint(_texture(rng, h, w), np.array([70.0, 70.0, 72.0]))
     for _ in range(int(rng.integers(1, 4))):  # straight roads with a dashed centre line
@@ -106,10 +108,13 @@ def make_background(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
             p0, p1 = (-10, int(rng.integers(0, h))), (w + 10, int(rng.integers(0, h)))
         cv2.line(mask, p0, p1, 1, width)
         img[mask > 0] = road[mask > 0]
-        dash = np.zeros((h, w), np.uint8)
-        cv2.line(dash, p0, p1, 1, max(1, width // 12))
-        stripes = (np.add.outer(np.arange(h), np.arange(w)) // max(8, width // 2)) % 2 == 0
-        img[(dash > 0) & stripes] = (200, 200, 200)
+        length = float(np.hypot(p1[0] - p0[0], p1[1] - p0[1]))
+        period = max(16, width)
+        for a in np.arange(0.0, length, period) / length:  # dashes: half of each period painted
+            b = min(a + 0.5 * period / length, 1.0)
+            q0 = (int(p0[0] + a * (p1[0] - p0[0])), int(p0[1] + a * (p1[1] - p0[1])))
+            q1 = (int(p0[0] + b * (p1[0] - p0[0])), int(p0[1] + b * (p1[1] - p0[1])))
+            cv2.line(img, q0, q1, (200, 200, 200), max(1, width // 12))
     photos = scene_catalog()["photos"]
     for _ in range(int(rng.integers(3, 9))):  # roofs and yards: rectangles of photo or texture
         bw, bh = (int(rng.uniform(0.06, 0.2) * w), int(rng.uniform(0.06, 0.25) * h))

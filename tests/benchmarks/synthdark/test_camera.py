@@ -102,8 +102,13 @@ def test_unprocess_process_round_trip(seed):
         flat[:] = colour
         assert np.abs(cam.process(cam.unprocess(flat)).astype(int) - flat).max() <= 1
     photo = cv2.GaussianBlur(_photo(), (0, 0), 1.5)
-    err = np.abs(cam.process(cam.unprocess(photo)).astype(int) - photo)
+    photo[10:40, 20:60] = (250, 252, 255)  # highlights take the highlight-preserving inverse gains
+    photo[50:60, 20:60] = (255, 240, 200)
+    back = cam.process(cam.unprocess(photo))
+    err = np.abs(back.astype(int) - photo)
+    err[5:65, 15:65] = 0  # patch edges are sharp: the demosaic blurs them
     assert err.mean() < 2.0
+    assert np.abs(back[15:35, 25:55].astype(int) - (250, 252, 255)).max() <= 2
 
 
 def test_simulate_night_is_seeded_and_clean_is_noise_free():

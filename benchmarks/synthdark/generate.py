@@ -1,0 +1,269 @@
+"""Generate a SynthDark night tracking benchmark in UAVDark135 layout A, with its daylight copy.
+
+Layout written by :func:`generate_benchmark`::
+
+    OUT/data_seq/<seq>/00001.jpg ...   night frames (noisy camera output, JPEG)
+    OUT/anno/<seq>.txt                 one "x,y,w,h" line per frame; "NaN,NaN,NaN,NaN" when hidden
+    OUT/anno/att/<seq>.txt             "VC,FM,LR,OCC,IV" flags as one line of 0/1, comma separated
+    OUT/day/data_seq/<seq>/00001.jpg   the same frames in daylight (oracle experiments)
+    OUT/day/anno/...                   the same annotation and attribute files
+    OUT/synthdark.json                 manifest: preset, seed, and per sequence its light level,
+                                       camera/noise parameters, attributes and the statistics behind them
+
+Sequence ``k`` depends only on ``(seed, k)``: any number of workers writes byte-identical files. The
+folder appears complete or not at all (written beside ``OUT``, then renamed).
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import os
+import shutil
+import tempfile
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import yaml
+
+from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
+from nighttrack.io import atomic_write_json
+
+from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
+from .camera import CameraModel, add_noise
+from .noise_params import sample_camera_params
+from .plan import SequencePlan, plan_sequence
+from .render import Renderer
+
+log = logging.getLogger(__name__)
+
+MANIFEST = "synthdark.json"
+#: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
+GENERATOR_VERSION = 1
+#: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
+_PLAN_ATTEMPTS = 20
+
+
+@lru_cache(maxsize=1)
+def _presets() -> dict[str, Any]:
+    return yaml.safe_load(resources.files(__package__).joinpath("presets.yaml").read_text(encoding="utf-8"))
+
+
+def preset_names() -> list[str]:
+    """Names of the generation presets (``mini``, ``full``)."""
+    return [k for k in _presets() if k not in ("attributes", "brightness")]
+
+
+def load_preset(name: str) -> dict[str, Any]:
+    """A copy of preset ``name``; raises :class:`UnknownNameError` listing the presets."""
+    if name not in preset_names():
+        raise UnknownNameError("SynthDark preset", name, preset_names())
+    return copy.deepcopy(_presets()[name])
+
+
+def attribute_rules() -> dict[str, Any]:
+    """The attribute thresholds and the NaN rule (``presets.yaml``, key ``attributes``)."""
+    return dict(_presets()["attributes"])
+
+
+def brightness_range(light: float) -> tuple[float, float]:
+    """Documented (low, high) mean 8-bit brightness of night frames at ``light`` (see ``presets.yaml``)."""
+    from .noise_params import default_camera_config, exposure_gain
+
+    cfg = default_camera_config()
+    b = _presets()["brightness"]
+    r = (light * exposure_gain(light, cfg) / cfg.exposure_target) ** (1.0 / cfg.gamma)
+    return float(b["low"] * r), float(b["high"] * r + b["noise_margin"])
+
+
+def _plan(rng: np.random.Generator, k: int, preset: dict[str, Any], frames: int, light: float):
+    """A plan whose first frame shows the whole target, unoccluded and inside the frame."""
+    for _ in range(_PLAN_ATTEMPTS):
+        plan = plan_sequence(rng, f"seq{k + 1}", preset, frames, light)
+        first = Renderer(plan).render(0).target
+        if first.box and first.occluded == 0 and first.in_frame >= 0.999 * first.projected - 2:
+            return plan
+    raise DataFormatError(f"sequence {k + 1}: no plan with a visible first frame in {_PLAN_ATTEMPTS} tries")
+
+
+def _encode(image: np.ndarray, quality: int) -> bytes:
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    return buf.tobytes()
+
+
+def _format_gt(gt: np.ndarray) -> str:
+    rows = ["NaN,NaN,NaN,NaN" if np.isnan(r[0]) else ",".join(str(int(v)) for v in r) for r in gt]
+    return "\n".join(rows) + "\n"
+
+
+def render_sequence(
+    seed: int, k: int, preset: dict[str, Any], frames: int, light: float | None
+) -> tuple[SequencePlan, Any, Renderer]:
+    """Plan sequence ``k`` of ``seed`` and sample its camera: (plan, camera params, renderer)."""
+    rng = np.random.default_rng([int(seed), int(k)])
+    if light is None:
+        lo, hi = preset["light_range"]
+        light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+    if preset.get("frames_range") and frames is None:
+        lo, hi = preset["frames_range"]
+        frames = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))
+    frames = int(frames or preset["frames"])
+    plan = _plan(rng, k, preset, frames, float(light))
+    params = sample_camera_params(rng, float(light), shot_model=preset["shot_model"])
+    return plan, params, Renderer(plan)
+
+
+def _write_sequence(job: tuple[Path, int, int, dict[str, Any], int | None, float | None]) -> dict[str, Any]:
+    root, seed, k, preset, frames, light = job
+    plan, params, renderer = render_sequence(seed, k, preset, frames, light)
+    name = f"{plan.cls}{k + 1}"
+    camera = CameraModel(params)
+    noise_rng = np.random.default_rng([int(seed), int(k), 1])
+    night_dir, day_dir = root / "data_seq" / name, root / "day" / "data_seq" / name
+    night_dir.mkdir(parents=True)
+    day_dir.mkdir(parents=True)
+    quality = preset["jpeg_quality"]
+    stats, means = [], []
+    for t in range(plan.frames):
+        frame = renderer.render(t)
+        raw = camera.expose(camera.unprocess(frame.day), frame.light)
+        night = camera.process(add_noise(raw, params, noise_rng))
+        means.append(float(night.mean()))
+        (night_dir / f"{t + 1:05d}.jpg").write_bytes(_encode(night, quality))
+        (day_dir / f"{t + 1:05d}.jpg").write_bytes(_encode(frame.day, quality))
+        stats.append(frame.target)
+    rules = attribute_rules()
+    gt = ground_truth(stats, rules["nan_visible_fraction"])
+    summary = sequence_statistics(stats, gt)
+    flags = attribute_flags(summary, plan.size, rules)
+    for base in (root, root / "day"):
+        (base / "anno" / "att").mkdir(parents=True, exist_ok=True)
+        (base / "anno" / f"{name}.txt").write_text(_format_gt(gt))
+        (base / "anno" / "att" / f"{name}.txt").write_text(
+            ",".join(str(int(flags[a])) for a in ATTRIBUTES) + "\n"
+        )
+    return {
+        "name": name,
+        "index": k,
+        "class": plan.cls,
+        "frames": plan.frames,
+        "light": plan.light,
+        "camera": params.to_dict(),
+        "attributes": flags,
+        "attempted": plan.attempted,
+        "statistics": summary.to_dict(),
+        "mean_brightness": float(np.mean(means)),
+        "distractors": len(plan.distractors),
+        "occluders": len(plan.occluders),
+    }
+
+
+def generate_benchmark(
+    out: Path,
+    preset: str = "mini",
+    sequences: int | None = None,
+    frames: int | None = None,
+    light: float | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    overwrite: bool = False,
+    size: tuple[int, int] | None = None,
+) -> Path:
+    """Render a SynthDark benchmark into ``out`` (see the module docstring for the layout).
+
+    Args:
+        out: output folder; must not exist or be empty unless ``overwrite``.
+        preset: ``mini`` (12 x 150 frames of 640 x 360) or ``full`` (UAVDark135's scale).
+        sequences, frames: override the preset's counts.
+        light: one light level for every sequence (fraction of daylight, (0, 1]); default drawn per sequence.
+        seed: the random seed; the same seed gives byte-identical files.
+        workers: processes (one sequence at a time each).
+        size: (width, height) overriding the preset's frame size (even numbers).
+
+    Returns:
+        ``out``.
+    """
+    out = Path(out)
+    cfg = load_preset(preset)
+    if size is not None:
+        cfg["size"] = [int(size[0]), int(size[1])]
+    n_seq = int(sequences if sequences is not None else cfg["sequences"])
+    if n_seq < 1 or (frames is not None and frames < 2):
+        raise InputContractError(f"sequences >= 1 and frames >= 2 expected, got {n_seq} and {frames}")
+    if light is not None and not 0.0 < light <= 1.0:
+        raise InputContractError(f"--light: expected a fraction of daylight in (0, 1], got {light}")
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        jobs = [(tmp, seed, k, cfg, frames, light) for k in range(n_seq)]
+        if workers > 1 and n_seq > 1:
+            import multiprocessing as mp
+
+            with mp.get_context("fork").Pool(min(workers, n_seq)) as pool:
+                records = pool.map(_write_sequence, jobs, chunksize=1)
+        else:
+            records = [_write_sequence(job) for job in jobs]
+        manifest = {
+            "generator": "nighttrack.benchmarks.synthdark.generate_benchmark",
+            "version": GENERATOR_VERSION,
+            "preset": preset,
+            "seed": seed,
+            "size": cfg["size"],
+            "light": light,
+            "attribute_names": list(ATTRIBUTES),
+            "ground_truth": "axis-aligned box of the visible target mask; NaN row when less than "
+            f"{attribute_rules()['nan_visible_fraction']:g} of the target's projected area is visible",
+            "sequences": records,
+        }
+        atomic_write_json(tmp / MANIFEST, manifest)
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    log.info("SynthDark %s: %d sequences written to %s", preset, n_seq, out)
+    return out
+
+
+def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
+    """The ``mini`` preset (seed 0) in ``<cache_dir or $NIGHTTRACK_HOME/benchmarks>/synthdark-mini``.
+
+    Generated on first use (about a minute on 2 cores) and reused afterwards; a cache written by another
+    generator version is rebuilt. Safe against two processes racing: the loser keeps the winner's copy.
+    """
+    import json
+
+    from nighttrack.weights import nighttrack_home
+
+    base = Path(cache_dir) if cache_dir is not None else nighttrack_home() / "benchmarks"
+    path = base / "synthdark-mini"
+    manifest = path / MANIFEST
+    if manifest.is_file():
+        try:
+            if json.loads(manifest.read_text()).get("version") == GENERATOR_VERSION:
+                return path
+        except (OSError, ValueError):
+            pass
+        log.info("%s: cached SynthDark benchmark is outdated or damaged; regenerating", path)
+    log.info("generating the SynthDark mini benchmark into %s (first use)", path)
+    base.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".synthdark-mini.", dir=base)) / "synthdark-mini"
+    generate_benchmark(tmp, "mini", seed=0, workers=min(2, os.cpu_count() or 1))
+    try:
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    except OSError:
+        if not (path / MANIFEST).is_file():
+            raise
+    finally:
+        shutil.rmtree(tmp.parent, ignore_errors=True)
+    return path

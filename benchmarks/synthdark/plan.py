@@ -1,0 +1,216 @@
+"""What one SynthDark sequence will show: scene, target, motion, occluders, distractors, lights.
+
+:func:`plan_sequence` draws everything from one generator. Which challenges are *attempted*
+(fast motion, small target, viewpoint change, occlusion, illumination change) is drawn with the preset's
+probabilities; the attribute flags written to disk are computed afterwards from what was rendered
+(:mod:`.attributes`), so an attempted occlusion that misses is not flagged.
+
+World coordinates are pixels of the background image; the camera maps them to the frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import trajectories as tr
+from .scenes import Target, make_background, make_target, value_noise
+
+
+@dataclass
+class Layer:
+    """A world-static or moving patch: image h x w x 3 BGR uint8, alpha h x w {0, 1}, per-frame pose.
+
+    ``pos`` n x 2 world centre, ``scale`` n (world pixels per patch pixel along x), ``aspect`` n (y scale
+    relative to x), ``angle`` n (radians).
+    """
+
+    image: np.ndarray
+    alpha: np.ndarray
+    pos: np.ndarray
+    scale: np.ndarray
+    aspect: np.ndarray
+    angle: np.ndarray
+
+
+@dataclass
+class Lights:
+    """Illumination relative to the sequence's light level (1 = the base level).
+
+    ``ambient`` n per-frame global factor (exposure ramps); ``pools`` k x 3 (world x, y, sigma);
+    ``amplitude`` n x k per-frame pool strength (flicker).
+    """
+
+    ambient: np.ndarray
+    pools: np.ndarray
+    amplitude: np.ndarray
+
+
+@dataclass
+class SequencePlan:
+    """Everything needed to render a sequence (see the module docstring)."""
+
+    name: str
+    cls: str
+    frames: int
+    size: tuple[int, int]  # (width, height) of the frames
+    light: float
+    background: np.ndarray
+    target: Layer
+    distractors: list[Layer]
+    occluders: list[Layer]
+    camera_pos: np.ndarray  # n x 2 world point at the frame centre
+    camera_zoom: np.ndarray  # n frame pixels per world pixel
+    camera_angle: np.ndarray  # n radians
+    lights: Lights
+    attempted: dict[str, bool] = field(default_factory=dict)
+
+    def camera_matrix(self, t: int) -> np.ndarray:
+        """2 x 3 affine world -> frame at frame ``t``."""
+        w, h = self.size
+        z, a = self.camera_zoom[t], self.camera_angle[t]
+        r = z * np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        return np.hstack([r, (np.array([w / 2, h / 2]) - r @ self.camera_pos[t])[:, None]])
+
+
+def _occluder_patch(rng: np.random.Generator, side: int) -> tuple[np.ndarray, np.ndarray]:
+    """A foliage blob or a sign board: (image side x side BGR, alpha side x side {0, 1})."""
+    import cv2
+
+    if rng.random() < 0.6:
+        n = value_noise(rng, side, side, octaves=4, base=3)
+        yy, xx = np.mgrid[:side, :side] / (side - 1) - 0.5
+        alpha = ((n * 0.5 + 0.75 - 2.2 * np.hypot(xx, yy)) > 0.35).astype(np.float32)
+        g = 0.4 + 0.6 * value_noise(rng, side, side, base=12)
+        image = np.clip(g[:, :, None] * np.array([35.0, 85.0, 40.0]) * rng.uniform(0.7, 1.3), 0, 255)
+        return image.astype(np.uint8), alpha
+    alpha = np.ones((side, side), np.float32)
+    image = np.full((side, side, 3), rng.uniform(30, 200, 3), dtype=np.float32)
+    image *= (0.85 + 0.15 * value_noise(rng, side, side))[:, :, None]
+    cv2.rectangle(
+        image,
+        (side // 8, side // 8),
+        (side - side // 8, side - side // 8),
+        (230, 230, 230),
+        max(1, side // 20),
+    )
+    return np.clip(image, 0, 255).astype(np.uint8), alpha
+
+
+def _layer(target: Target, pos, scale, aspect, angle) -> Layer:
+    return Layer(target.image, target.alpha, pos, scale, aspect, angle)
+
+
+def plan_sequence(
+    rng: np.random.Generator, name_hint: str, preset: dict[str, Any], frames: int, light: float
+) -> SequencePlan:
+    """Draw one sequence from ``rng`` with the preset's probabilities and ranges (see ``presets.yaml``)."""
+    w, h = preset["size"]
+    n = frames
+    p = preset["challenges"]
+    attempt = {k: bool(rng.random() < p[k]) for k in ("FM", "LR", "VC", "OCC", "IV")}
+    world = (int(w * preset["world_scale"]), int(h * preset["world_scale"]))
+    background = make_background(rng, world[1], world[0])
+    target = make_target(rng)
+    side = max(target.image.shape[:2])
+    lo, hi = preset["target_side_small" if attempt["LR"] else "target_side"]
+    side_px = rng.uniform(lo, hi) * h  # longest side in frame pixels at zoom 1
+    margin = 0.2 * min(world)
+    bounds = (margin, margin, world[0] - margin, world[1] - margin)
+    start = np.array(
+        [rng.uniform(bounds[0] + w / 2, bounds[2] - w / 2), rng.uniform(bounds[1] + h / 2, bounds[3] - h / 2)]
+    )
+    speed = rng.uniform(*preset["speed"]) * h
+    envelope = None
+    if attempt["FM"]:
+        envelope = tr.burst_envelope(rng, n, int(rng.integers(1, 4)), rng.uniform(*preset["fast_factor"]), 12)
+    pos = tr.target_path(rng, n, start, speed, bounds, envelope)
+    scale = side_px / side * tr.log_curve(rng, n, preset["scale_change"], 40)
+    if attempt["VC"]:
+        aspect = tr.log_curve(rng, n, rng.uniform(*preset["vc_aspect_change"]), 30)
+        angle = rng.uniform(0, 2 * np.pi) + np.deg2rad(rng.uniform(*preset["vc_rotation_deg"])) * np.sin(
+            np.linspace(0, rng.uniform(0.5, 1.5) * np.pi, n)
+        )
+    else:
+        aspect = tr.log_curve(rng, n, 0.05, 40)
+        angle = rng.uniform(0, 2 * np.pi) + np.deg2rad(8) * tr.smooth_noise(rng, n, 40)[:, 0]
+    tlayer = _layer(target, pos, scale, aspect, angle)
+
+    # camera: follows the target with lag, pans, zooms and rotates a little
+    lag = preset["camera_follow_fast"] if attempt["FM"] else preset["camera_follow"]
+    cam_pos = tr.follow(pos, lag, 0.05 * h * tr.smooth_noise(rng, n, 50, dims=2))
+    zoom = tr.log_curve(rng, n, preset["zoom_change"], 60)
+    cam_angle = np.deg2rad(preset["camera_rotation_deg"]) * tr.smooth_noise(rng, n, 80)[:, 0]
+
+    distractors = []
+    for _ in range(int(rng.integers(preset["distractors"][0], preset["distractors"][1] + 1))):
+        twin = make_target(rng, target.name)
+        dstart = start + rng.uniform(-0.4, 0.4, 2) * np.array([w, h])
+        dpos = tr.target_path(rng, n, dstart, speed * rng.uniform(0.5, 1.2), bounds)
+        dscale = scale[0] * rng.uniform(0.8, 1.2) * tr.log_curve(rng, n, 0.1, 40)
+        distractors.append(_layer(twin, dpos, dscale, np.ones(n), rng.uniform(0, 2 * np.pi) + 0 * dscale))
+
+    occluders = []
+    if attempt["OCC"]:
+        for _ in range(int(rng.integers(1, 3))):
+            t_occ = int(rng.uniform(0.25, 0.9) * n)
+            full = rng.random() < 0.5
+            size = side_px / zoom[t_occ] * (rng.uniform(1.6, 2.6) if full else rng.uniform(0.6, 1.0))
+            centre = pos[t_occ] + (0 if full else rng.uniform(-0.45, 0.45, 2) * side_px)
+            psize = 96
+            img, alpha = _occluder_patch(rng, psize)
+            occluders.append(
+                Layer(
+                    img,
+                    alpha,
+                    np.repeat(centre[None], n, 0),
+                    np.full(n, size / psize),
+                    np.ones(n),
+                    np.zeros(n),
+                )
+            )
+
+    # lights: ambient ramps, street-light pools along the path, flicker
+    ambient = np.ones(n)
+    pools = np.zeros((0, 3))
+    amplitude = np.zeros((n, 0))
+    if attempt["IV"]:
+        k = int(rng.integers(2, 5))
+        when = rng.uniform(0.1, 1.0, k) * (n - 1)
+        pools = np.column_stack(
+            [pos[when.astype(int)] + rng.normal(0, 0.05 * h, (k, 2)), rng.uniform(0.06, 0.14, k) * h]
+        )
+        amplitude = np.tile(rng.uniform(*preset["pool_gain"], k), (n, 1))
+        if rng.random() < 0.5:  # an exposure ramp
+            t0, t1 = sorted(rng.uniform(0.2, 1.0, 2) * n)
+            ratio = rng.choice([rng.uniform(0.25, 0.5), rng.uniform(2.0, 3.0)])
+            ambient = np.interp(np.arange(n), [t0, max(t1, t0 + 10)], [1.0, ratio])
+        if rng.random() < 0.5:  # flicker of one lamp
+            j = int(rng.integers(k))
+            period = rng.uniform(6, 20)
+            amplitude[:, j] *= 0.5 + 0.5 * (np.sin(2 * np.pi * np.arange(n) / period) > 0)
+    else:  # a few faint lamps far from the target (scenery, not a challenge)
+        k = int(rng.integers(0, 3))
+        pools = np.column_stack(
+            [rng.uniform(0, world[0], k), rng.uniform(0, world[1], k), np.full(k, 0.05 * h)]
+        )
+        amplitude = np.full((n, k), 0.3)
+    lights = Lights(ambient, pools, amplitude)
+    return SequencePlan(
+        name=name_hint,
+        cls=target.cls,
+        frames=n,
+        size=(w, h),
+        light=light,
+        background=background,
+        target=tlayer,
+        distractors=distractors,
+        occluders=occluders,
+        camera_pos=cam_pos,
+        camera_zoom=zoom,
+        camera_angle=cam_angle,
+        lights=lights,
+        attempted=attempt,
+    )

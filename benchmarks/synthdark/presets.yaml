@@ -1,0 +1,68 @@
+# SynthDark benchmark presets (read by nighttrack.benchmarks.synthdark.generate). Sizes are pixels,
+# fractions of the frame height where said; speeds per frame at 30 fps.
+mini:
+  sequences: 12
+  frames: 150
+  frames_range: null            # [min, max] draws each sequence's length log-uniformly instead
+  size: [640, 360]              # frame width, height
+  light_range: [0.005, 0.1]     # fraction of daylight, log-uniform per sequence (--light fixes it)
+  shot_model: gaussian          # poisson: exact (slower); gaussian: same variance, one draw
+  jpeg_quality: 90              # of the frames on disk (night and day)
+  world_scale: 2.5              # background size / frame size
+  target_side: [0.09, 0.2]      # longest target side / frame height (normal)
+  target_side_small: [0.03, 0.05]  # when low resolution is attempted
+  speed: [0.002, 0.008]         # target speed / frame height, per frame
+  fast_factor: [5.0, 9.0]       # peak speed multiplier of a fast-motion burst
+  scale_change: 0.25            # log-amplitude of the target's scale curve
+  vc_aspect_change: [0.5, 0.8]  # log-amplitude of the aspect curve when viewpoint change is attempted
+  vc_rotation_deg: [60, 150]    # rotation swing when viewpoint change is attempted
+  zoom_change: 0.15
+  camera_follow: 0.15           # camera lag gain (1 = locked on the target)
+  camera_follow_fast: 0.05
+  camera_rotation_deg: 4
+  distractors: [0, 2]           # similar-looking objects, inclusive range
+  pool_gain: [2.0, 5.0]         # street-light strength relative to ambient
+  # probability that each challenge is attempted (flags are computed from what was rendered)
+  challenges: {FM: 0.35, LR: 0.25, VC: 0.4, OCC: 0.4, IV: 0.5}
+full:
+  # UAVDark135's scale: 135 sequences at 1920x1080, lengths spanning its 216..4571 frames (median ~ 1000).
+  sequences: 135
+  frames: 929
+  frames_range: [216, 4571]
+  size: [1920, 1080]
+  light_range: [0.005, 0.1]
+  shot_model: poisson
+  jpeg_quality: 90
+  world_scale: 2.5
+  target_side: [0.05, 0.15]
+  target_side_small: [0.015, 0.025]
+  speed: [0.001, 0.005]
+  fast_factor: [6.0, 12.0]
+  scale_change: 0.35
+  vc_aspect_change: [0.5, 0.8]
+  vc_rotation_deg: [60, 150]
+  zoom_change: 0.2
+  camera_follow: 0.1
+  camera_follow_fast: 0.04
+  camera_rotation_deg: 5
+  distractors: [0, 3]
+  pool_gain: [2.0, 5.0]
+  challenges: {FM: 0.3, LR: 0.3, VC: 0.5, OCC: 0.4, IV: 0.6}
+
+# How the attribute flags are computed from the rendered statistics. Thresholds in pixels are the
+# UAV123 definitions at 1280x720 and scale with the frame (motion with the diagonal, area with the area).
+attributes:
+  reference_size: [1280, 720]
+  fm_pixels: 20                 # FM: centre moves more than this between consecutive frames
+  lr_pixels: 400                # LR: a visible box smaller than this area
+  vc_aspect_ratio: 2.0          # VC: box aspect ratio changes by this factor against frame 0 ...
+  vc_rotation_deg: 45           # ... or the target turns by more than this
+  occ_fraction: 0.3             # OCC: at least this fraction of the in-frame target hidden by an occluder
+  iv_ratio: 2.0                 # IV: light on the target varies by at least this factor
+  # Ground truth: NaN row when fewer than this fraction of the target's projected area is visible.
+  nan_visible_fraction: 0.05
+
+# Documented range of a night frame's mean brightness (8-bit, all channels) for a light level L:
+# with r = (L * gain(L) / exposure_target) ** (1 / gamma), the mean lies in [low * r, high * r + noise_margin]
+# (the spread comes from the scenes; noise clipped at black adds up to noise_margin at the darkest levels).
+brightness: {low: 6.0, high: 32.0, noise_margin: 4.0}

@@ -1,0 +1,178 @@
+"""Render a :class:`~.plan.SequencePlan` frame by frame: daylight frame, light map, visible target mask.
+
+Per frame: one warp of the background, small warps of each patch into its own region of interest
+(target, distractors, occluders), a light map computed on a coarse grid and resized. The target's
+ground truth is the axis-aligned box of its *visible* mask (alpha > 0.5, not covered by an occluder,
+inside the frame): x = first column, w = last column - first column + 1 (same for y, h), 0-based pixels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .plan import Layer, SequencePlan
+
+#: The light map is computed on a grid this many pixels apart, then resized.
+LIGHT_GRID_STRIDE = 8
+
+
+@dataclass
+class TargetStats:
+    """What was rendered of the target in one frame (pixels, 0-based frame coordinates).
+
+    Attributes:
+        box: (x, y, w, h) of the visible mask, or None when nothing is visible.
+        visible: visible pixels (in the frame and not occluded).
+        in_frame: target pixels inside the frame before occlusion.
+        projected: target area in pixels including any part outside the frame.
+        occluded: in-frame target pixels covered by an occluder.
+        light: mean light factor over the visible (else in-frame) target pixels (1 = base level).
+        angle: target rotation in radians (world), aspect: its y/x stretch.
+    """
+
+    box: tuple[int, int, int, int] | None
+    visible: int
+    in_frame: int
+    projected: float
+    occluded: int
+    light: float
+    angle: float
+    aspect: float
+
+
+@dataclass
+class RenderedFrame:
+    """One rendered frame: ``day`` H x W x 3 BGR uint8, ``light`` H x W float32, the target's stats.
+
+    ``mask`` (H x W bool, the visible target) is kept only when asked for.
+    """
+
+    day: np.ndarray
+    light: np.ndarray
+    target: TargetStats
+    mask: np.ndarray | None = None
+
+
+def _layer_matrix(layer: Layer, t: int, camera: np.ndarray) -> np.ndarray:
+    """2 x 3 affine patch pixel -> frame pixel at frame t."""
+    h, w = layer.alpha.shape
+    s, a, ang = layer.scale[t], layer.aspect[t], layer.angle[t]
+    c, si = np.cos(ang), np.sin(ang)
+    lin = np.array([[c, -si], [si, c]]) @ np.diag([s, s * a])
+    world = np.hstack([lin, (layer.pos[t] - lin @ np.array([(w - 1) / 2, (h - 1) / 2]))[:, None]])
+    return camera[:, :2] @ world + np.hstack([np.zeros((2, 2)), camera[:, 2:]])
+
+
+def _warp_into_roi(layer: Layer, m: np.ndarray, size: tuple[int, int]):
+    """Warp a patch into the frame region it covers: (x0, y0, image ROI, mask ROI) or None when outside."""
+    h, w = layer.alpha.shape
+    corners = np.array([[0, 0, 1], [w, 0, 1], [0, h, 1], [w, h, 1]], dtype=np.float64) - [0.5, 0.5, 0]
+    pts = corners @ m.T
+    x0, y0 = np.floor(pts.min(axis=0)).astype(int)
+    x1, y1 = np.ceil(pts.max(axis=0)).astype(int) + 1
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, size[0]), min(y1, size[1])
+    if x1 <= x0 or y1 <= y0:
+        return None
+    mr = m.copy()
+    mr[:, 2] -= (x0, y0)
+    roi = (x1 - x0, y1 - y0)
+    img = cv2.warpAffine(layer.image, mr, roi, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    alpha = cv2.warpAffine(layer.alpha, mr, roi, flags=cv2.INTER_LINEAR, borderValue=0.0)
+    return x0, y0, img, alpha > 0.5
+
+
+class Renderer:
+    """Renders frames of one plan; frames can be rendered in any order."""
+
+    def __init__(self, plan: SequencePlan):
+        self.plan = plan
+        w, h = plan.size
+        s = LIGHT_GRID_STRIDE
+        gx, gy = np.meshgrid(
+            np.arange(0, w + s, s, dtype=np.float64), np.arange(0, h + s, s, dtype=np.float64)
+        )
+        self._grid = np.stack([gx, gy], axis=-1)  # coarse frame coordinates
+        self._grid_shape = gx.shape
+        # a reflected border, once, so that the per-frame warp can use the cheaper constant border
+        self._pad = (w, h)
+        self._background = cv2.copyMakeBorder(plan.background, h, h, w, w, cv2.BORDER_REFLECT)
+
+    def light_map(self, t: int, camera: np.ndarray) -> np.ndarray:
+        """H x W float32 light factor at frame t: ambient(t) + lamps (Gaussian pools in world space)."""
+        plan, lights = self.plan, self.plan.lights
+        w, h = plan.size
+        coarse = np.full(self._grid_shape, lights.ambient[t], dtype=np.float64)
+        if len(lights.pools):
+            inv = cv2.invertAffineTransform(camera)
+            world = self._grid @ inv[:, :2].T + inv[:, 2]
+            d2 = ((world[:, :, None, :] - lights.pools[None, None, :, :2]) ** 2).sum(-1)
+            coarse += (lights.amplitude[t] * np.exp(-0.5 * d2 / lights.pools[:, 2] ** 2)).sum(-1)
+        s = LIGHT_GRID_STRIDE
+        big = cv2.resize(coarse.astype(np.float32), (self._grid_shape[1] * s, self._grid_shape[0] * s))
+        return np.ascontiguousarray(big[:h, :w])
+
+    def render(self, t: int, keep_mask: bool = False, with_target: bool = True) -> RenderedFrame:
+        """Frame ``t``: daylight image, light map, target stats (``with_target=False``: scene only)."""
+        plan = self.plan
+        w, h = plan.size
+        cam = plan.camera_matrix(t)
+        padded = cam.copy()
+        padded[:, 2] -= cam[:, :2] @ np.array(self._pad, dtype=np.float64)
+        day = cv2.warpAffine(self._background, padded, (w, h), flags=cv2.INTER_LINEAR)
+        for layer in plan.distractors:
+            got = _warp_into_roi(layer, _layer_matrix(layer, t, cam), (w, h))
+            if got:
+                x0, y0, img, m = got
+                roi = day[y0 : y0 + m.shape[0], x0 : x0 + m.shape[1]]
+                roi[m] = img[m]
+        light = self.light_map(t, cam)
+        tl = plan.target
+        mt = _layer_matrix(tl, t, cam)
+        projected = float(tl.alpha.sum() * abs(np.linalg.det(mt[:, :2])))
+        visible_mask = np.zeros((h, w), bool) if keep_mask else None
+        got = _warp_into_roi(tl, mt, (w, h)) if with_target else None
+        in_frame = occluded = visible = 0
+        box = None
+        lit = float(light[h // 2, w // 2])
+        if got:
+            x0, y0, img, m = got
+            rh, rw = m.shape
+            roi = day[y0 : y0 + rh, x0 : x0 + rw]
+            roi[m] = img[m]
+            vis = m.copy()
+            in_frame = int(m.sum())
+            for layer in plan.occluders:
+                occ = _warp_into_roi(layer, _layer_matrix(layer, t, cam), (w, h))
+                if occ:
+                    ox, oy, oimg, om = occ
+                    full = np.zeros((h, w), bool)
+                    full[oy : oy + om.shape[0], ox : ox + om.shape[1]] = om
+                    vis &= ~full[y0 : y0 + rh, x0 : x0 + rw]
+            visible = int(vis.sum())
+            occluded = in_frame - visible
+            if visible:
+                ys, xs = np.nonzero(vis)
+                box = (
+                    int(xs.min()) + x0,
+                    int(ys.min()) + y0,
+                    int(xs.max() - xs.min()) + 1,
+                    int(ys.max() - ys.min()) + 1,
+                )
+                lit = float(light[y0 : y0 + rh, x0 : x0 + rw][vis].mean())
+            elif in_frame:
+                lit = float(light[y0 : y0 + rh, x0 : x0 + rw][m].mean())
+            if keep_mask:
+                visible_mask[y0 : y0 + rh, x0 : x0 + rw] = vis
+        for layer in plan.occluders:  # drawn over everything, target or not
+            occ = _warp_into_roi(layer, _layer_matrix(layer, t, cam), (w, h))
+            if occ:
+                ox, oy, oimg, om = occ
+                roi = day[oy : oy + om.shape[0], ox : ox + om.shape[1]]
+                roi[om] = oimg[om]
+        stats = TargetStats(
+            box, visible, in_frame, projected, occluded, lit, float(tl.angle[t]), float(tl.aspect[t])
+        )
+        return RenderedFrame(day=day, light=light, target=stats, mask=visible_mask)

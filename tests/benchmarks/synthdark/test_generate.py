@@ -1,0 +1,202 @@
+"""The sequence generator: layout, annotation vs the rendered mask, attribute flags, determinism, reader."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+from nighttrack.benchmarks.synthdark import generate as gen
+from nighttrack.benchmarks.synthdark.attributes import ATTRIBUTES, attribute_flags, sequence_statistics
+
+from nighttrack.errors import InputContractError, UnknownNameError
+
+SIZE = (160, 90)
+FRAMES = 10
+
+
+def _tiny(tmp_path, name="bench", **kw):
+    args = dict(preset="mini", sequences=2, frames=FRAMES, seed=0, size=SIZE)
+    args.update(kw)
+    return gen.generate_benchmark(tmp_path / name, **args)
+
+
+@pytest.fixture(scope="module")
+def bench(tmp_path_factory):
+    return _tiny(tmp_path_factory.mktemp("synthdark"))
+
+
+def _read_gt(path):
+    rows = [line.split(",") for line in path.read_text().splitlines()]
+    return np.array([[float(v) for v in r] for r in rows])
+
+
+def _iou(a, b):
+    x0, y0 = max(a[0], b[0]), max(a[1], b[1])
+    x1, y1 = min(a[0] + a[2], b[0] + b[2]), min(a[1] + a[3], b[1] + b[3])
+    inter = max(0.0, x1 - x0) * max(0.0, y1 - y0)
+    return inter / (a[2] * a[3] + b[2] * b[3] - inter)
+
+
+def test_layout_a_with_day_copy_and_manifest(bench):
+    manifest = json.loads((bench / "synthdark.json").read_text())
+    assert manifest["seed"] == 0 and manifest["attribute_names"] == list(ATTRIBUTES)
+    names = sorted(s["name"] for s in manifest["sequences"])
+    assert sorted(p.name for p in (bench / "data_seq").iterdir()) == names
+    for rec in manifest["sequences"]:
+        name = rec["name"]
+        frames = sorted(p.name for p in (bench / "data_seq" / name).iterdir())
+        assert frames == [f"{i:05d}.jpg" for i in range(1, FRAMES + 1)]
+        assert frames == sorted(p.name for p in (bench / "day" / "data_seq" / name).iterdir())
+        gt = _read_gt(bench / "anno" / f"{name}.txt")
+        assert gt.shape == (FRAMES, 4) and not np.isnan(gt[0]).any()
+        assert (bench / "day" / "anno" / f"{name}.txt").read_text() == (
+            bench / "anno" / f"{name}.txt"
+        ).read_text()
+        flags = (bench / "anno" / "att" / f"{name}.txt").read_text().strip().split(",")
+        assert flags == [str(int(rec["attributes"][a])) for a in ATTRIBUTES]
+        cam = rec["camera"]
+        assert cam["light"] == rec["light"] and cam["shot"] > 0 and cam["read"] > 0
+        import cv2
+
+        night = cv2.imread(str(bench / "data_seq" / name / "00001.jpg"))
+        day = cv2.imread(str(bench / "day" / "data_seq" / name / "00001.jpg"))
+        assert night.shape == day.shape == (SIZE[1], SIZE[0], 3)
+        assert night.mean() < day.mean()
+
+
+def test_annotation_matches_rendered_visible_mask(bench):
+    manifest = json.loads((bench / "synthdark.json").read_text())
+    cfg = gen.load_preset("mini")
+    cfg["size"] = list(SIZE)
+    rule = gen.attribute_rules()["nan_visible_fraction"]
+    for rec in manifest["sequences"]:
+        gt = _read_gt(bench / "anno" / f"{rec['name']}.txt")
+        plan, _, renderer = gen.render_sequence(0, rec["index"], cfg, FRAMES, None)
+        assert plan.light == pytest.approx(rec["light"])
+        for t in range(FRAMES):
+            frame = renderer.render(t, keep_mask=True)
+            ys, xs = np.nonzero(frame.mask)
+            if len(xs) < max(1, rule * frame.target.projected):
+                assert np.isnan(gt[t]).all()
+                continue
+            box = (xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+            assert _iou(box, gt[t]) > 0.99
+            # independent of the mask: the pixels the target changed in the daylight frame
+            scene = renderer.render(t, with_target=False).day
+            changed = np.nonzero(np.abs(frame.day.astype(int) - scene).sum(axis=2) > 0)
+            drawn = (changed[1].min(), changed[0].min(), np.ptp(changed[1]) + 1, np.ptp(changed[0]) + 1)
+            assert _iou(drawn, gt[t]) > 0.95
+
+
+def _render_stats(preset, k, frames=40):
+    plan, _, renderer = gen.render_sequence(5, k, preset, frames, 0.02)
+    stats = [renderer.render(t).target for t in range(frames)]
+    return plan, stats
+
+
+@pytest.mark.parametrize("attempt", [0.0, 1.0])
+def test_attribute_flags_follow_rendered_statistics(attempt):
+    preset = copy.deepcopy(gen.load_preset("mini"))
+    preset["size"] = [320, 180]
+    preset["challenges"] = {k: attempt for k in ATTRIBUTES}
+    rules = gen.attribute_rules()
+    seen = {a: [] for a in ATTRIBUTES}
+    for k in range(3):
+        plan, stats = _render_stats(preset, k)
+        from nighttrack.benchmarks.synthdark.attributes import ground_truth
+
+        gt = ground_truth(stats, rules["nan_visible_fraction"])
+        summary = sequence_statistics(stats, gt)
+        flags = attribute_flags(summary, tuple(preset["size"]), rules)
+        # the statistics themselves, recomputed here from the rendered frames
+        valid = ~np.isnan(gt[:, 0])
+        centres = gt[:, :2] + gt[:, 2:] / 2
+        motion = np.nanmax(np.linalg.norm(np.diff(centres, axis=0), axis=1))
+        assert summary.max_motion == pytest.approx(motion)
+        assert summary.min_area == pytest.approx(np.min(gt[valid, 2] * gt[valid, 3]))
+        occ = max(s.occluded / s.in_frame for s in stats if s.in_frame)
+        assert summary.max_occlusion == pytest.approx(occ)
+        scale = np.hypot(320, 180) / np.hypot(*rules["reference_size"])
+        assert flags["FM"] == (motion > rules["fm_pixels"] * scale)
+        assert flags["OCC"] == (occ >= rules["occ_fraction"])
+        if not plan.occluders:
+            assert summary.max_occlusion == 0
+        for a in ATTRIBUTES:
+            seen[a].append(flags[a])
+    if attempt == 0.0:  # nothing attempted: no fast motion, no occlusion, no light change
+        # (VC can still follow from the box alone: a long target's box changes shape as it turns)
+        assert not any(seen["FM"] + seen["OCC"] + seen["IV"])
+    else:  # everything attempted: most sequences show most challenges
+        assert sum(sum(v) for v in seen.values()) >= 9
+
+
+def test_same_seed_same_bytes_other_seed_differs(tmp_path, bench):
+    again = _tiny(tmp_path, "again", workers=2)
+    other = _tiny(tmp_path, "other", seed=1)
+    files = sorted(p.relative_to(bench) for p in bench.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    assert all((bench / f).read_bytes() == (again / f).read_bytes() for f in files)
+    first = sorted((other / "data_seq").rglob("00001.jpg"))[0]
+    assert all(first.read_bytes() != f.read_bytes() for f in (bench / "data_seq").rglob("00001.jpg"))
+
+
+@pytest.mark.parametrize("light", [0.05, 0.005])
+def test_brightness_lies_in_documented_range(tmp_path, light):
+    out = _tiny(tmp_path, light=light, sequences=2, frames=4)
+    manifest = json.loads((out / "synthdark.json").read_text())
+    lo, hi = gen.brightness_range(light)
+    for rec in manifest["sequences"]:
+        assert lo <= rec["mean_brightness"] <= hi
+
+
+def test_reads_with_uavdark_reader_and_passes_audit(bench):
+    bm = pytest.importorskip("nighttrack.benchmarks")
+    benchmark = bm.load_benchmark(bench)
+    manifest = json.loads((bench / "synthdark.json").read_text())
+    assert sorted(benchmark.names()) == sorted(s["name"] for s in manifest["sequences"])
+    for rec in manifest["sequences"]:
+        seq = benchmark[rec["name"]]
+        assert len(seq) == FRAMES and seq.frame(0).shape == (SIZE[1], SIZE[0], 3)
+        np.testing.assert_array_equal(seq.groundtruth, _read_gt(bench / "anno" / f"{rec['name']}.txt"))
+        assert sorted(seq.attributes.values()) == sorted(rec["attributes"].values())
+    report = bm.audit_benchmark(benchmark)
+    totals = report.totals()
+    for key in (
+        "zero_rows",
+        "nonpositive_size",
+        "missing_images",
+        "unreadable_images",
+        "mismatched_sequences",
+    ):
+        assert totals[key] == 0
+    assert totals["nan_rows"] == sum(s["statistics"]["absent_frames"] for s in manifest["sequences"])
+    day = bm.load_benchmark(bench / "day")
+    assert sorted(day.names()) == sorted(benchmark.names())
+
+
+def test_default_benchmark_generates_once_and_reuses(tmp_path, monkeypatch):
+    tiny = copy.deepcopy(gen._presets())
+    tiny["mini"].update(sequences=1, frames=3, size=[96, 64])
+    monkeypatch.setattr(gen, "_presets", lambda: tiny)
+    path = gen.default_benchmark(tmp_path)
+    assert path == tmp_path / "synthdark-mini" and (path / "synthdark.json").is_file()
+    stamp = (path / "synthdark.json").stat().st_mtime_ns
+    assert gen.default_benchmark(tmp_path) == path
+    assert (path / "synthdark.json").stat().st_mtime_ns == stamp
+    manifest = json.loads((path / "synthdark.json").read_text())
+    manifest["version"] = -1
+    (path / "synthdark.json").write_text(json.dumps(manifest))
+    gen.default_benchmark(tmp_path)
+    assert json.loads((path / "synthdark.json").read_text())["version"] == gen.GENERATOR_VERSION
+    assert [p.name for p in tmp_path.iterdir()] == ["synthdark-mini"]  # no temporary folder left
+
+
+def test_bad_arguments(tmp_path, bench):
+    with pytest.raises(UnknownNameError, match="preset"):
+        gen.generate_benchmark(tmp_path / "x", preset="huge")
+    with pytest.raises(InputContractError, match="light"):
+        gen.generate_benchmark(tmp_path / "x", light=2.0)
+    with pytest.raises(InputContractError, match="exists"):
+        gen.generate_benchmark(bench)
