@@ -39,6 +39,8 @@ from .errors import InputContractError
 log = logging.getLogger(__name__)
 
 Order = Literal["paper", "official"]
+#: Seed of the random initialisation of networks built without weights (same in every process).
+BUILD_SEED = 0
 
 
 def _is_none(name: str | None) -> bool:
@@ -60,8 +62,8 @@ def state_digest(module: Any) -> str | None:
         return None
     h = hashlib.sha256()
     for key, value in state.items():
-        t = value.detach().cpu().contiguous()
-        h.update(f"{key}:{t.dtype}:{tuple(t.shape)}".encode())
+        t = value.detach().cpu().reshape(-1).contiguous()
+        h.update(f"{key}:{t.dtype}:{tuple(value.shape)}".encode())
         h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
     return h.hexdigest()
 
@@ -207,21 +209,30 @@ class ChainSpec:
         )
 
     def build_tracker(self, chain: Any = None):
-        """A fresh tracker with the chain as its ``preprocess`` (built here unless given)."""
+        """A fresh tracker with the chain as its ``preprocess`` (built here unless given).
+
+        Networks without weights (``weights="random"``, or none registered) are initialised from a fixed
+        seed (:data:`BUILD_SEED`) inside a forked RNG, so every process builds the same network and the
+        global random state is left as it was.
+        """
+        import torch
+
         from nighttrack.trackers import build_tracker
 
-        if chain is None:
-            chain = self.build_chain()
-        return build_tracker(
-            self.tracker,
-            variant=self.variant,
-            weights=self.tracker_weights,
-            preprocess=chain,
-            device=self.device,
-            precision=self.precision,
-            preset=self.preset,
-            **self.tracker_options,
-        )
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(BUILD_SEED)
+            if chain is None:
+                chain = self.build_chain()
+            return build_tracker(
+                self.tracker,
+                variant=self.variant,
+                weights=self.tracker_weights,
+                preprocess=chain,
+                device=self.device,
+                precision=self.precision,
+                preset=self.preset,
+                **self.tracker_options,
+            )
 
     def __call__(self):
         """Tracker factory protocol of :func:`nighttrack.runner.run_benchmark`."""

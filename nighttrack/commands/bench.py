@@ -1,0 +1,206 @@
+"""``nighttrack bench``: speed of each stage and of the whole chain on the chosen device and precision.
+
+Measures, as medians over ``--repeats`` calls after ``--warmup`` calls: ms per template crop (127) and
+per search crop (the tracker's search size, 255 or 287) for each stage and for the whole chain; ms per
+tracker step with and without the chain (on frames of a real sequence, preloaded); and the end-to-end fps
+of the runner on that sequence (frame reading included). The share of each stage is its search-crop time
+over the step time with the chain. ``--json`` writes everything (atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+from .chain_options import add_benchmark_argument, add_chain_arguments, chain_spec, load_benchmark_arg
+
+HELP = "time each stage, the chain, the tracker step and the end-to-end fps (JSON output)"
+DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_chain_arguments(parser)
+    add_benchmark_argument(parser)
+    parser.add_argument("--sequence", default=None, help="sequence for the tracker timings (default: first)")
+    parser.add_argument("--frames", type=int, default=60, help="frames of that sequence to run (default 60)")
+    parser.add_argument("--repeats", type=int, default=10, help="timed calls per measurement (default 10)")
+    parser.add_argument("--warmup", type=int, default=2, help="untimed calls first (default 2)")
+    parser.add_argument("--template-size", type=int, default=None, help="default: the tracker's (127)")
+    parser.add_argument("--search-size", type=int, default=None, help="default: the tracker's (255 or 287)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--json", type=Path, default=None, help="write the measurements to this JSON file")
+
+
+def median_ms(fn, repeats: int, warmup: int) -> float:
+    """Median wall time of ``fn()`` in milliseconds over ``repeats`` calls after ``warmup`` calls."""
+    import torch
+
+    sync = torch.cuda.synchronize if torch.cuda.is_available() and torch.cuda.is_initialized() else None
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(max(1, repeats)):
+        if sync:
+            sync()
+        tic = time.perf_counter()
+        fn()
+        if sync:
+            sync()
+        times.append((time.perf_counter() - tic) * 1000.0)
+    return statistics.median(times)
+
+
+def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[int, int]:
+    """Template and search crop sides: the options, else the tracker's params, else 127 / 255."""
+    params = getattr(tracker, "params", None)
+    t = template or int(getattr(params, "exemplar_size", 127))
+    s = search or int(getattr(params, "instance_size", 255))
+    return t, s
+
+
+def _autocast(precision: str, device: str):
+    import contextlib
+
+    import torch
+
+    if precision == "fp32":
+        return contextlib.nullcontext()
+    dtype = torch.bfloat16 if precision == "bf16" else torch.float16
+    return torch.autocast(device_type=torch.device(device).type, dtype=dtype)
+
+
+def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
+    """ms per template and per search crop for each search-chain stage and for the whole chain."""
+    import torch
+
+    out: dict[str, Any] = {"stages": {}, "chain": None}
+    if chain is None:
+        return out
+    gen = torch.Generator().manual_seed(0)
+    crops = {
+        kind: torch.rand(1, 3, s, s, generator=gen).to(device)
+        for kind, s in zip(("template", "search"), sizes)
+    }
+    for stage in chain.search_stages:
+        name = getattr(stage, "name", type(stage).__name__)
+        row = {}
+        for kind, crop in crops.items():
+            with torch.inference_mode(), _autocast(chain.precision, device):
+                row[f"{kind}_ms"] = median_ms(lambda s=stage, c=crop: s(c), repeats, warmup)
+        out["stages"][name] = row
+    bgr255 = {kind: c * 255.0 for kind, c in crops.items()}
+    out["chain"] = {
+        f"{kind}_ms": median_ms(lambda k=kind: chain(bgr255[k], k), repeats, warmup)
+        for kind in ("template", "search")
+    }
+    return out
+
+
+def step_ms(tracker: Any, frames: list, box, warmup: int) -> float:
+    """Median ms of ``tracker.track`` over preloaded frames (after ``init`` on the first)."""
+    tracker.init(frames[0], box)
+    times = []
+    for i, frame in enumerate(frames[1:]):
+        tic = time.perf_counter()
+        tracker.track(frame)
+        if i >= warmup:
+            times.append((time.perf_counter() - tic) * 1000.0)
+    return statistics.median(times) if times else float("nan")
+
+
+def measure(spec, sequence, frames: int, repeats: int, warmup: int, template: int | None, search: int | None):
+    """Every measurement of ``nighttrack bench`` as a JSON-able dict."""
+    from nighttrack.runner import run_sequence
+    from nighttrack.types import Sequence
+
+    tracker = spec.build_tracker()
+    spec = spec.resolved(tracker)
+    chain = getattr(tracker, "preprocess", None)
+    sizes = crop_sizes(tracker, template, search)
+    result: dict[str, Any] = {
+        "run_name": spec.run_name,
+        "device": spec.device,
+        "precision": spec.precision,
+        "template_size": sizes[0],
+        "search_size": sizes[1],
+        "repeats": repeats,
+    }
+    result.update(time_stages(chain, sizes, spec.device, repeats, warmup))
+    n = max(2, min(frames, len(sequence)))
+    short = Sequence(
+        sequence.name, sequence.frames[:n], sequence.groundtruth[:n], sequence.attributes, sequence.loader
+    )
+    loaded = [short.frame(i) for i in range(n)]
+    box = short.init_box
+    with_chain = step_ms(tracker, loaded, box, warmup)
+    bare = spec.replace(enhancer="none", denoiser="none").build_tracker() if chain is not None else tracker
+    without = step_ms(bare, loaded, box, warmup) if chain is not None else with_chain
+    result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
+    share = {name: row["search_ms"] / with_chain for name, row in result["stages"].items()}
+    share["tracker"] = without / with_chain
+    share["other"] = max(0.0, 1.0 - sum(share.values()))
+    result["share_of_step"] = share
+    tic = time.perf_counter()
+    _, times = run_sequence(tracker, short)
+    wall = time.perf_counter() - tic
+    result["end_to_end"] = {
+        "sequence": sequence.name,
+        "frames": n,
+        "fps": n / wall,
+        "tracker_fps": n / float(times.sum()),
+    }
+    return result
+
+
+def format_result(r: dict[str, Any]) -> str:
+    """The measurements as a text table (3 decimals for ms, 1 for fps and percentages)."""
+    t, s = r["template_size"], r["search_size"]
+    lines = [f"{r['run_name']} on {r['device']} {r['precision']}, medians of {r['repeats']} calls"]
+    header = f"{'part':<16}{f'template {t} (ms)':>20}{f'search {s} (ms)':>18}{'share of step':>16}"
+    lines += [header, "-" * len(header)]
+    share = r["share_of_step"]
+    for name, row in r["stages"].items():
+        lines.append(
+            f"{name:<16}{row['template_ms']:>20.3f}{row['search_ms']:>18.3f}{share[name] * 100:>15.1f}%"
+        )
+    if r["chain"]:
+        c = r["chain"]
+        lines.append(f"{'whole chain':<16}{c['template_ms']:>20.3f}{c['search_ms']:>18.3f}")
+    st = r["step_ms"]
+    lines.append(
+        f"{'tracker network':<16}{'':>20}{st['without_chain']:>18.3f}{share['tracker'] * 100:>15.1f}%"
+    )
+    lines.append(f"{'tracker step':<16}{'':>20}{st['with_chain']:>18.3f}{100.0:>15.1f}%")
+    e = r["end_to_end"]
+    lines.append(
+        f"end to end: {e['frames']} frames of {e['sequence']} at {e['fps']:.1f} fps "
+        f"(tracker calls only: {e['tracker_fps']:.1f} fps)"
+    )
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from nighttrack.io import atomic_write_json
+
+    torch.set_num_threads(max(1, args.threads))
+    spec = chain_spec(args)
+    benchmark = load_benchmark_arg(args)
+    sequence = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]
+    result = measure(
+        spec, sequence, args.frames, args.repeats, args.warmup, args.template_size, args.search_size
+    )
+    result["threads"] = torch.get_num_threads()
+    result["benchmark"] = benchmark.name
+    print(format_result(result))
+    if args.json:
+        atomic_write_json(args.json, result)
+        print(f"wrote {args.json}")
+    return 0

@@ -1,0 +1,217 @@
+"""``nighttrack track SOURCE --init x,y,w,h``: track one target in a video, image folder, camera or stream.
+
+Headless: the annotated frames (box, score, fps, and with ``--show-stages`` a strip of the raw, enhanced
+and denoised search region) go to ``--out`` (a video file, or a folder of JPEGs); the box of every
+frame goes to a text file (``x,y,w,h`` per line, pixels, 0-based; ``nan`` rows for frames that could not
+be read). The end of the stream ends the run; an unreadable frame is skipped with a warning.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import time
+from pathlib import Path
+
+from .chain_options import add_chain_arguments, chain_spec
+
+HELP = "track one target in a video file, image folder, camera index or stream URL"
+DESCRIPTION = __doc__.split("\n\n")[0] if __doc__ else HELP
+
+log = logging.getLogger(__name__)
+
+#: Side of each crop in the --show-stages strip (pixels) and the search-region scale (pysot: 255 / 127).
+STRIP_SIDE = 112
+SEARCH_SCALE = 255 / 127
+CONTEXT = 0.5
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("source", help="video file, image folder, camera index (0) or stream URL")
+    parser.add_argument(
+        "--init",
+        required=True,
+        help="initial box x,y,w,h (pixels, 0-based) or an annotation file (first row)",
+    )
+    add_chain_arguments(parser)
+    parser.add_argument(
+        "--out", type=Path, default=None, help="annotated output: a .mp4/.avi file or a folder"
+    )
+    parser.add_argument("--boxes", type=Path, default=None, help="box file (default <source>_boxes.txt)")
+    parser.add_argument(
+        "--show-stages", action="store_true", help="draw a strip of raw/enhanced/denoised crops"
+    )
+    parser.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
+    parser.add_argument("--fps", type=float, default=30.0, help="frame rate of the output video (default 30)")
+    parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+
+
+def search_region(box, frame_shape) -> tuple[float, float, float]:
+    """Centre (cx, cy) and side of the search region around ``box`` (pysot's context, x 255/127)."""
+    x, y, w, h = box
+    c = CONTEXT * (w + h)
+    side = math.sqrt((w + c) * (h + c)) * SEARCH_SCALE
+    return x + w / 2, y + h / 2, max(side, 2.0)
+
+
+def stage_strip(frame, box, chain, side: int = STRIP_SIDE):
+    """The raw search region and its output after each stage, side by side (BGR uint8, side x k*side).
+
+    The stages run on this display crop again (the tracker's own crops are not kept); their order and
+    channel order are the chain's search ones. Each tile is labelled with the stage's name.
+    """
+    import cv2
+    import numpy as np
+    import torch
+
+    cx, cy, s = search_region(box, frame.shape)
+    scale = side / s
+    matrix = np.array(
+        [[scale, 0, side / 2 - cx * scale], [0, scale, side / 2 - cy * scale]], dtype=np.float32
+    )
+    crop = cv2.warpAffine(frame, matrix, (side, side), borderMode=cv2.BORDER_REPLICATE)
+    tiles, labels = [crop], ["raw"]
+    if chain is not None and len(chain.search_stages):
+        x = torch.from_numpy(crop).permute(2, 0, 1)[None].float() / 255.0
+        rgb = chain.channel_order == "rgb"
+        if rgb:
+            x = x.flip(1)
+        with torch.inference_mode():
+            for stage in chain.search_stages:
+                x = stage(x).float().clamp(0, 1)
+                out = x.flip(1) if rgb else x
+                tiles.append((out[0].permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8))
+                labels.append(getattr(stage, "name", "stage"))
+    for tile, label in zip(tiles, labels):
+        cv2.putText(tile, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 255, 255), 1, cv2.LINE_AA)
+    return np.concatenate(tiles, axis=1)
+
+
+def annotate(frame, box, score: float, fps: float, strip=None):
+    """Draw the box, the score and the fps; with ``strip``, append it below the frame, scaled to the
+    frame's width. Returns a new image (BGR uint8)."""
+    import cv2
+    import numpy as np
+
+    out = frame.copy()
+    if box is not None and all(np.isfinite(box)):
+        x, y, w, h = (int(round(v)) for v in box)
+        cv2.rectangle(out, (x, y), (x + w, y + h), (0, 255, 0), 2)
+    cv2.putText(
+        out, f"{fps:5.1f} fps  score {score:.2f}", (8, out.shape[0] - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+        (0, 255, 255), 1, cv2.LINE_AA,
+    )  # fmt: skip
+    if strip is not None:
+        height = max(1, round(strip.shape[0] * out.shape[1] / strip.shape[1]))
+        strip = cv2.resize(strip, (out.shape[1], height), interpolation=cv2.INTER_AREA)
+        out = np.concatenate([out, strip], axis=0)
+    return out
+
+
+class AnnotatedWriter:
+    """Writes annotated frames to a video file (atomically: a temporary file renamed at the end) or as
+    JPEGs into a folder."""
+
+    def __init__(self, out: Path, fps: float):
+        self.out, self.fps = out, fps
+        self.is_video = out.suffix.lower() in (".mp4", ".avi", ".mkv", ".mov")
+        self.tmp = out.with_name(f".{out.stem}.tmp{out.suffix}") if self.is_video else None
+        self.writer = None
+        self.count = 0
+
+    def write(self, frame) -> None:
+        import cv2
+
+        if self.is_video:
+            if self.writer is None:
+                self.out.parent.mkdir(parents=True, exist_ok=True)
+                fourcc = cv2.VideoWriter_fourcc(*("mp4v" if self.out.suffix.lower() != ".avi" else "MJPG"))
+                self.writer = cv2.VideoWriter(
+                    str(self.tmp), fourcc, self.fps, (frame.shape[1], frame.shape[0])
+                )
+                if not self.writer.isOpened():
+                    from nighttrack.errors import InputContractError
+
+                    raise InputContractError(f"--out {self.out}: OpenCV cannot write this video format")
+            self.writer.write(frame)
+        else:
+            from nighttrack.io import atomic_write_bytes
+
+            ok, data = cv2.imencode(".jpg", frame)
+            atomic_write_bytes(self.out / f"{self.count:06d}.jpg", data.tobytes())
+        self.count += 1
+
+    def close(self, keep: bool = True) -> None:
+        import os
+
+        if self.writer is not None:
+            self.writer.release()
+            if keep and self.count:
+                os.replace(self.tmp, self.out)
+            elif self.tmp.exists():
+                self.tmp.unlink()
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from nighttrack.checks import check_box
+    from nighttrack.io import atomic_write_text
+
+    from .frame_sources import open_source, parse_init, source_label
+
+    torch.set_num_threads(max(1, args.threads))
+    init_box = parse_init(args.init)
+    spec = chain_spec(args)
+    tracker = spec.build_tracker()
+    chain = getattr(tracker, "preprocess", None)
+    if chain is None and args.show_stages and spec.has_stages:
+        chain = spec.build_chain()  # a tracker that ignores the chain (identity): show the stages anyway
+    frames = open_source(args.source)
+    boxes_path = args.boxes or Path(f"{source_label(args.source)}_boxes.txt")
+    writer = AnnotatedWriter(args.out, args.fps) if args.out else None
+    rows: list[tuple[float, float, float, float]] = []
+    box, score, fps, started = None, 1.0, 0.0, False
+    seconds, tracked, unreadable = 0.0, 0, 0
+    ok = False
+    try:
+        for index, frame, _label in frames:
+            if args.max_frames is not None and index >= args.max_frames:
+                break
+            if frame is None:
+                unreadable += 1
+                rows.append((math.nan,) * 4)
+                continue
+            tic = time.perf_counter()
+            if not started:
+                box = check_box(init_box, frame.shape, name="--init")
+                tracker.init(frame, box)
+                started = True
+            else:
+                result = tracker.track(frame)
+                box, score = tuple(float(v) for v in result.box), float(result.score)
+            dt = time.perf_counter() - tic
+            seconds += dt
+            tracked += 1
+            fps = tracked / seconds if seconds > 0 else 0.0
+            rows.append(box)
+            if writer is not None:
+                strip = stage_strip(frame, box, chain) if args.show_stages else None
+                writer.write(annotate(frame, box, score, fps, strip))
+        ok = True
+    finally:
+        if rows:
+            text = "".join(",".join(repr(float(v)) for v in row) + "\n" for row in rows)
+            atomic_write_text(boxes_path, text)
+        if writer is not None:
+            writer.close(keep=ok or writer.count > 0)
+    if not started:
+        from nighttrack.errors import MissingDataError
+
+        raise MissingDataError(f"{args.source}: no readable frame to start on")
+    print(
+        f"tracked {tracked} frames at {fps:.1f} fps ({unreadable} unreadable skipped); "
+        f"boxes: {boxes_path}" + (f"; annotated: {args.out}" if writer is not None else "")
+    )
+    return 0
