@@ -56,5 +56,5 @@ class LearnedEnhancer(Stage):
         self.clamp = clamp
 
     def finish(self, out: torch.Tensor) -> torch.Tensor:
-        """Clamp to [0, 1] when ``clamp`` is set; non-finite outputs are a stage failure."""
+        """Clamp to [0, 1] when ``clamp`` is set."""
         return out.clamp(0.0, 1.0) if self.clamp else out
