@@ -55,6 +55,11 @@ class LearnedEnhancer(Stage):
         self.net = net
         self.clamp = clamp
 
+    def to_net(self, x: torch.Tensor) -> torch.Tensor:
+        """``x`` in the dtype of the network's parameters (float64 input to a float32 net, say)."""
+        dtype = next(self.net.parameters()).dtype
+        return x if x.dtype == dtype or torch.is_autocast_enabled(x.device.type) else x.to(dtype)
+
     def finish(self, out: torch.Tensor) -> torch.Tensor:
         """Clamp to [0, 1] when ``clamp`` is set."""
         return out.clamp(0.0, 1.0) if self.clamp else out

@@ -88,5 +88,5 @@ class DarkLighterEnhancer(LearnedEnhancer):
         self.options = options
 
     def process(self, x: torch.Tensor) -> torch.Tensor:
-        out, _, _ = self.net(x)
-        return self.finish(out)
+        out, _, _ = self.net(self.to_net(x))
+        return self.finish(out).to(x.dtype)

@@ -134,6 +134,6 @@ class DCEEnhancer(LearnedEnhancer):
         self.options = options
 
     def process(self, x: torch.Tensor) -> torch.Tensor:
-        padded, h, w = pad_to_multiple(x, self.net.scale_factor, self.options.pad_mode)
+        padded, h, w = pad_to_multiple(self.to_net(x), self.net.scale_factor, self.options.pad_mode)
         out, _ = self.net(padded)
-        return self.finish(out[..., :h, :w])
+        return self.finish(out[..., :h, :w]).to(x.dtype)

@@ -285,5 +285,5 @@ class SCTEnhancer(LearnedEnhancer):
     def process(self, x: torch.Tensor) -> torch.Tensor:
         if self.options.official:
             self.net.train(True)
-        out, _ = self.net.enhance(x, always_resize=self.options.official)
-        return self.finish(out)
+        out, _ = self.net.enhance(self.to_net(x), always_resize=self.options.official)
+        return self.finish(out).to(x.dtype)
