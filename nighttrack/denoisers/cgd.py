@@ -19,10 +19,11 @@ z_x first, then z_k, as the official code does, from ``generator`` or torch's gl
 ``ensemble:K`` (the mean of the outputs for K samples; NRTC runs once).
 
 Size-agnostic ("native") extension: the two fixed strided stacks (the kernel learner's
-``condition_kernelize`` and the DPE's ``kernelize``) were built for a 64 x 64 condition map and a
-256 x 256 image. When the input has another size, their input is resized (bilinear, no antialias when
-enlarging) to the size they were built for, so official weights still apply. At 256 x 256 nothing
-changes. Everything else is fully convolutional.
+``condition_kernelize`` and the DPE's kernel branch) were built for a 64 x 64 condition map and a
+256 x 256 clean image. When the input has another size, the condition map entering the kernel learner
+is resized to 64 x 64 and the clean image entering the DPE kernel branch to ``pe_kernel_input``
+(bilinear; antialiased when shrinking), so official weights still apply. At 256 x 256 nothing changes.
+Everything else is fully convolutional.
 
 Ablation variants (``CGDConfig.mkcr`` / ``nrtc``):
 
@@ -54,8 +55,10 @@ def _resize(x: torch.Tensor, size: int) -> torch.Tensor:
     """Resize a map to size x size (bilinear, align_corners=False, antialias only when shrinking)."""
     if x.shape[-2] == size and x.shape[-1] == size:
         return x
-    shrink = x.shape[-2] > size or x.shape[-1] > size
-    return F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False, antialias=shrink)
+    if x.shape[-2] > size or x.shape[-1] > size:  # antialiased shrinking (fp32: no bf16 kernel for it)
+        y = F.interpolate(x.float(), size=(size, size), mode="bilinear", align_corners=False, antialias=True)
+        return y.to(x.dtype)
+    return F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False)
 
 
 class Downsample(nn.Module):
@@ -212,11 +215,20 @@ def _conv_relu(widths: list[int], kernel: int = 3) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def _kernelize(c: int) -> nn.Sequential:
-    """Five strided valid convs with ReLU: 256 -> 126 -> 61 -> 30 -> 10 -> 3."""
+#: (kernel, stride) of the valid strided stacks that end at 3 x 3, by input size.
+STACK_GEOMETRY = {
+    256: ((6, 2), (6, 2), (3, 2), (3, 3), (4, 3)),  # 256 -> 126 -> 61 -> 30 -> 10 -> 3 (official DPE)
+    64: ((6, 2), (6, 2), (3, 2), (4, 1)),  # 64 -> 30 -> 13 -> 6 -> 3 (official kernel learner)
+}
+
+
+def _kernelize(c: int, width: int, size: int = KERNELIZE_INPUT) -> nn.Sequential:
+    """Strided valid convs with ReLU, c -> width -> ... -> c, from size x size down to 3 x 3."""
     layers: list[nn.Module] = []
-    for kernel, stride in ((6, 2), (6, 2), (3, 2), (3, 3), (4, 3)):
-        layers += [nn.Conv2d(c, c, kernel, stride=stride), nn.ReLU()]
+    geometry = STACK_GEOMETRY[size]
+    for i, (kernel, stride) in enumerate(geometry):
+        cin, cout = (c if i == 0 else width), (c if i == len(geometry) - 1 else width)
+        layers += [nn.Conv2d(cin, cout, kernel, stride=stride), nn.ReLU()]
     return nn.Sequential(*layers)
 
 
@@ -230,11 +242,17 @@ class PosteriorEstimator(nn.Module):
         super().__init__()
         a1, a2, m1, m2 = cfg.pe_widths
         stack = 3 * cfg.kernel_num
+        kz = cfg.pe_kernelize_width or stack
+        self.kernel_input = cfg.pe_kernel_input
         self.kernel_branch = kernel_branch
         if kernel_branch:
             self.expand = nn.Sequential(nn.Conv2d(3, stack, 3, padding=1), nn.ReLU())
-            self.ak_estimator_miu = nn.Sequential(_conv_relu([stack, a1, a2, a1, stack]), _kernelize(stack))
-            self.ak_estimator_std = nn.Sequential(_conv_relu([stack, a1, a2, a1, stack]), _kernelize(stack))
+            self.ak_estimator_miu = nn.Sequential(
+                _conv_relu([stack, a1, a2, a1, stack]), _kernelize(stack, kz, cfg.pe_kernel_input)
+            )
+            self.ak_estimator_std = nn.Sequential(
+                _conv_relu([stack, a1, a2, a1, stack]), _kernelize(stack, kz, cfg.pe_kernel_input)
+            )
         self.map_extract_miu = _conv_relu([3, m1, m2, m1, 3])
         self.map_extract_std = _conv_relu([3, m1, m2, m1, 3])
         self.map_down = nn.PixelUnshuffle(4)
@@ -243,9 +261,6 @@ class PosteriorEstimator(nn.Module):
     def _kl(mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
         mu, log_std = mu.float(), log_std.float()
         return 0.5 * (mu.square() + torch.exp(2 * log_std) - 1.0 - 2 * log_std).sum()
-
-    def _kernel_head(self, head: nn.Sequential, feat: torch.Tensor) -> torch.Tensor:
-        return head[1](_resize(head[0](feat), KERNELIZE_INPUT))
 
     def forward(
         self, clean: torch.Tensor, generator: torch.Generator | None = None
@@ -257,9 +272,9 @@ class PosteriorEstimator(nn.Module):
         kl = self._kl(mu_x, s_x)
         z_k = None
         if self.kernel_branch:
-            feat = self.expand(clean)
-            mu_k = self._kernel_head(self.ak_estimator_miu, feat)
-            s_k = self._kernel_head(self.ak_estimator_std, feat)
+            feat = self.expand(_resize(clean, self.kernel_input))
+            mu_k = self.ak_estimator_miu(feat)
+            s_k = self.ak_estimator_std(feat)
             eps = torch.randn(mu_k.shape, generator=generator, device=mu_k.device, dtype=torch.float32)
             z_k = mu_k + eps * torch.exp(s_k.float())
             kl = kl + self._kl(mu_k, s_k)

@@ -33,6 +33,9 @@ class CGDConfig:
         num_heads: attention heads in every block.
         ffn_expansion_factor: GDFN hidden width factor (hidden = int(C x factor)).
         pe_widths: hidden widths of the posterior estimator: kernel branch (two), noise-map branch (two).
+        pe_kernelize_width: hidden width of the DPE's strided kernelize stack (0: 3 x kernel_num, official).
+        pe_kernel_input: size the DPE kernel-branch features are resized to before that stack: 256
+            (official, 5 convs) or 64 (4 convs with the kernel learner's geometry; much cheaper).
         resolution: the resolution handling the stage uses by default (``official`` or ``native``).
         mkcr: build the kernel learner and MKCR (False: the output is the pre-denoised image).
         nrtc: use NRTC as the conditionaliser (False: a plain convolutional encoder, see cgd.py).
@@ -48,6 +51,8 @@ class CGDConfig:
     num_heads: int = 4
     ffn_expansion_factor: float = 2.66
     pe_widths: tuple[int, int, int, int] = (120, 240, 64, 256)
+    pe_kernelize_width: int = 0
+    pe_kernel_input: int = 256
     resolution: str = "official"
     mkcr: bool = True
     nrtc: bool = True
@@ -64,6 +69,8 @@ class CGDConfig:
                 raise ConfigError(
                     f"cgd config {self.name}: {width} channels do not split into {self.num_heads} heads"
                 )
+        if self.pe_kernel_input not in (64, 256):
+            raise ConfigError(f"cgd config {self.name}: pe_kernel_input must be 64 or 256")
         if self.resolution not in RESOLUTIONS:
             raise ConfigError(
                 f"cgd config {self.name}: resolution must be one of {RESOLUTIONS}, got {self.resolution!r}"

@@ -20,7 +20,9 @@ small:
   decoder_blocks: [1, 1]
   num_heads: 2
   ffn_expansion_factor: 2.66
-  pe_widths: [30, 60, 16, 32]
+  pe_widths: [16, 16, 16, 32]
+  pe_kernelize_width: 16
+  pe_kernel_input: 64
   resolution: native
 tiny:
   # For tests only: the smallest network with every module present.
@@ -32,4 +34,6 @@ tiny:
   num_heads: 1
   ffn_expansion_factor: 1.0
   pe_widths: [4, 4, 4, 4]
+  pe_kernelize_width: 4
+  pe_kernel_input: 64
   resolution: native

@@ -1,0 +1,56 @@
+# Training presets (nighttrack.denoisers.train.TrainPreset). `stages` is the progressive schedule:
+# [fraction of the run, patch size, batch size] per stage, fractions summing to 1.
+official:
+  # The paper: 600k iterations; AdamW 3e-4 (0.9, 0.999), wd 1e-4; clip 0.01; flat then cosine to 1e-6
+  # with the official config's flat share (92k of 300k) scaled to the run; 256 patches; the batch
+  # schedule [8,5,4,2,1,1] over the official iteration shares (the official code runs batch 1 throughout).
+  iters: 600000
+  lr: 3.0e-4
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 1.0e-4
+  grad_clip: 0.01
+  flat_fraction: 0.3067
+  kl_weight: 100.0
+  loss: cgd
+  stages: [[0.3067, 256, 8], [0.2133, 256, 5], [0.16, 256, 4], [0.12, 256, 2], [0.12, 256, 1], [0.08, 256, 1]]
+  val_every: 5000
+  ckpt_every: 5000
+  log_every: 100
+  precision: bf16
+  seed: 100
+cpu-small:
+  # What this 2-core CPU allows for the small configuration: a short run, growing patches
+  # (the network is size-agnostic), batches shrinking as patches grow.
+  iters: 1000
+  lr: 1.0e-3
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 1.0e-4
+  grad_clip: 0.01
+  flat_fraction: 0.3
+  kl_weight: 100.0
+  loss: cgd
+  stages: [[0.5, 64, 4], [0.3, 96, 3], [0.2, 128, 2]]
+  val_every: 250
+  ckpt_every: 50
+  log_every: 10
+  precision: bf16
+  seed: 100
+smoke:
+  # Tests: a few iterations on tiny patches.
+  iters: 4
+  lr: 3.0e-4
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 1.0e-4
+  grad_clip: 0.01
+  flat_fraction: 0.5
+  kl_weight: 100.0
+  loss: cgd
+  stages: [[0.5, 32, 2], [0.5, 48, 1]]
+  val_every: 2
+  ckpt_every: 1
+  log_every: 1
+  precision: fp32
+  seed: 0

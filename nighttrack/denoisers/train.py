@@ -1,0 +1,323 @@
+"""Training of CGDenoiser (and the learned reference denoisers) on noisy/clean pairs.
+
+The official objective (spec §5): ``sum((D_x - clean)^2) + kl_weight * KL`` with both sums over every
+element of the batch; AdamW; gradient-norm clipping; a flat-then-cosine learning rate whose periods
+cover the whole run (``nighttrack.training.cosine_with_warmup``); a progressive patch/batch schedule;
+the 8 flip/rotation augmentations; bf16 autocast on the CPU (bf16/fp16 on CUDA).
+
+Resumable and reproducible: the batch at a step is a pure function of (seed, step, rank) and the DPE's
+noise comes from a generator seeded the same way, so a run killed at any point and resumed from its
+last checkpoint (model, optimiser, RNG states, step) continues bit for bit. ``torchrun`` launches
+DDP (gloo on CPU, nccl on CUDA); each rank draws its own batches and the gradients are averaged.
+
+Outputs in ``out``: ``checkpoints/last.pt`` (atomic, every ``ckpt_every`` iterations), ``log.csv``,
+``model.safetensors`` (fp16 inference weights, DPE dropped) and ``train.json`` (preset, command).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import sys
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+from torch import nn
+
+from ..errors import ConfigError, InputContractError, UnknownNameError
+from ..io import atomic_write_json
+from ..training import (
+    CSVLog,
+    autocast,
+    cleanup_distributed,
+    cosine_with_warmup,
+    init_distributed,
+    load_training_state,
+    save_training_state,
+    seed_everything,
+)
+from ..weights import save_state_dict
+from .data import PairSampler, find_pairs
+from .metrics import psnr, ssim
+
+log = logging.getLogger(__name__)
+
+LOSSES = ("cgd", "mse_sum", "l1")
+LOG_FIELDS = [
+    "step",
+    "lr",
+    "loss",
+    "recon",
+    "kl",
+    "grad_norm",
+    "patch",
+    "batch",
+    "sec_per_iter",
+    "val_psnr",
+    "val_ssim",
+]
+
+
+@dataclass(frozen=True)
+class TrainPreset:
+    """Hyperparameters of one training run (see ``presets/train.yaml``).
+
+    Attributes:
+        iters: total iterations.
+        lr, min_lr: peak and final learning rate (AdamW).
+        betas, weight_decay: AdamW.
+        grad_clip: max global gradient norm (0: off).
+        flat_fraction: share of the run at ``lr`` before the cosine decay.
+        kl_weight: weight of the summed KL (``cgd`` loss).
+        loss: ``cgd`` (summed squared error + kl_weight * KL), ``mse_sum`` or ``l1`` (mean).
+        stages: progressive schedule, (fraction of the run, patch, batch) each.
+        val_every, ckpt_every, log_every: in iterations.
+        precision: ``fp32``, ``bf16`` or ``fp16`` (CUDA) autocast.
+        seed: run seed.
+    """
+
+    name: str
+    iters: int
+    lr: float
+    min_lr: float
+    betas: tuple[float, float]
+    weight_decay: float
+    grad_clip: float
+    flat_fraction: float
+    kl_weight: float
+    loss: str
+    stages: tuple[tuple[float, int, int], ...]
+    val_every: int
+    ckpt_every: int
+    log_every: int
+    precision: str
+    seed: int
+
+    def stage_at(self, step: int) -> tuple[int, int]:
+        """(patch, batch) at ``step``."""
+        edge = 0.0
+        for fraction, patch, batch in self.stages:
+            edge += fraction * self.iters
+            if step < round(edge):
+                return int(patch), int(batch)
+        return int(self.stages[-1][1]), int(self.stages[-1][2])
+
+    def lr_at(self, step: int) -> float:
+        return float(
+            cosine_with_warmup(
+                step, self.iters, self.lr, self.min_lr, flat=int(self.flat_fraction * self.iters)
+            )
+        )
+
+
+@lru_cache(maxsize=1)
+def _train_presets() -> dict[str, dict[str, Any]]:
+    return yaml.safe_load(resources.files("nighttrack.denoisers").joinpath("presets/train.yaml").read_text())
+
+
+def get_train_preset(name: str, **overrides: Any) -> TrainPreset:
+    """A stored training preset, with overrides (``iters=...``, ``precision=...``)."""
+    presets = _train_presets()
+    if name not in presets:
+        raise UnknownNameError("training preset", name, presets)
+    values = {**presets[name], **{k: v for k, v in overrides.items() if v is not None}}
+    fields = {f.name for f in dataclasses.fields(TrainPreset)} - {"name"}
+    unknown = sorted(set(values) - fields)
+    missing = sorted(fields - set(values))
+    if unknown or missing:
+        raise ConfigError(f"presets/train.yaml: preset '{name}': unknown {unknown}, missing {missing}")
+    if values["loss"] not in LOSSES:
+        raise ConfigError(f"presets/train.yaml: preset '{name}': loss must be one of {LOSSES}")
+    stages = tuple((float(f), int(p), int(b)) for f, p, b in values.pop("stages"))
+    if abs(sum(s[0] for s in stages) - 1.0) > 1e-3:
+        raise ConfigError(f"presets/train.yaml: preset '{name}': stage fractions must sum to 1")
+    values["betas"] = tuple(float(b) for b in values["betas"])
+    for key in ("iters", "val_every", "ckpt_every", "log_every", "seed"):
+        values[key] = int(values[key])
+    return TrainPreset(name=name, stages=stages, **values)
+
+
+def make_net(model: str, config: str | None = None, variant: str = "full") -> nn.Module:
+    """A trainable network: ``cgd`` (with its DPE), ``dncnn`` or ``restormer``."""
+    if model in ("cgd", "cgd-full", "cgd-mkcr", "cgd-nrtc"):
+        from .cgd import CGD
+        from .config import get_config
+
+        if model != "cgd" and model != "cgd-full":
+            variant = model.split("-", 1)[1]
+        flags = {"full": (True, True), "mkcr": (True, False), "nrtc": (False, True)}
+        if variant not in flags:
+            raise InputContractError(f"variant: expected full, mkcr or nrtc, got {variant!r}")
+        mkcr, nrtc = flags[variant]
+        return CGD(get_config(config or "small", mkcr=mkcr, nrtc=nrtc, with_pe=True))
+    if model == "dncnn":
+        from .dncnn import DnCNN
+
+        return DnCNN()
+    if model == "restormer":
+        from .restormer import Restormer
+
+        return Restormer()
+    raise UnknownNameError("trainable denoiser", model, ["cgd", "cgd-mkcr", "cgd-nrtc", "dncnn", "restormer"])
+
+
+class _TrainStep(nn.Module):
+    """What DDP wraps: one training forward returning (output, kl)."""
+
+    def __init__(self, net: nn.Module):
+        super().__init__()
+        self.net = net
+
+    def forward(self, clean: torch.Tensor, noisy: torch.Tensor, generator: torch.Generator | None):
+        if hasattr(self.net, "forward_train"):
+            return self.net.forward_train(clean, noisy, generator)
+        return self.net(noisy), torch.zeros((), device=noisy.device)
+
+
+def _generator(seed: int, step: int, rank: int) -> torch.Generator:
+    return torch.Generator().manual_seed((seed * 1_000_003 + step * 7_919 + rank * 104_729) % (2**63))
+
+
+@torch.no_grad()
+def validate(net: nn.Module, pairs: list, device: torch.device, limit: int = 0) -> tuple[float, float]:
+    """Mean PSNR / SSIM of the network (prior-mean latents, native size) on validation pairs."""
+    from .data import load_pair, to_tensor
+    from .stage import pad_reflect
+
+    was_training = net.training
+    net.eval()
+    ps, ss = [], []
+    for noisy_path, clean_path in pairs[: limit or None]:
+        a, b = load_pair(noisy_path, clean_path)
+        x, y = to_tensor(a)[None].to(device), to_tensor(b)[None].to(device)
+        h, w = x.shape[2:]
+        out = net(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))[:, :, :h, :w].clamp(0, 1)
+        ps.append(psnr(out, y))
+        ss.append(ssim(out, y))
+    net.train(was_training)
+    return sum(ps) / len(ps), sum(ss) / len(ss)
+
+
+def train(
+    model: str,
+    data: str | Path,
+    out: str | Path,
+    preset: str = "cpu-small",
+    config: str | None = None,
+    variant: str = "full",
+    device: str = "cpu",
+    resume: bool = True,
+    val_limit: int = 0,
+    progress: bool = True,
+    command: str | None = None,
+    stop_after: int | None = None,
+    **overrides: Any,
+) -> dict[str, Any]:
+    """Train ``model`` on the pairs under ``data``; returns a summary (steps, last metrics, paths).
+
+    ``overrides`` replace preset fields (``iters``, ``precision``, ``seed``, ``ckpt_every``, ...).
+    A checkpoint in ``out/checkpoints/last.pt`` is resumed unless ``resume=False``. ``stop_after``
+    ends the run early at that step (checkpointed) without changing its schedule, as a kill would.
+    """
+    hp = get_train_preset(preset, **overrides)
+    dist = init_distributed(device)
+    dev = torch.device(f"cuda:{dist.local_rank}" if device.startswith("cuda") else device)
+    out = Path(out)
+    ckpt = out / "checkpoints" / "last.pt"
+    train_pairs = find_pairs(data, "train")
+    val_pairs = find_pairs(data, "val", required=False)
+    seed_everything(hp.seed)
+    net = make_net(model, config, variant).to(dev)
+    opt = torch.optim.AdamW(net.parameters(), lr=hp.lr, betas=hp.betas, weight_decay=hp.weight_decay)
+    start = 0
+    if resume and ckpt.is_file():
+        start = load_training_state(ckpt, net, opt)["step"]
+        log.info("resumed %s at step %d", ckpt, start)
+    step_module: nn.Module = _TrainStep(net)
+    if dist.enabled:
+        from torch.nn.parallel import DistributedDataParallel
+
+        step_module = DistributedDataParallel(
+            step_module, device_ids=[dev.index] if dev.type == "cuda" else None
+        )
+    sampler = PairSampler(train_pairs, seed=hp.seed)
+    csv = CSVLog(out / "log.csv", LOG_FIELDS, resume_step=start) if dist.is_main else None
+    if dist.is_main:
+        atomic_write_json(
+            out / "train.json",
+            {
+                "model": model, "variant": variant, "config": config,
+                "preset": dataclasses.asdict(hp), "data": str(data), "train_pairs": len(train_pairs),
+                "val_pairs": len(val_pairs), "world_size": dist.world_size,
+                "command": command or " ".join(sys.argv),
+            },
+        )  # fmt: skip
+    bar = None
+    if progress and dist.is_main:
+        from tqdm import tqdm
+
+        bar = tqdm(total=hp.iters, initial=start, desc=f"train {model}", dynamic_ncols=True, leave=False)
+    net.train()
+    last: dict[str, Any] = {}
+    val_psnr = val_ssim = float("nan")
+    tick = time.perf_counter()
+    end = hp.iters if stop_after is None else min(hp.iters, int(stop_after))
+    for step in range(start, end):
+        lr = hp.lr_at(step)
+        for group in opt.param_groups:
+            group["lr"] = lr
+        patch, batch = hp.stage_at(step)
+        noisy, clean = (t.to(dev) for t in sampler.batch(step, patch, batch, rank=dist.rank))
+        with autocast(dev, hp.precision):
+            pred, kl = step_module(clean, noisy, _generator(hp.seed, step, dist.rank))
+        pred, kl = pred.float(), kl.float()
+        if hp.loss == "l1":
+            recon = (pred - clean).abs().mean()
+        else:
+            recon = ((pred - clean) ** 2).sum()
+        loss = recon + (hp.kl_weight * kl if hp.loss == "cgd" else 0.0)
+        if not torch.isfinite(loss):
+            raise FloatingPointError(f"step {step}: loss is {loss.item()} (lower lr or use fp32)")
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        clip = hp.grad_clip if hp.grad_clip > 0 else math.inf
+        grad_norm = float(torch.nn.utils.clip_grad_norm_(net.parameters(), clip))
+        opt.step()
+        done = step + 1
+        if dist.is_main and hp.val_every and val_pairs and (done % hp.val_every == 0 or done == hp.iters):
+            val_psnr, val_ssim = validate(net, val_pairs, dev, val_limit)
+            log.info("step %d: val PSNR %.3f dB, SSIM %.4f", done, val_psnr, val_ssim)
+        if dist.is_main and (done % hp.log_every == 0 or done == hp.iters):
+            now = time.perf_counter()
+            last = dict(
+                step=done, lr=lr, loss=loss.item(), recon=recon.item(), kl=kl.item(), grad_norm=grad_norm,
+                patch=patch, batch=batch, sec_per_iter=(now - tick) / hp.log_every,
+                val_psnr=val_psnr, val_ssim=val_ssim,
+            )  # fmt: skip
+            tick = now
+            csv.write(**last)
+            val_psnr = val_ssim = float("nan")
+        if dist.is_main and (done % hp.ckpt_every == 0 or done in (hp.iters, end)):
+            save_training_state(ckpt, done, net, opt, extra={"preset": hp.name, "model": model})
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{float(loss):.4g}", patch=patch)
+    if bar is not None:
+        bar.close()
+    result: dict[str, Any] = {"steps": end, "last": last, "checkpoint": str(ckpt), "model": net}
+    if dist.is_main:
+        state = {k: v for k, v in net.state_dict().items() if not k.startswith("pe.")}
+        result["weights"] = str(save_state_dict(state, out / "model.safetensors", half=True))
+    if dist.enabled:
+        import torch.distributed as tdist
+
+        tdist.barrier()
+    cleanup_distributed()
+    return result
