@@ -82,6 +82,8 @@ class Report:
         evals: tracker name -> :class:`~nighttrack.benchmarks.evaluation.TrackerEval`, ranked by AUC.
         attribute_names: attributes reported (empty unless ``attributes=True`` and the benchmark has some).
         files: files written by :func:`report`.
+        notes: lines printed under the table (ground-truth rows the rule sets disagree on; trackers scored
+            on different sequence sets).
     """
 
     benchmark: str
@@ -89,6 +91,7 @@ class Report:
     evals: dict[str, TrackerEval]
     attribute_names: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         ranked = sorted(self.evals.values(), key=lambda e: (-e.success_auc, e.tracker))
@@ -124,7 +127,19 @@ class Report:
         shown = [
             a for a in self.attribute_names if any(e.attribute(a).sequences for e in self.evals.values())
         ]
-        return "\n\n".join(self.table(a) for a in [ALL, *shown])
+        notes = "".join(f"\nnote: {n}" for n in self.notes + self.sequence_notes())
+        return self.table() + notes + "".join("\n\n" + self.table(a) for a in shown)
+
+    def sequence_notes(self) -> list[str]:
+        """A note per tracker scored on fewer sequences than the others (``--skip-bad``)."""
+        if not self.evals:
+            return []
+        most = max(len(e.sequences) for e in self.evals.values())
+        return [
+            f"{name} is scored on {len(e.sequences)} of {most} sequences (skipped: see warnings)"
+            for name, e in self.evals.items()
+            if len(e.sequences) < most
+        ]
 
     def __str__(self) -> str:
         return self.text
@@ -216,6 +231,18 @@ class Report:
         return written
 
 
+def groundtruth_note(benchmark: Benchmark) -> str:
+    """One line: the GT rows on which the rule sets disagree (spec §8.6: print the audit with a report)."""
+    from .audit import audit_benchmark
+
+    t = audit_benchmark(benchmark, check_images=False).totals()
+    return (
+        f"ground truth: {t['annotations']} rows, {t['nan_rows']} NaN, {t['zero_rows']} all-zero, "
+        f"{t['nonpositive_size']} with w or h <= 0, {t['nonpositive_origin']} with x or y <= 0 "
+        "(the rule sets differ only on these; see nighttrack audit)"
+    )
+
+
 def evaluate_all(
     results_root: str | os.PathLike,
     benchmark: Benchmark,
@@ -266,6 +293,7 @@ def report(
         raise InputContractError("report: empty tracker list")
     evals = evaluate_all(results_root, benchmark, trackers, rule, pad, skip_bad)
     rep = Report(benchmark.name, rule.name, evals, list(benchmark.attribute_names) if attributes else [])
+    rep.notes.append(groundtruth_note(benchmark))
     if out is not None:
         rep.write(out, formats=[*formats, "json"], plots=plots)
     return rep

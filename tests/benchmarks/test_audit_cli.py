@@ -89,6 +89,8 @@ def test_report_command_bad_input_is_one_line(tmp_path, dirty, capsys):
     assert rc == 2 and len(errors) == 1 and "car_2.txt:2: expected 4 fields" in errors[0]
     assert "Traceback" not in err
     rc = main(["report", "--results", str(res), "--benchmark", str(dirty), "--no-plots", "--skip-bad"])
-    assert rc == 0 and "| trk" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert rc == 0 and "| trk" in printed and "(1 seq., rule pysot)" in printed
+    assert "ground truth: 9 rows, 1 NaN, 1 all-zero, 2 with w or h <= 0, 3 with x or y <= 0" in printed
     assert main(["report", "--results", str(res), "--benchmark", str(tmp_path / "nope")]) == 2
     assert "benchmark not found" in capsys.readouterr().err

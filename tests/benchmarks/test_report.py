@@ -86,6 +86,10 @@ def test_bad_results_errors_and_skip_bad(tmp_path, bench):
     (folder / "c.txt").unlink()
     ev = evaluate_tracker(bench, res, "trk", skip_bad=True)
     assert ev.sequences == ["b"] and len(ev.warnings) == 2
+    _write_tracker(res, bench, "other", 1.0)
+    rep = report(res, bench, skip_bad=True)
+    assert "note: trk is scored on 1 of 3 sequences" in rep.text
+    assert rep.to_dict()["trk"]["warnings"] == ev.warnings
     with pytest.raises(MissingDataError, match="no results folder for tracker 'nobody'"):
         evaluate_tracker(bench, res, "nobody")
 
