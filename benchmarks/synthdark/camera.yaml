@@ -37,7 +37,7 @@ read_log_intercept: 1.20
 read_log_std: 0.26
 # Row (banding) noise of Wei et al. 2020: one zero-mean Gaussian offset per sensor row, its sigma a
 # fraction of the read-noise sigma (log-linear in the system gain, as Wei et al. model it).
-row_ratio_range: [0.1, 0.4]
+row_ratio_range: [0.05, 0.25]
 # Sensor ADC bit depth (quantisation noise of Wei et al.), one drawn per camera.
 bit_depths: [10, 12, 14]
 

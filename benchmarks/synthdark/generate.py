@@ -44,7 +44,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
@@ -119,6 +119,9 @@ def render_sequence(
 
 
 def _write_sequence(job: tuple[Path, int, int, dict[str, Any], int | None, float | None]) -> dict[str, Any]:
+    import torch
+
+    torch.set_num_threads(1)  # the noise sampler; parallelism comes from the worker processes
     root, seed, k, preset, frames, light = job
     plan, params, renderer = render_sequence(seed, k, preset, frames, light)
     name = f"{plan.cls}{k + 1}"
@@ -173,6 +176,7 @@ def generate_benchmark(
     workers: int = 1,
     overwrite: bool = False,
     size: tuple[int, int] | None = None,
+    shot_model: str | None = None,
 ) -> Path:
     """Render a SynthDark benchmark into ``out`` (see the module docstring for the layout).
 
@@ -184,6 +188,7 @@ def generate_benchmark(
         seed: the random seed; the same seed gives byte-identical files.
         workers: processes (one sequence at a time each).
         size: (width, height) overriding the preset's frame size (even numbers).
+        shot_model: ``poisson`` or ``gaussian`` overriding the preset's shot-noise sampler.
 
     Returns:
         ``out``.
@@ -192,6 +197,10 @@ def generate_benchmark(
     cfg = load_preset(preset)
     if size is not None:
         cfg["size"] = [int(size[0]), int(size[1])]
+    if shot_model is not None:
+        if shot_model not in ("poisson", "gaussian"):
+            raise UnknownNameError("shot-noise model", shot_model, ("poisson", "gaussian"))
+        cfg["shot_model"] = shot_model
     n_seq = int(sequences if sequences is not None else cfg["sequences"])
     if n_seq < 1 or (frames is not None and frames < 2):
         raise InputContractError(f"sequences >= 1 and frames >= 2 expected, got {n_seq} and {frames}")
@@ -217,6 +226,7 @@ def generate_benchmark(
             "seed": seed,
             "size": cfg["size"],
             "light": light,
+            "shot_model": cfg["shot_model"],
             "attribute_names": list(ATTRIBUTES),
             "ground_truth": "axis-aligned box of the visible target mask; NaN row when less than "
             f"{attribute_rules()['nan_visible_fraction']:g} of the target's projected area is visible",

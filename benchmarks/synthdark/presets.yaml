@@ -10,9 +10,9 @@ mini:
   jpeg_quality: 90              # of the frames on disk (night and day)
   world_scale: 2.5              # background size / frame size
   target_side: [0.09, 0.2]      # longest target side / frame height (normal)
-  target_side_small: [0.03, 0.05]  # when low resolution is attempted
+  target_side_small: [0.04, 0.07]  # when low resolution is attempted
   speed: [0.002, 0.008]         # target speed / frame height, per frame
-  fast_factor: [5.0, 9.0]       # peak speed multiplier of a fast-motion burst
+  fast_factor: [6.0, 12.0]      # peak speed multiplier of a fast-motion burst
   scale_change: 0.25            # log-amplitude of the target's scale curve
   vc_aspect_change: [0.5, 0.8]  # log-amplitude of the aspect curve when viewpoint change is attempted
   vc_rotation_deg: [60, 150]    # rotation swing when viewpoint change is attempted

@@ -25,6 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="light level as a fraction of daylight, e.g. 0.02 (default: drawn)",
     )
     b.add_argument("--seed", type=int, default=0, help="random seed (same seed, byte-identical output)")
+    b.add_argument(
+        "--shot-model",
+        choices=["poisson", "gaussian"],
+        default=None,
+        help="shot-noise sampler: exact Poisson or its same-variance Gaussian (default: the preset's)",
+    )
     b.add_argument("--workers", type=int, default=1, help="parallel processes (one sequence each)")
     b.add_argument("--force", action="store_true", help="replace an existing --out folder")
     b.set_defaults(_data_run=_run_benchmark)
@@ -65,6 +71,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
         overwrite=args.force,
+        shot_model=args.shot_model,
     )
     print(f"SynthDark benchmark written to {out} in {time.perf_counter() - start:.1f} s")
     return 0
