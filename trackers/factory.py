@@ -18,7 +18,19 @@ log = logging.getLogger(__name__)
 def _build(family: str, tracker_cls, variant, weights, preprocess, device, precision, preset, hyper):
     official = bool(hyper.pop("official", False))
     fast = bool(hyper.pop("fast", False))
-    spec = load_variant(family, variant, preset, hyper)
+    if variant is not None and str(variant).endswith((".yaml", ".yml")):
+        from .pysot_config import read_pysot_config
+
+        spec = read_pysot_config(variant)
+        if preset is not None or hyper:
+            import dataclasses
+
+            from .presets import make_params
+
+            values = {**dataclasses.asdict(spec.params), **hyper}
+            spec = dataclasses.replace(spec, params=make_params(type(spec.params), values, str(variant)))
+    else:
+        spec = load_variant(family, variant, preset, hyper)
     net = build_model(spec.model)
     default = DEFAULT_WEIGHTS.get((family, spec.name))
     load_tracker_weights(net, weights, f"{family} {spec.name}", default)

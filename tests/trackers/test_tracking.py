@@ -167,3 +167,51 @@ def test_identity_tracker():
     assert t.track(frames[1]).box == boxes[0]
     with pytest.raises(InputContractError):
         build_tracker("identity", weights="x.pth")
+
+
+ALEX_CONFIG = """
+META_ARC: "siamrpn_alex_dwxcorr"
+BACKBONE:
+    TYPE: "alexnetlegacy"
+    KWARGS:
+        width_mult: 1.0
+ADJUST:
+    ADJUST: False
+RPN:
+    TYPE: 'DepthwiseRPN'
+    KWARGS:
+        anchor_num: 5
+        in_channels: 256
+        out_channels: 256
+MASK:
+    MASK: False
+ANCHOR:
+    STRIDE: 8
+    RATIOS: [0.33, 0.5, 1, 2, 3]
+    SCALES: [8]
+    ANCHOR_NUM: 5
+TRACK:
+    TYPE: 'SiamRPNTracker'
+    PENALTY_K: 0.16
+    WINDOW_INFLUENCE: 0.40
+    LR: 0.30
+    EXEMPLAR_SIZE: 127
+    INSTANCE_SIZE: 287
+    BASE_SIZE: 0
+    CONTEXT_AMOUNT: 0.5
+"""
+
+
+def test_pysot_config_yaml_adapter(tmp_path):
+    from nighttrack.trackers.pysot_config import read_pysot_config
+
+    path = tmp_path / "config.yaml"
+    path.write_text(ALEX_CONFIG)
+    ours = load_variant("siamrpnpp", "alex")
+    got = read_pysot_config(path)
+    assert got.params == ours.params and got.model == ours.model
+    t = build_tracker("siamrpnpp", variant=str(path), lr=0.5)
+    assert t.params.lr == 0.5 and t.score_size == 21
+    path.write_text(ALEX_CONFIG.replace("    LR: 0.30", "    LR: 0.30\n    LRR: 1"))
+    with pytest.raises(ConfigError, match="TRACK: unknown key.*LRR"):
+        read_pysot_config(path)

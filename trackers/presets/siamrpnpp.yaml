@@ -5,7 +5,7 @@ default_variant: alex
 variants:
   alex:
     help: siamrpn_alex_dwxcorr (AlexNet legacy, one DepthwiseRPN), search 287, 21x21 map (SCT, SNOT)
-    model: {backbone: alexnetlegacy, head: rpn, anchor_num: 5}
+    model: {backbone: alexnetlegacy, backbone_kwargs: {width_mult: 1.0}, head: rpn, anchor_num: 5}
     track:
       exemplar_size: 127
       instance_size: 287
