@@ -48,6 +48,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--name", default=None, help="run name (default: from the chain, e.g. siamrpnpp-alex+dce)"
     )
+    parser.add_argument(
+        "--baselines",
+        action="store_true",
+        help="also run the tracker without the denoiser / enhancer / both (reused) for the comparison",
+    )
     add_run_arguments(parser)
 
 
@@ -84,24 +89,32 @@ def run_chain(spec, benchmark, args: argparse.Namespace, name: str | None = None
     )
 
 
-def companions(spec, results_root: Path, benchmark_name: str) -> list[tuple[str, str]]:
-    """Runs of the same tracker without the denoiser / without the enhancer that already have results.
-
-    Returns ``(label, run_name)`` pairs, e.g. ``("without denoiser", "siamrpnpp-alex+dce")``.
-    """
+def baseline_specs(spec) -> list[tuple[str, object]]:
+    """The same tracker without the denoiser, without the enhancer and without both: ``(label, spec)``,
+    each run name once, in that order (only those that differ from ``spec``)."""
     out = []
     if spec.denoiser != "none":
-        out.append(("without denoiser", spec.replace(denoiser="none").run_name))
+        out.append(("without denoiser", spec.replace(denoiser="none")))
     if spec.enhancer != "none":
-        out.append(("without enhancer", spec.replace(enhancer="none").run_name))
+        out.append(("without enhancer", spec.replace(enhancer="none")))
     if spec.has_stages:
-        out.append(("without stages", spec.replace(enhancer="none", denoiser="none").run_name))
-    seen, found = set(), []
-    for label, run in out:
-        if run not in seen and (results_root / benchmark_name / run).is_dir():
-            seen.add(run)
-            found.append((label, run))
-    return found
+        out.append(("without stages", spec.replace(enhancer="none", denoiser="none")))
+    seen, unique = set(), []
+    for label, other in out:
+        if other.run_name not in seen:
+            seen.add(other.run_name)
+            unique.append((label, other))
+    return unique
+
+
+def companions(spec, results_root: Path, benchmark_name: str) -> list[tuple[str, str]]:
+    """Runs of :func:`baseline_specs` that have a results folder: ``(label, run_name)`` pairs, e.g.
+    ``("without denoiser", "siamrpnpp-alex+dce")``."""
+    return [
+        (label, other.run_name)
+        for label, other in baseline_specs(spec)
+        if (results_root / benchmark_name / other.run_name).is_dir()
+    ]
 
 
 def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> None:
@@ -137,10 +150,17 @@ def run(args: argparse.Namespace) -> int:
     tracker = spec.build_tracker()  # bad names and weights fail here, before any work
     spec = spec.resolved(tracker)
     run_name = args.name or spec.run_name
+    failed = 0
+    if args.baselines:
+        for _label, other in baseline_specs(spec):
+            base_summary = run_chain(other, benchmark, args, other.run_name, other.build_tracker())
+            print(base_summary.text())
+            failed += len(base_summary.failed)
     summary = run_chain(spec, benchmark, args, run_name, tracker)
     print(summary.text())
-    if summary.failed:
-        print(f"{len(summary.failed)} sequences failed; fix them and rerun (finished sequences are kept)")
+    if summary.failed or failed:
+        failed += len(summary.failed)
+        print(f"{failed} sequences failed; fix them and rerun (finished sequences are kept)")
         return 1
     if not args.no_report:
         print()

@@ -101,3 +101,21 @@ def test_eval_unknown_benchmark_name(tmp_path, capsys):
         capsys, "--tracker", "identity", "--benchmark", "uavdark999", "--results", str(tmp_path)
     )
     assert rc == 2 and "unknown benchmark 'uavdark999'" in err
+
+
+def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
+    bench = make_benchmark(tmp_path, sequences=2, frames=5)
+    res = tmp_path / "res"
+    argv = ["--tracker", "siamrpnpp", "--variant", "alex-narrow", "--enhancer", "gamma", "--denoiser", "cgd",
+            "--denoiser-weights", "random", "--denoiser-option", "config=tiny", "--benchmark", str(bench),
+            "--results", str(res), "--workers", "1", "--baselines"]  # fmt: skip
+    rc, out, err = _eval(capsys, *argv)
+    assert rc == 0, err
+    for run in ("siamrpnpp-alex-narrow", "siamrpnpp-alex-narrow+gamma", "siamrpnpp-alex-narrow+cgd"):
+        assert f"{run} on toybench: 2 run" in out
+    assert "without denoiser:" in out and "without stages:" in out and "%)" in out  # Δ% cells
+    comp = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_vs_siamrpnpp-alex-narrow+gamma"
+    assert (comp / "compare.json").is_file()
+    # the manifest guard: other denoiser weights under the same run name are refused
+    rc, _, err = _eval(capsys, *argv[:-1], "--denoiser-option", "latent=sample")
+    assert rc == 2 and "another chain" in err and "denoiser_options" in err
