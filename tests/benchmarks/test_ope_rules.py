@@ -158,3 +158,22 @@ def test_vectorised_matches_frame_by_frame_reference(rule):
         np.testing.assert_array_equal(curves.success[i], ref["success"])
         np.testing.assert_array_equal(curves.precision[i], ref["precision"])
         np.testing.assert_array_equal(curves.norm_precision[i], ref["norm_precision"])
+
+
+def test_got10k_rules_match_the_got10k_package():
+    """Golden curves from PyPI got10k 0.1.3 itself (tests/data/benchmarks/got10k_oracle.json, made by
+    scripts/got10k_oracle.py): our got10k-otb and got10k-uav rules reproduce them bit for bit."""
+    import json
+
+    from tests.conftest import REPO
+
+    data = json.loads((REPO / "tests" / "data" / "benchmarks" / "got10k_oracle.json").read_text())
+    assert set(data["curves"]) == {"got10k-otb", "got10k-uav"} and len(data["cases"]) == 7
+    for rule, per_case in data["curves"].items():
+        for name, curves in per_case.items():
+            case = data["cases"][name]
+            c = score_sequence(np.array(case["gt"]), np.array(case["pred"]), rule)
+            np.testing.assert_array_equal(c.success[0], curves["success"], err_msg=f"{rule} {name}")
+            np.testing.assert_array_equal(c.precision[0], curves["precision"], err_msg=f"{rule} {name}")
+    hand = data["curves"]["got10k-otb"]["hand"]
+    assert np.mean(hand["success"]) == pytest.approx(54 / 168) and hand["precision"][20] == 5 / 8
