@@ -177,3 +177,31 @@ def test_got10k_rules_match_the_got10k_package():
             np.testing.assert_array_equal(c.precision[0], curves["precision"], err_msg=f"{rule} {name}")
     hand = data["curves"]["got10k-otb"]["hand"]
     assert np.mean(hand["success"]) == pytest.approx(54 / 168) and hand["precision"][20] == 5 / 8
+
+
+#: One realisation of the spec's §3.4 worked example (its boxes are not published; these have the same
+#: structure: frame 0 = GT + 0.5, a GT with x = 0, a NaN GT row, an all-zero GT row, 8 frames).
+SPEC_GT = np.array(
+    [[100, 100, 20, 20], [0, 50, 20, 20], NAN, [0, 0, 0, 0], [200, 200, 30, 30], [200, 200, 20, 20],
+     [300, 300, 20, 20], [300, 300, 20, 20]], dtype=float,
+)  # fmt: skip
+SPEC_PRED = np.array(
+    [[100.5, 100.5, 20, 20], [2, 50, 20, 20], [10, 10, 5, 5], [50, 50, 20, 20], [200, 200, 30, 30],
+     [202, 200, 20, 20], [400, 400, 20, 20], [400, 400, 20, 20]], dtype=float,
+)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "rule, auc, p20",
+    [
+        ("got10k-otb", 0.440476, 0.500000),
+        ("got10k-uav", 0.503401, 0.571429),
+        ("pysot-toolkit", 0.333333, 0.750000),
+        ("pysot", 0.434524, 0.750000),
+        ("otb-matlab", 57 / 168, 0.750000),  # not in the spec's table: frame 0 = GT, x = 0 row invalid
+    ],
+)
+def test_spec_worked_example_numbers(rule, auc, p20):
+    c = score_sequence(SPEC_GT, SPEC_PRED, rule)
+    assert c.success[0].mean() == pytest.approx(auc, abs=5e-7)
+    assert c.precision[0, 20] == pytest.approx(p20, abs=5e-7)
