@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import torch
 
@@ -80,6 +81,7 @@ class Match:
         )
 
 
+@lru_cache(maxsize=64)
 def _shapes(cfg: CGDConfig) -> dict[str, tuple[int, ...]]:
     from .cgd import CGD
 
@@ -93,7 +95,7 @@ def candidates() -> list[CGDConfig]:
     out = []
     for name in preset_names():
         for mkcr in (True, False):
-            for nrtc in (True, False):
+            for nrtc in (True, False) if mkcr else (True,):
                 for pe in (True, False):
                     out.append(get_config(name, mkcr=mkcr, nrtc=nrtc, with_pe=pe))
     return out
