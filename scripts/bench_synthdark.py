@@ -73,6 +73,14 @@ def reference_night(image_bgr: np.ndarray, params, rng: np.random.Generator) -> 
     return (rgb[:, :, ::-1] * 255 + 0.5).astype(np.uint8)
 
 
+def _cpu_seconds() -> float:
+    """CPU time of this process and its finished children (the generator's worker processes)."""
+    import resource
+
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def _median_ms(fn, runs: int) -> float:
     fn()
     times = []
@@ -117,21 +125,24 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench_synthdark."))
     try:
         n_seq = max(2, args.workers)
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), _cpu_seconds()
         generate_benchmark(tmp / "run", "mini", sequences=n_seq, frames=args.frames, workers=args.workers)
-        wall = time.perf_counter() - t
+        wall, cpu = time.perf_counter() - t, _cpu_seconds() - cpu
+        n = n_seq * args.frames
         print(
             f"generator: {n_seq} sequences x {args.frames} frames of 640x360 in {wall:.1f} s with "
-            f"{args.workers} worker(s): {n_seq * args.frames / wall:.1f} frames/s (night + day JPEG written)"
+            f"{args.workers} worker(s): {n / wall:.1f} frames/s (night + day JPEG written); "
+            f"CPU {cpu:.1f} s = {cpu / n * 1e3:.1f} ms per frame"
         )
         if args.mini:
-            t = time.perf_counter()
+            t, cpu = time.perf_counter(), _cpu_seconds()
             generate_benchmark(tmp / "mini", "mini", workers=args.workers)
-            wall = time.perf_counter() - t
+            wall, cpu = time.perf_counter() - t, _cpu_seconds() - cpu
             n = sum(1 for _ in (tmp / "mini" / "data_seq").rglob("*.jpg"))
             rate = n / wall
             print(
-                f"mini preset: {n} frames in {wall:.1f} s with {args.workers} worker(s) ({rate:.1f} frames/s)"
+                f"mini preset: {n} frames in {wall:.1f} s, {args.workers} worker(s) ({rate:.1f} frames/s); "
+                f"CPU {cpu:.1f} s (about {cpu / args.workers:.1f} s on {args.workers} idle cores)"
             )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

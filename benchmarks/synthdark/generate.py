@@ -111,7 +111,11 @@ def render_sequence(
         light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
     if preset.get("frames_range") and frames is None:
         lo, hi = preset["frames_range"]
-        frames = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))
+        if preset.get("frames_log_normal"):
+            mu, sigma = preset["frames_log_normal"]
+            frames = int(np.clip(round(math.exp(rng.normal(mu, sigma))), lo, hi))
+        else:
+            frames = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))
     frames = int(frames or preset["frames"])
     plan = _plan(rng, k, preset, frames, float(light))
     params = sample_camera_params(rng, float(light), shot_model=preset["shot_model"])
@@ -243,37 +247,47 @@ def generate_benchmark(
     return out
 
 
+def _cache_valid(path: Path) -> bool:
+    import json
+
+    try:
+        return json.loads((path / MANIFEST).read_text()).get("version") == GENERATOR_VERSION
+    except (OSError, ValueError):
+        return False
+
+
 def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
     """The ``mini`` preset (seed 0) in ``<cache_dir or $NIGHTTRACK_HOME/benchmarks>/synthdark-mini``.
 
-    Generated on first use (about a minute on 2 cores) and reused afterwards; a cache written by another
-    generator version is rebuilt. Safe against two processes racing: the loser keeps the winner's copy.
+    Generated on first use (well under a minute of two idle cores) and reused afterwards; a cache written
+    by another generator version is rebuilt. Processes racing for it take turns on a lock file beside it,
+    so it is generated once; the folder appears complete or not at all.
     """
-    import json
-
     from nighttrack.weights import nighttrack_home
 
     base = Path(cache_dir) if cache_dir is not None else nighttrack_home() / "benchmarks"
     path = base / "synthdark-mini"
-    manifest = path / MANIFEST
-    if manifest.is_file():
-        try:
-            if json.loads(manifest.read_text()).get("version") == GENERATOR_VERSION:
-                return path
-        except (OSError, ValueError):
-            pass
-        log.info("%s: cached SynthDark benchmark is outdated or damaged; regenerating", path)
-    log.info("generating the SynthDark mini benchmark into %s (first use)", path)
+    if _cache_valid(path):
+        return path
     base.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".synthdark-mini.", dir=base)) / "synthdark-mini"
-    generate_benchmark(tmp, "mini", seed=0, workers=min(2, os.cpu_count() or 1))
-    try:
+    with open(base / ".synthdark-mini.lock", "w") as lock:
+        try:
+            import fcntl
+
+            fcntl.flock(lock, fcntl.LOCK_EX)  # held by a process generating it: wait for that one
+        except ImportError:  # pragma: no cover - not POSIX: no lock, the rename below still protects
+            pass
+        if _cache_valid(path):
+            return path
         if path.exists():
-            shutil.rmtree(path)
-        os.replace(tmp, path)
-    except OSError:
-        if not (path / MANIFEST).is_file():
-            raise
-    finally:
-        shutil.rmtree(tmp.parent, ignore_errors=True)
+            log.info("%s: cached SynthDark benchmark is outdated or damaged; regenerating", path)
+        log.info("generating the SynthDark mini benchmark into %s (first use)", path)
+        tmp = Path(tempfile.mkdtemp(prefix=".synthdark-mini.", dir=base))
+        try:
+            generate_benchmark(tmp / "synthdark-mini", "mini", seed=0, workers=min(2, os.cpu_count() or 1))
+            if path.exists():
+                shutil.rmtree(path)
+            os.replace(tmp / "synthdark-mini", path)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     return path

@@ -3,7 +3,8 @@
 mini:
   sequences: 12
   frames: 150
-  frames_range: null            # [min, max] draws each sequence's length log-uniformly instead
+  frames_range: null            # [min, max]: draw each sequence's length (log-uniform) instead
+  frames_log_normal: null       # [mu, sigma] of log(length), clipped to frames_range
   size: [640, 360]              # frame width, height
   light_range: [0.005, 0.1]     # fraction of daylight, log-uniform per sequence (--light fixes it)
   shot_model: gaussian          # poisson: exact (slower); gaussian: same variance, one draw
@@ -25,17 +26,20 @@ mini:
   # probability that each challenge is attempted (flags are computed from what was rendered)
   challenges: {FM: 0.35, LR: 0.25, VC: 0.4, OCC: 0.4, IV: 0.5}
 full:
-  # UAVDark135's scale: 135 sequences at 1920x1080, lengths spanning its 216..4571 frames (median ~ 1000).
+  # UAVDark135's scale (shared/specs/sequence_facts.csv): 135 sequences at 1920x1080, lengths from a
+  # log-normal fitted to its 135 lengths (log mean 6.62, std 0.65: median ~ 750, range 216..4571),
+  # first-frame target sides spanning its 10-90 % quantiles (0.053..0.35 of the frame height).
   sequences: 135
   frames: 929
   frames_range: [216, 4571]
+  frames_log_normal: [6.62, 0.65]
   size: [1920, 1080]
   light_range: [0.005, 0.1]
   shot_model: poisson
   jpeg_quality: 90
   world_scale: 2.5
-  target_side: [0.05, 0.15]
-  target_side_small: [0.015, 0.025]
+  target_side: [0.05, 0.35]
+  target_side_small: [0.015, 0.03]
   speed: [0.001, 0.005]
   fast_factor: [6.0, 12.0]
   scale_change: 0.35

@@ -190,7 +190,7 @@ def test_default_benchmark_generates_once_and_reuses(tmp_path, monkeypatch):
     (path / "synthdark.json").write_text(json.dumps(manifest))
     gen.default_benchmark(tmp_path)
     assert json.loads((path / "synthdark.json").read_text())["version"] == gen.GENERATOR_VERSION
-    assert [p.name for p in tmp_path.iterdir()] == ["synthdark-mini"]  # no temporary folder left
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith(".lock")) == ["synthdark-mini"]
 
 
 def test_bad_arguments(tmp_path, bench):
