@@ -24,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="light level as a fraction of daylight, e.g. 0.02 (default: drawn)",
     )
+    b.add_argument(
+        "--size", default=None, help="frame size WIDTHxHEIGHT, e.g. 320x180 (default: the preset's)"
+    )
     b.add_argument("--seed", type=int, default=0, help="random seed (same seed, byte-identical output)")
     b.add_argument(
         "--shot-model",
@@ -60,7 +63,19 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from nighttrack.benchmarks.synthdark import generate_benchmark
+    from nighttrack.errors import InputContractError
 
+    size = None
+    if args.size:
+        try:
+            width, height = (int(v) for v in args.size.lower().split("x"))
+        except ValueError:
+            raise InputContractError(
+                f"--size: expected WIDTHxHEIGHT such as 640x360, got {args.size!r}"
+            ) from None
+        if width < 16 or height < 16 or width % 2 or height % 2:
+            raise InputContractError(f"--size: expected even sides of at least 16 pixels, got {args.size!r}")
+        size = (width, height)
     start = time.perf_counter()
     out = generate_benchmark(
         Path(args.out),
@@ -72,6 +87,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
         workers=args.workers,
         overwrite=args.force,
         shot_model=args.shot_model,
+        size=size,
     )
     print(f"SynthDark benchmark written to {out} in {time.perf_counter() - start:.1f} s")
     return 0
