@@ -217,13 +217,16 @@ def _pair_folder(folder: Path) -> list[tuple[Path, Path]]:
 def read_pairs(root: str | os.PathLike, split: str = "train") -> list[tuple[Path, Path]]:
     """(noisy_path, clean_path) pairs, sorted by name, of a crop-layout folder.
 
-    ``root`` is either a split folder holding ``input_crops/`` and ``target_crops/`` or a dataset folder
-    holding ``<split>/input_crops`` etc. (``split`` is ``train`` or ``val``).
+    ``root`` is a split folder holding ``input_crops/`` and ``target_crops/``, or a dataset folder holding
+    ``<split>/input_crops`` (ours) or ``<split>/SIDD/input_crops`` (Restormer's SIDD patches); ``split``
+    is ``train`` or ``val``.
     Raises :class:`MissingDataError` / :class:`DataFormatError` naming the folder or the unpaired file.
     """
     root = Path(root)
-    if (root / INPUT_DIR).is_dir():
-        return _pair_folder(root)
-    if (root / split / INPUT_DIR).is_dir():
-        return _pair_folder(root / split)
-    raise MissingDataError(f"{root}: no {INPUT_DIR}/ or {split}/{INPUT_DIR}/ folder (Restormer crop layout)")
+    for folder in (root, root / split, root / split / "SIDD"):
+        if (folder / INPUT_DIR).is_dir():
+            return _pair_folder(folder)
+    raise MissingDataError(
+        f"{root}: no {INPUT_DIR}/, {split}/{INPUT_DIR}/ or {split}/SIDD/{INPUT_DIR}/ folder "
+        "(Restormer crop layout)"
+    )

@@ -44,6 +44,9 @@ def test_crop_layout_reader(tmp_path):
         _png(tmp_path / "train" / "target_crops" / name, 6)
     pairs = read_pairs(tmp_path)
     assert [(a.name, b.name) for a, b in pairs] == [("0_0.png", "0_0.png"), ("0_1.png", "0_1.png")]
+    _png(tmp_path / "val" / "SIDD" / "input_crops" / "1_0.png", 5)  # Restormer's val/SIDD/ folder
+    _png(tmp_path / "val" / "SIDD" / "target_crops" / "1_0.png", 6)
+    assert [a.parent.parent.name for a, _ in read_pairs(tmp_path, "val")] == ["SIDD"]
 
 
 def test_validation_blocks(tmp_path):
