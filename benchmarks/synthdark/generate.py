@@ -44,7 +44,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
@@ -86,8 +86,11 @@ def _plan(rng: np.random.Generator, k: int, preset: dict[str, Any], frames: int,
     for _ in range(_PLAN_ATTEMPTS):
         plan = plan_sequence(rng, f"seq{k + 1}", preset, frames, light)
         first = Renderer(plan).render(0).target
-        if first.box and first.occluded == 0 and first.in_frame >= 0.999 * first.projected - 2:
-            return plan
+        w, h = plan.size
+        if first.box and first.occluded == 0:
+            x, y, bw, bh = first.box
+            if x > 0 and y > 0 and x + bw < w and y + bh < h:  # whole target, clear of the border
+                return plan
     raise DataFormatError(f"sequence {k + 1}: no plan with a visible first frame in {_PLAN_ATTEMPTS} tries")
 
 

@@ -66,6 +66,7 @@ class SequencePlan:
     camera_angle: np.ndarray  # n radians
     lights: Lights
     attempted: dict[str, bool] = field(default_factory=dict)
+    tilt: np.ndarray | None = None  # 3 x 3 homography top-down frame -> oblique frame, None = from above
 
     def camera_matrix(self, t: int) -> np.ndarray:
         """2 x 3 affine world -> frame at frame ``t``."""
@@ -198,6 +199,14 @@ def plan_sequence(
         )
         amplitude = np.full((n, k), 0.3)
     lights = Lights(ambient, pools, amplitude)
+    tilt = None
+    if rng.random() < preset.get("oblique", 0.0):  # an oblique view: the near (bottom) side magnified
+        import cv2
+
+        k = rng.uniform(*preset["oblique_squeeze"]) / 2
+        src = np.float32([[0, 0], [w, 0], [w * (1 - k), h], [w * k, h]])
+        dst = np.float32([[0, 0], [w, 0], [w, h], [0, h]])
+        tilt = cv2.getPerspectiveTransform(src, dst)
     return SequencePlan(
         name=name_hint,
         cls=target.cls,
@@ -213,4 +222,5 @@ def plan_sequence(
         camera_angle=cam_angle,
         lights=lights,
         attempted=attempt,
+        tilt=tilt,
     )

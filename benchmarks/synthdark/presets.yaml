@@ -23,6 +23,8 @@ mini:
   camera_rotation_deg: 4
   distractors: [0, 2]           # similar-looking objects, inclusive range
   pool_gain: [2.0, 5.0]         # street-light strength relative to ambient
+  oblique: 0.3                  # probability of an oblique view instead of straight from above
+  oblique_squeeze: [0.3, 0.5]   # oblique: how much narrower the near edge is on the ground
   # probability that each challenge is attempted (flags are computed from what was rendered)
   challenges: {FM: 0.35, LR: 0.25, VC: 0.4, OCC: 0.4, IV: 0.5}
 full:
@@ -51,6 +53,8 @@ full:
   camera_rotation_deg: 5
   distractors: [0, 3]
   pool_gain: [2.0, 5.0]
+  oblique: 0.3
+  oblique_squeeze: [0.3, 0.5]
   challenges: {FM: 0.3, LR: 0.3, VC: 0.5, OCC: 0.4, IV: 0.6}
 
 # How the attribute flags are computed from the rendered statistics. Thresholds in pixels are the

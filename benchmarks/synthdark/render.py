@@ -132,47 +132,53 @@ class Renderer:
         tl = plan.target
         mt = _layer_matrix(tl, t, cam)
         projected = float(tl.alpha.sum() * abs(np.linalg.det(mt[:, :2])))
-        visible_mask = np.zeros((h, w), bool) if keep_mask else None
         got = _warp_into_roi(tl, mt, (w, h)) if with_target else None
-        in_frame = occluded = visible = 0
-        box = None
-        lit = float(light[h // 2, w // 2])
+        target = np.zeros((h, w), bool)  # in-frame target pixels
         if got:
             x0, y0, img, m = got
-            rh, rw = m.shape
-            roi = day[y0 : y0 + rh, x0 : x0 + rw]
+            roi = day[y0 : y0 + m.shape[0], x0 : x0 + m.shape[1]]
             roi[m] = img[m]
-            vis = m.copy()
-            in_frame = int(m.sum())
-            for layer in plan.occluders:
-                occ = _warp_into_roi(layer, _layer_matrix(layer, t, cam), (w, h))
-                if occ:
-                    ox, oy, oimg, om = occ
-                    full = np.zeros((h, w), bool)
-                    full[oy : oy + om.shape[0], ox : ox + om.shape[1]] = om
-                    vis &= ~full[y0 : y0 + rh, x0 : x0 + rw]
-            visible = int(vis.sum())
-            occluded = in_frame - visible
-            if visible:
-                ys, xs = np.nonzero(vis)
-                box = (
-                    int(xs.min()) + x0,
-                    int(ys.min()) + y0,
-                    int(xs.max() - xs.min()) + 1,
-                    int(ys.max() - ys.min()) + 1,
-                )
-                lit = float(light[y0 : y0 + rh, x0 : x0 + rw][vis].mean())
-            elif in_frame:
-                lit = float(light[y0 : y0 + rh, x0 : x0 + rw][m].mean())
-            if keep_mask:
-                visible_mask[y0 : y0 + rh, x0 : x0 + rw] = vis
-        for layer in plan.occluders:  # drawn over everything, target or not
+            target[y0 : y0 + m.shape[0], x0 : x0 + m.shape[1]] = m
+        hidden = np.zeros((h, w), bool)  # occluder pixels, drawn over everything
+        for layer in plan.occluders:
             occ = _warp_into_roi(layer, _layer_matrix(layer, t, cam), (w, h))
             if occ:
                 ox, oy, oimg, om = occ
                 roi = day[oy : oy + om.shape[0], ox : ox + om.shape[1]]
                 roi[om] = oimg[om]
+                hidden[oy : oy + om.shape[0], ox : ox + om.shape[1]] |= om
+        if plan.tilt is not None:  # oblique view: warp the top-down frame and its masks
+            tilt = plan.tilt
+            day = cv2.warpPerspective(
+                day, tilt, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+            )
+            light = cv2.warpPerspective(
+                light, tilt, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT
+            )
+            nearest = dict(flags=cv2.INTER_NEAREST, borderValue=0)
+            target = cv2.warpPerspective(target.view(np.uint8), tilt, (w, h), **nearest).view(bool)
+            hidden = cv2.warpPerspective(hidden.view(np.uint8), tilt, (w, h), **nearest).view(bool)
+            cx, cy = mt @ np.array([(tl.alpha.shape[1] - 1) / 2, (tl.alpha.shape[0] - 1) / 2, 1.0])
+            projected *= abs(np.linalg.det(tilt)) / abs(tilt[2] @ np.array([cx, cy, 1.0])) ** 3
+        visible = target & ~hidden
+        n_target, n_visible = int(target.sum()), int(visible.sum())
+        box = None
+        lit = float(light[h // 2, w // 2])
+        if n_visible:
+            ys, xs = np.nonzero(visible)
+            box = (int(xs.min()), int(ys.min()), int(xs.max() - xs.min()) + 1, int(ys.max() - ys.min()) + 1)
+            lit = float(light[visible].mean())
+        elif n_target:
+            lit = float(light[target].mean())
         stats = TargetStats(
-            box, visible, in_frame, projected, occluded, lit, float(tl.angle[t]), float(tl.aspect[t])
+            box,
+            n_visible,
+            n_target,
+            projected,
+            n_target - n_visible,
+            lit,
+            float(tl.angle[t]),
+            float(tl.aspect[t]),
         )
+        visible_mask = visible if keep_mask else None
         return RenderedFrame(day=day, light=light, target=stats, mask=visible_mask)

@@ -83,6 +83,8 @@ def test_annotation_matches_rendered_visible_mask(bench):
                 continue
             box = (xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
             assert _iou(box, gt[t]) > 0.99
+            if plan.tilt is not None:
+                continue  # the oblique warp blends the target's edge into its neighbours
             # independent of the mask: the pixels the target changed in the daylight frame
             scene = renderer.render(t, with_target=False).day
             changed = np.nonzero(np.abs(frame.day.astype(int) - scene).sum(axis=2) > 0)
@@ -200,3 +202,26 @@ def test_bad_arguments(tmp_path, bench):
         gen.generate_benchmark(tmp_path / "x", light=2.0)
     with pytest.raises(InputContractError, match="exists"):
         gen.generate_benchmark(bench)
+
+
+def test_oblique_view_warps_frame_and_mask_together():
+    import cv2
+
+    preset = copy.deepcopy(gen.load_preset("mini"))
+    preset.update(size=[192, 108], oblique=1.0)
+    plan, _, renderer = gen.render_sequence(2, 0, preset, 6, 0.02)
+    assert plan.tilt is not None
+    top = copy.copy(plan)
+    top.tilt = None
+    flat = gen.Renderer(top)
+    for t in range(6):
+        frame = renderer.render(t, keep_mask=True)
+        warped = cv2.warpPerspective(
+            flat.render(t, keep_mask=True).mask.view(np.uint8), plan.tilt, (192, 108), flags=cv2.INTER_NEAREST
+        ).astype(bool)
+        np.testing.assert_array_equal(frame.mask, warped)
+        if frame.target.box is not None:
+            ys, xs = np.nonzero(frame.mask)
+            assert frame.target.box == (xs.min(), ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1)
+    first = renderer.render(0).target
+    assert first.visible == first.in_frame and first.visible > 0.9 * first.projected
