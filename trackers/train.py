@@ -42,6 +42,7 @@ from nighttrack.weights import save_state_dict
 from .models import build_model
 from .presets import PRESET_DIR, load_variant, make_params
 from .targets import anchor_target, rpn_losses, training_anchors
+from .targets_car import car_locations, car_losses, car_target
 from .train_data import PairSampler, read_got10k_train
 
 log = logging.getLogger(__name__)
@@ -68,6 +69,7 @@ class TrainConfig:
     grad_clip: float = 10.0
     cls_weight: float = 1.0
     loc_weight: float = 1.2
+    cen_weight: float = 1.0
     thr_high: float = 0.6
     thr_low: float = 0.3
     pos_num: int = 16
@@ -128,6 +130,11 @@ def load_training_sequences(paths: Seq[str | Path], skip_bad: bool = True) -> li
     return out
 
 
+def _car_targets(boxes, negative, locations):
+    label, ltrb = zip(*(car_target(locations, b, n) for b, n in zip(boxes, negative)))
+    return torch.from_numpy(np.stack(label)), torch.from_numpy(np.stack(ltrb))
+
+
 def _targets(boxes, negative, anchors, cfg, rng):
     cls, delta, weight = zip(*(anchor_target(anchors, b, n, cfg, rng) for b, n in zip(boxes, negative)))
     return (
@@ -150,6 +157,7 @@ def train(
     checkpoint_every: int = 50,
     log_every: int = 10,
     half_weights: bool = True,
+    family: str = "siamrpnpp",
 ) -> Path:
     """Train (or resume) a SiamRPN++ ``variant`` on ``sequences``; returns the final weights file.
 
@@ -160,13 +168,14 @@ def train(
     from nighttrack.io import atomic_write_json
 
     cfg = load_train_config(config, overrides)
-    spec = load_variant("siamrpnpp", variant)
+    spec = load_variant(family, variant)
     p = spec.params
-    score = (cfg.search_size - cfg.exemplar_size) // cfg.stride + 1 + p.base_size
+    base = getattr(p, "base_size", 8)  # SiamCAR: (255 - 127) // 8 + 1 + 8 = 25
+    score = (cfg.search_size - cfg.exemplar_size) // cfg.stride + 1 + base
     if score != cfg.output_size:
         raise ConfigError(
             f"size not match: (search {cfg.search_size} - exemplar {cfg.exemplar_size}) // {cfg.stride}"
-            f" + 1 + base_size {p.base_size} = {score}, but output_size is {cfg.output_size}"
+            f" + 1 + base_size {base} = {score}, but output_size is {cfg.output_size}"
         )
     dist = init_distributed(device)
     out = Path(out_dir)
@@ -180,7 +189,11 @@ def train(
         net.parameters(), lr=cfg.warmup_start_lr, momentum=cfg.momentum, weight_decay=cfg.weight_decay
     )
     sampler = PairSampler(sequences, cfg, _train_yaml()["color_pca"], seed=seed + 1000 * dist.rank)
-    anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
+    is_car = spec.model.head == "car"
+    if is_car:
+        locations = car_locations(cfg.output_size, cfg.search_size, cfg.stride)
+    else:
+        anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
     steps_per_epoch = max(1, cfg.pairs_per_epoch // (cfg.batch_size * dist.world_size))
     total = cfg.epochs * steps_per_epoch
     ckpt = out / "checkpoint.pt"
@@ -214,14 +227,21 @@ def train(
         for g in opt.param_groups:
             g["lr"] = lr
         z, x, boxes, negative = sampler.batch(cfg.batch_size)
-        label, delta, weight = _targets(boxes, negative, anchors, cfg, sampler.rng)
         z, x = torch.from_numpy(z).to(device), torch.from_numpy(x).to(device)
         with autocast(device, precision):
             outs = model(z, x)
-        loss_cls, loss_loc = rpn_losses(
-            outs["cls"], outs["loc"], label.to(device), delta.to(device), weight.to(device)
-        )
-        loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc
+        if is_car:
+            label, ltrb = _car_targets(boxes, negative, locations)
+            loss_cls, loss_loc, loss_cen = car_losses(
+                outs["cls"], outs["loc"], outs["cen"], label.to(device), ltrb.to(device)
+            )
+            loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc + cfg.cen_weight * loss_cen
+        else:
+            label, delta, weight = _targets(boxes, negative, anchors, cfg, sampler.rng)
+            loss_cls, loss_loc = rpn_losses(
+                outs["cls"], outs["loc"], label.to(device), delta.to(device), weight.to(device)
+            )
+            loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc
         opt.zero_grad(set_to_none=True)
         if not torch.isfinite(loss.detach()) or float(loss.detach()) > cfg.loss_skip:
             skipped += 1
@@ -260,6 +280,17 @@ def train(
         save_state_dict(net, final, half=half_weights)
     cleanup_distributed()
     return final
+
+
+def export_weights(checkpoint: str | Path, out: str | Path, half: bool = True) -> Path:
+    """Write the model of a training ``checkpoint.pt`` as a plain state_dict (official keys) to ``out``
+    (for a run stopped before its last step)."""
+    from nighttrack.weights import load_state_dict_file
+
+    state = load_state_dict_file(checkpoint)
+    if not isinstance(state, dict) or "model" not in state:
+        raise ConfigError(f"{checkpoint}: not a training checkpoint (no 'model')")
+    return save_state_dict(state["model"], out, half=half)
 
 
 def _checkpoint(path: Path, step: int, net, opt, sampler: PairSampler, dist) -> None:

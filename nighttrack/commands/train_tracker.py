@@ -1,10 +1,10 @@
-"""``nighttrack train tracker siamrpnpp --variant alex --data DIR ... --out DIR``: train SiamRPN++."""
+"""``nighttrack train tracker {siamrpnpp,siamcar} --data DIR ... --out DIR``: train a Siamese tracker."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "train SiamRPN++ from scratch on sequence pairs (resumable)"
+HELP = "train SiamRPN++ (or SiamCAR) from scratch on sequence pairs (resumable)"
 DESCRIPTION = (
     "Train SiamRPN++ with pysot's pairs, augmentations, anchor targets and losses, from scratch. "
     "--data takes any benchmark folder nighttrack reads (e.g. SynthDark's day/ and night copies) or a "
@@ -15,15 +15,21 @@ DESCRIPTION = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("name", choices=["siamrpnpp"], help="tracker family to train")
+    parser.add_argument("name", choices=["siamrpnpp", "siamcar"], help="tracker family to train")
     parser.add_argument(
-        "--variant", default="alex-narrow", help="configuration (alex, alex-narrow, mobilev2, r50)"
+        "--variant",
+        default=None,
+        help="configuration (siamrpnpp: alex-narrow (default), alex, mobilev2, r50)",
     )
     parser.add_argument("--data", action="append", required=True, help="training sequences (repeatable)")
     parser.add_argument(
         "--out", required=True, help="output folder (checkpoint.pt, log.csv, model.safetensors)"
     )
-    parser.add_argument("--config", default="siamrpnpp-cpu", help="training config in presets/train.yaml")
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="training config in presets/train.yaml (default siamrpnpp-cpu / siamcar)",
+    )
     parser.add_argument(
         "--set",
         action="append",
@@ -63,8 +69,9 @@ def run(args: argparse.Namespace) -> int:
     final = train(
         sequences,
         args.out,
-        variant=args.variant,
-        config=args.config,
+        variant=args.variant or ("r50" if args.name == "siamcar" else "alex-narrow"),
+        config=args.config or ("siamcar" if args.name == "siamcar" else "siamrpnpp-cpu"),
+        family=args.name,
         overrides=_overrides(args.set),
         seed=args.seed,
         precision=args.precision,

@@ -156,3 +156,25 @@ def test_got10k_layout_and_cli(tmp_path):
     assert rc == 0 and (tmp_path / "o" / "checkpoint.pt").is_file()
     with pytest.raises(MissingDataError):
         read_got10k_train(tmp_path / "nothing")
+
+
+def test_car_targets_and_losses():
+    from nighttrack.trackers.targets_car import car_locations, car_losses, car_target, iou_loss
+
+    loc = car_locations(25, 255, 8)
+    assert loc[0, 0].tolist() == [32, 32] and loc[24, 24].tolist() == [224, 224]
+    box = np.array([100, 110, 160, 140], np.float32)  # 60 x 30, centre (130, 125)
+    label, ltrb = car_target(loc, box, False)
+    xs, ys = loc[..., 0][label == 1], loc[..., 1][label == 1]
+    assert (
+        label.sum() > 0 and xs.min() > 100 + 18 and xs.max() < 160 - 18 and ys.min() > 119 and ys.max() < 131
+    )
+    assert car_target(loc, box, True)[0].sum() == 0
+    t = torch.tensor([[10.0, 5.0, 10.0, 5.0]])
+    assert float(iou_loss(t, t)) == pytest.approx(0.0, abs=1e-6)
+    assert float(iou_loss(t * 2, t)) == pytest.approx(-np.log((200 + 1) / (800 + 1)), rel=1e-5)
+    g = torch.Generator().manual_seed(0)
+    cls, cen = torch.randn(1, 2, 25, 25, generator=g), torch.randn(1, 1, 25, 25, generator=g)
+    pred = torch.from_numpy(ltrb)[None].clone()
+    lc, ll, le = car_losses(cls, pred, cen, torch.from_numpy(label)[None], torch.from_numpy(ltrb)[None])
+    assert float(ll) == pytest.approx(0.0, abs=1e-5) and float(le) > 0 and float(lc) > 0
