@@ -171,8 +171,9 @@ def run(args: argparse.Namespace) -> int:
     labels = {name: label for _, label, _, name in rows}
     stages = [r[3] for r in rows[1:]]
     comp = compare(
-        args.results, rows[0][3], stages, benchmark=benchmark, rule=args.rule, labels=labels, out=out
-    )
+        args.results, rows[0][3], stages, benchmark=benchmark, rule=args.rule, labels=labels, out=out,
+        plots=not args.no_plots,
+    )  # fmt: skip
     table_rows = ablation_rows(comp)
     title = f"Ablation on {benchmark.name} ({len(benchmark)} seq., rule {args.rule}), base {rows[0][3]}"
     text = format_table(table_rows, title)

@@ -39,6 +39,7 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
     g.add_argument("--rule", default="pysot", help="OPE rule set of the report (default pysot)")
     g.add_argument("--no-report", action="store_true", help="only run; skip the report")
+    g.add_argument("--no-plots", action="store_true", help="report tables and JSON without the plots")
     g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
 
 
@@ -122,14 +123,17 @@ def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> No
     from nighttrack.benchmarks import compare, report
 
     reports = args.results / "reports" / benchmark.name
-    rep = report(args.results, benchmark, trackers=[run_name], rule=args.rule, out=reports / run_name)
+    plots = not args.no_plots
+    rep = report(
+        args.results, benchmark, trackers=[run_name], rule=args.rule, out=reports / run_name, plots=plots
+    )
     print(rep.table())
     for path in rep.files:
         print(f"wrote {path}")
     for label, other in companions(spec, args.results, benchmark.name):
         try:
             comp = compare(args.results, other, run_name, benchmark=benchmark, rule=args.rule,
-                           out=reports / f"{run_name}_vs_{other}")  # fmt: skip
+                           out=reports / f"{run_name}_vs_{other}", plots=plots)  # fmt: skip
         except NightTrackError as exc:  # the other run is incomplete or stale: say so, keep this report
             log.warning("no comparison with %s: %s", other, exc)
             continue

@@ -57,6 +57,6 @@ def test_ablate_runs_four_chains_and_writes_the_table(tmp_path, capsys):
     assert "Δp %" in captured.out and "CGD: MKCR only" in captured.out
     assert list((out / "plots").glob("*.png"))
     # a rerun reuses every result
-    assert main(argv) == 0
+    assert main([*argv, "--no-plots"]) == 0
     assert captured.out.count("1 run, 0 already done") == 4
     assert capsys.readouterr().out.count("0 run, 1 already done") == 4

@@ -104,11 +104,11 @@ def test_eval_unknown_benchmark_name(tmp_path, capsys):
 
 
 def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
-    bench = make_benchmark(tmp_path, sequences=2, frames=5)
+    bench = make_benchmark(tmp_path, sequences=2, frames=4)
     res = tmp_path / "res"
     argv = ["--tracker", "siamrpnpp", "--variant", "alex-narrow", "--enhancer", "gamma", "--denoiser", "cgd",
             "--denoiser-weights", "random", "--denoiser-option", "config=tiny", "--benchmark", str(bench),
-            "--results", str(res), "--workers", "1", "--baselines"]  # fmt: skip
+            "--results", str(res), "--workers", "1", "--no-plots", "--baselines"]  # fmt: skip
     rc, out, err = _eval(capsys, *argv)
     assert rc == 0, err
     for run in ("siamrpnpp-alex-narrow", "siamrpnpp-alex-narrow+gamma", "siamrpnpp-alex-narrow+cgd"):
