@@ -157,6 +157,10 @@ def _write_sequence(job: tuple[Path, int, int, dict[str, Any], int | None, float
         (base / "anno" / "att" / f"{name}.txt").write_text(
             ",".join(str(int(flags[a])) for a in ATTRIBUTES) + "\n"
         )
+    on = [a for a in ATTRIBUTES if flags[a]]
+    log.info(
+        "%s: %d frames, light %.4f, attributes %s", name, plan.frames, plan.light, ",".join(on) or "none"
+    )
     return {
         "name": name,
         "index": k,

@@ -225,3 +225,15 @@ def test_oblique_view_warps_frame_and_mask_together():
             assert frame.target.box == (xs.min(), ys.min(), np.ptp(xs) + 1, np.ptp(ys) + 1)
     first = renderer.render(0).target
     assert first.visible == first.in_frame and first.visible > 0.9 * first.projected
+
+
+def test_registered_name_resolves_to_default_benchmark(tmp_path, monkeypatch):
+    bm = pytest.importorskip("nighttrack.benchmarks")
+    tiny = copy.deepcopy(gen._presets())
+    tiny["mini"].update(sequences=2, frames=3, size=[96, 64])
+    monkeypatch.setattr(gen, "_presets", lambda: tiny)
+    monkeypatch.setenv("NIGHTTRACK_HOME", str(tmp_path / "home"))
+    benchmark = bm.load_benchmark("synthdark-mini")
+    assert benchmark.root == tmp_path / "home" / "benchmarks" / "synthdark-mini"
+    assert len(benchmark.sequences) == 2 and all(len(s) == 3 for s in benchmark.sequences)
+    assert benchmark.attribute_names == list(ATTRIBUTES)
