@@ -123,6 +123,14 @@ def test_attribute_flags_follow_rendered_statistics(attempt):
         scale = np.hypot(320, 180) / np.hypot(*rules["reference_size"])
         assert flags["FM"] == (motion > rules["fm_pixels"] * scale)
         assert flags["OCC"] == (occ >= rules["occ_fraction"])
+        area = np.min(gt[valid, 2] * gt[valid, 3])
+        assert flags["LR"] == (area < rules["lr_pixels"] * 320 * 180 / np.prod(rules["reference_size"]))
+        lit = [s.light for s in stats if s.in_frame]
+        assert flags["IV"] == (max(lit) / min(lit) >= rules["iv_ratio"])
+        ratio = gt[valid, 2] / gt[valid, 3]
+        turn = max(abs(np.rad2deg(np.angle(np.exp(1j * (s.angle - stats[0].angle))))) for s in stats)
+        change = max(np.max(ratio / ratio[0]), np.max(ratio[0] / ratio))
+        assert flags["VC"] == (change >= rules["vc_aspect_ratio"] or turn >= rules["vc_rotation_deg"])
         if not plan.occluders:
             assert summary.max_occlusion == 0
         for a in ATTRIBUTES:
