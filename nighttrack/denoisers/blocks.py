@@ -7,7 +7,10 @@ Attribute names follow the official code so that checkpoints load strictly: ``no
 The forward is written for speed and keeps the official numerics (fp32 differences ~1e-6):
 
 * the channel LayerNorm runs as ``F.layer_norm`` on an NHWC view (no copy for channels-last inputs);
-* the channel ("transposed") attention is two batched matmuls on N x heads x (C/heads) x HW tensors;
+* the channel ("transposed") attention is one fp32 Gram matrix of [q, k] over the pixels (giving q.k^T
+  and both L2 norms), a masked block-diagonal softmax for the heads, and one GEMM applying
+  ``project_out`` folded into the attention map; channels-last tensors are never copied;
+* the GDFN halves run as separate (sliced-weight) convolutions, so the gate is contiguous;
 * the 1x1 convolutions are plain convolutions, which the channels-last CPU kernels run as GEMMs.
 """
 
@@ -77,18 +80,37 @@ class Attention(nn.Module):
         self.qkv_dwconv = nn.Conv2d(dim * 3, dim * 3, kernel_size=3, padding=1, groups=dim * 3, bias=bias)
         self.project_out = nn.Conv2d(dim, dim, kernel_size=1, bias=bias)
 
+    def _block_mask(self, c: int, device: torch.device) -> torch.Tensor | None:
+        if self.num_heads == 1:
+            return None
+        head = torch.arange(c, device=device) // (c // self.num_heads)
+        return head[:, None] != head[None, :]
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, c, h, w = x.shape
         qkv = self.qkv_dwconv(self.qkv(x))
-        # N x 3 x heads x C/heads x HW: one reshape, no copies for contiguous NCHW.
-        qkv = qkv.reshape(n, 3, self.num_heads, c // self.num_heads, h * w)
-        q, k, v = qkv.unbind(1)
-        q = F.normalize(q, dim=-1, eps=QK_EPS)
-        k = F.normalize(k, dim=-1, eps=QK_EPS)
-        attn = torch.matmul(q, k.transpose(-2, -1)) * self.temperature
-        attn = attn.softmax(dim=-1)
-        out = torch.matmul(attn, v).reshape(n, c, h, w)
-        return self.project_out(out)
+        # Pixels x channels view (no copy for channels-last tensors).
+        t = qkv.permute(0, 2, 3, 1).reshape(n, h * w, 3 * c)
+        with torch.autocast(device_type=x.device.type, enabled=False):
+            # One Gram matrix gives q.k^T and both norms: softmax(T * q.k / (|q| |k|)) per head,
+            # exactly the attention of L2-normalised q and k (F.normalize clamps the norm at QK_EPS).
+            qk = t[:, :, : 2 * c].float()
+            gram = torch.bmm(qk.transpose(1, 2), qk)
+            norm = torch.diagonal(gram, dim1=1, dim2=2).clamp_min(0).sqrt().clamp_min(QK_EPS)
+            logits = gram[:, :c, c:] / (norm[:, :c, None] * norm[:, None, c:])
+            temp = self.temperature.float().reshape(-1).repeat_interleave(c // self.num_heads)
+            logits = logits * temp[None, :, None]
+            mask = self._block_mask(c, x.device)
+            if mask is not None:  # heads attend within their own channels: a block-diagonal map
+                logits = logits.masked_fill(mask, float("-inf"))
+            attn = logits.softmax(dim=-1)
+            # project_out folded into the attention map: out = v (W_p A)^T, one GEMM over the pixels.
+            mix = torch.matmul(self.project_out.weight.float().reshape(c, c), attn)
+        v = t[:, :, 2 * c :]
+        out = torch.matmul(v, mix.transpose(1, 2).to(v.dtype))
+        if self.project_out.bias is not None:
+            out = out + self.project_out.bias.to(out.dtype)
+        return out.reshape(n, h, w, c).permute(0, 3, 1, 2)
 
 
 class FeedForward(nn.Module):
@@ -104,8 +126,18 @@ class FeedForward(nn.Module):
         self.project_out = nn.Conv2d(hidden, dim, kernel_size=1, bias=bias)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x1, x2 = self.dwconv(self.project_in(x)).chunk(2, dim=1)
-        return self.project_out(F.gelu(x1) * x2)
+        # The two halves run as separate convolutions (same weights, sliced) so that each half is a
+        # contiguous tensor: the gate GELU(x1) * x2 is then a fast elementwise op in channels-last.
+        hid = self.project_out.in_channels
+        w_in, w_dw = self.project_in.weight, self.dwconv.weight
+        b_in, b_dw = self.project_in.bias, self.dwconv.bias
+        halves = []
+        for part in (slice(0, hid), slice(hid, 2 * hid)):
+            y = F.conv2d(x, w_in[part], None if b_in is None else b_in[part])
+            halves.append(
+                F.conv2d(y, w_dw[part], None if b_dw is None else b_dw[part], padding=1, groups=hid)
+            )
+        return self.project_out(F.gelu(halves[0]) * halves[1])
 
 
 class TransformerBlock(nn.Module):

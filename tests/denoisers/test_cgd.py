@@ -11,7 +11,7 @@ from nighttrack.denoisers.cgd import CGD, parse_latent
 from nighttrack.denoisers.config import get_config
 from nighttrack.errors import ConfigError, InputContractError, UnknownNameError
 from tests.conftest import shared_file
-from tests.denoisers.reference_cgd import reference_forward
+from nighttrack.denoisers.eager import reference_forward
 
 
 def _perturbed(cfg, seed=0):

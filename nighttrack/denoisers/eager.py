@@ -1,9 +1,10 @@
-"""An independent, straightforward CGDenoiser forward written from the spec (cgdenoiser.md §3-4).
+"""A faithful eager CGDenoiser forward written independently from the spec (cgdenoiser.md §3-4).
 
-It reads parameters from a state_dict by their official keys and does every step the plain way:
-LayerNorm by mean/variance over a (B, HW, C) view, attention per head with an explicit softmax, MKCR as
-20 separate depthwise convolutions followed by the ConvTranspose2d integration. It only supports the
-official 256 x 256 geometry (64 x 64 condition map) for the kernel learner, like the official code.
+The parity reference for the tests and the speed reference of ``scripts/bench_denoisers.py``. It reads
+parameters from a state_dict by their official keys and does every step the plain way, as the official
+code does: LayerNorm by mean/variance over a (B, HW, C) view, attention per head with an explicit
+softmax, MKCR as 20 separate depthwise convolutions followed by the ConvTranspose2d integration, NCHW
+fp32. It only supports the official 256 x 256 geometry (64 x 64 condition map) for the kernel learner.
 """
 
 from __future__ import annotations
@@ -70,8 +71,10 @@ def _up(x, p, key):
     return _conv(F.pixel_shuffle(_conv(x, p, key + ".body.0", padding=1), 2), p, key + ".body.2", padding=1)
 
 
-def reference_forward(p, cfg, noisy, z_x, z_k=None):
-    """D_x for given latents; ``p`` a state_dict with official keys, ``cfg`` a CGDConfig."""
+def reference_forward(
+    p: dict[str, torch.Tensor], cfg, noisy: torch.Tensor, z_x: torch.Tensor, z_k: torch.Tensor | None = None
+) -> torch.Tensor:
+    """D_x (N x 3 x H x W) for given latents; ``p`` a state_dict with official keys, ``cfg`` a CGDConfig."""
     heads = cfg.num_heads
     if cfg.nrtc:
         c0 = _conv(noisy, p, "ce.expand", padding=1)
