@@ -207,6 +207,10 @@ class CameraModel:
 
     def process(self, raw: np.ndarray) -> np.ndarray:
         """H x W RGGB raw (white level 1) -> H x W x 3 uint8 BGR: gains, demosaic, colour, gamma, tone."""
+        if raw.ndim != 2 or min(raw.shape) < 3:
+            raise InputContractError(
+                f"raw: expected an H x W mosaic of at least 3 x 3, got shape {raw.shape}"
+            )
         if raw.shape != self._gains_shape:
             p = self.params
             scale = _LUT_LEVELS * p.rgb_gain

@@ -156,6 +156,8 @@ def test_bad_inputs_raise_clear_errors():
         sample_camera_params(rng, 0.0)
     with pytest.raises(InputContractError, match="shot_model"):
         sample_camera_params(rng, 0.1, shot_model="laplace")
+    with pytest.raises(InputContractError, match="3 x 3"):
+        simulate_night(np.zeros((2, 2, 3), np.uint8), 0.1, rng)
     with pytest.raises(InputContractError, match="uint8"):
         simulate_night(np.zeros((4, 4, 3), np.float32), 0.1, rng)
     data = dataclasses.asdict(default_camera_config())
