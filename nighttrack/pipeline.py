@@ -169,8 +169,22 @@ class ChainSpec:
         return ChainSpec(**values)
 
     # -- building -----------------------------------------------------------------------------------
+    def check_device(self) -> None:
+        """Raise a one-line :class:`InputContractError` for a device this machine does not have."""
+        import torch
+
+        try:
+            device = torch.device(self.device)
+        except (RuntimeError, TypeError) as exc:
+            raise InputContractError(f"device: expected cpu, cuda or cuda:N, got {self.device!r}") from exc
+        if device.type == "cuda" and not torch.cuda.is_available():
+            raise InputContractError(
+                f"device {self.device!r}: CUDA is not available on this machine; use 'cpu'"
+            )
+
     def build_stages(self) -> tuple[Any, Any]:
         """The enhancer and the denoiser stages (``None`` for ``none``), on ``device``, in eval mode."""
+        self.check_device()
         enhancer = denoiser = None
         if not _is_none(self.enhancer):
             from nighttrack.enhancers import build_enhancer
@@ -219,6 +233,7 @@ class ChainSpec:
 
         from nighttrack.trackers import build_tracker
 
+        self.check_device()
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(BUILD_SEED)
             if chain is None:

@@ -136,3 +136,12 @@ def test_describe_records_stages_and_digests(tmp_path):
     import json
 
     json.dumps(record)  # JSON-serialisable for the manifest
+
+
+def test_unavailable_or_bad_device_is_a_one_line_error():
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    with pytest.raises(InputContractError, match="CUDA is not available"):
+        ChainSpec(enhancer="gamma", device="cuda").build_stages()
+    with pytest.raises(InputContractError, match="device"):
+        ChainSpec(device="gpu0").check_device()
