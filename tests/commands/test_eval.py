@@ -119,3 +119,13 @@ def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
     # the manifest guard: other denoiser weights under the same run name are refused
     rc, _, err = _eval(capsys, *argv[:-1], "--denoiser-option", "latent=sample")
     assert rc == 2 and "another chain" in err and "denoiser_options" in err
+
+
+def test_eval_without_benchmark_uses_synthdark_default(tmp_path, capsys, monkeypatch):
+    synthdark = pytest.importorskip("nighttrack.benchmarks.synthdark")
+    bench = make_benchmark(tmp_path, name="synthdark-mini", sequences=1, frames=3)
+    calls = []
+    monkeypatch.setattr(synthdark, "default_benchmark", lambda *a, **k: calls.append(1) or bench)
+    rc, out, err = _eval(capsys, "--tracker", "identity", "--results", str(tmp_path / "r"), "--no-plots")
+    assert rc == 0, err
+    assert calls == [1] and "identity on synthdark-mini: 1 run" in out
