@@ -152,6 +152,8 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
     name = where.stem if layout == "pysot_json" else where.name
     kind = kind_of(name)
     attribute_names = list(kind.attributes) if kind else []
+    if not attribute_names and layout != "pysot_json":
+        attribute_names = layouts.declared_attribute_names(root)
     if layout == "pysot_json":
         sequences, attribute_names = layouts.read_pysot_json(where, attribute_names, skip_bad)
     elif layout == "data_seq":

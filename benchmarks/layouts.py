@@ -76,6 +76,26 @@ def read_attribute_flags(path: Path, names: list[str]) -> dict[str, bool]:
     return dict(zip(names, flags))
 
 
+def declared_attribute_names(root: Path) -> list[str]:
+    """Attribute names a benchmark folder declares for its flag files, for kinds not in ``datasets.json``.
+
+    Read from ``<root>/attribute_names.txt`` (names separated by commas or whitespace) or from the key
+    ``attribute_names`` of a JSON manifest in ``<root>`` (as the SynthDark generator writes); else ``[]``.
+    """
+    txt = root / "attribute_names.txt"
+    if txt.is_file():
+        return txt.read_text(encoding="utf-8-sig").replace(",", " ").split()
+    for manifest in sorted(root.glob("*.json")):
+        try:
+            data = json.loads(manifest.read_text(encoding="utf-8-sig"))
+        except (ValueError, OSError):
+            continue
+        names = data.get("attribute_names") if isinstance(data, dict) else None
+        if isinstance(names, list) and names and all(isinstance(n, str) for n in names):
+            return list(names)
+    return []
+
+
 def _check_lengths(name: str, frames: list[Path], gt: np.ndarray, gt_path: Path) -> None:
     if len(gt) == 0:
         raise DataFormatError(f"{gt_path}: empty annotation file")

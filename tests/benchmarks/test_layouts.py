@@ -189,3 +189,17 @@ def test_name_under_nighttrack_home(tmp_path, monkeypatch):
     monkeypatch.setenv("NIGHTTRACK_HOME", str(tmp_path))
     make_data_seq(tmp_path / "benchmarks" / "mybench", {"s": 2})
     assert load_benchmark("mybench").names() == ["s"]
+
+
+def test_declared_attribute_names(tmp_path):
+    root = tmp_path / "mybench"
+    make_data_seq(root, {"s1": 2, "s2": 2}, attributes={"s1": "1,0", "s2": "0,1"})
+    assert load_benchmark(root).attribute_names == ["A0", "A1"]
+    (root / "manifest.json").write_text(json.dumps({"generator": "x", "attribute_names": ["DAY", "FOG"]}))
+    b = load_benchmark(root)
+    assert b.attribute_names == ["DAY", "FOG"] and b.with_attribute("FOG") == ["s2"]
+    (root / "attribute_names.txt").write_text("LOW, HIGH\n")
+    assert load_benchmark(root).attribute_names == ["LOW", "HIGH"]
+    (root / "attribute_names.txt").write_text("ONLY_ONE\n")
+    with pytest.raises(DataFormatError, match="expected 1 attribute flags"):
+        load_benchmark(root)
