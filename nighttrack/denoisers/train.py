@@ -81,6 +81,9 @@ class TrainPreset:
         val_every, ckpt_every, log_every: in iterations.
         precision: ``fp32``, ``bf16`` or ``fp16`` (CUDA) autocast.
         seed: run seed.
+        init: ``default`` (PyTorch's initialisation, as the official code) or ``identity`` (ours: the
+            noise decoder's last conv and MKCR's integration start so that the output equals the input,
+            so a short run starts at the noisy PSNR instead of below it).
     """
 
     name: str
@@ -99,6 +102,7 @@ class TrainPreset:
     log_every: int
     precision: str
     seed: int
+    init: str = "default"
 
     def stage_at(self, step: int) -> tuple[int, int]:
         """(patch, batch) at ``step``."""
@@ -130,9 +134,11 @@ def get_train_preset(name: str, **overrides: Any) -> TrainPreset:
     values = {**presets[name], **{k: v for k, v in overrides.items() if v is not None}}
     fields = {f.name for f in dataclasses.fields(TrainPreset)} - {"name"}
     unknown = sorted(set(values) - fields)
-    missing = sorted(fields - set(values))
+    missing = sorted(fields - set(values) - {"init"})
     if unknown or missing:
         raise ConfigError(f"presets/train.yaml: preset '{name}': unknown {unknown}, missing {missing}")
+    if values.get("init", "default") not in ("default", "identity"):
+        raise ConfigError(f"presets/train.yaml: preset '{name}': init must be default or identity")
     if values["loss"] not in LOSSES:
         raise ConfigError(f"presets/train.yaml: preset '{name}': loss must be one of {LOSSES}")
     stages = tuple((float(f), int(p), int(b)) for f, p, b in values.pop("stages"))
@@ -166,6 +172,23 @@ def make_net(model: str, config: str | None = None, variant: str = "full") -> nn
 
         return Restormer()
     raise UnknownNameError("trainable denoiser", model, ["cgd", "cgd-mkcr", "cgd-nrtc", "dncnn", "restormer"])
+
+
+@torch.no_grad()
+def identity_init(net: nn.Module) -> None:
+    """Make a CGD output its input at the start: zero noise map, MKCR integration = pass d_x through."""
+    decoder = getattr(net, "residual_decoder", None)
+    if decoder is None:
+        return
+    decoder.compress.weight.zero_()
+    decoder.compress.bias.zero_()
+    refinement = getattr(net, "refinement", None)
+    if refinement is not None:
+        weight = refinement.down.weight  # (3 + 3K) in x 3 out x 1 x 1
+        weight.zero_()
+        for c in range(3):
+            weight[c, c] = 1.0
+        refinement.down.bias.zero_()
 
 
 class _TrainStep(nn.Module):
@@ -235,6 +258,8 @@ def train(
     val_pairs = find_pairs(data, "val", required=False)
     seed_everything(hp.seed)
     net = make_net(model, config, variant).to(dev)
+    if hp.init == "identity":
+        identity_init(net)
     opt = torch.optim.AdamW(net.parameters(), lr=hp.lr, betas=hp.betas, weight_decay=hp.weight_decay)
     start = 0
     if resume and ckpt.is_file():

@@ -9,9 +9,9 @@ import torch
 
 from nighttrack.denoisers.cgd import CGD, parse_latent
 from nighttrack.denoisers.config import get_config
+from nighttrack.denoisers.eager import reference_forward
 from nighttrack.errors import ConfigError, InputContractError, UnknownNameError
 from tests.conftest import shared_file
-from nighttrack.denoisers.eager import reference_forward
 
 
 def _perturbed(cfg, seed=0):

@@ -138,3 +138,15 @@ def test_ddp_two_gloo_processes_keep_identical_weights(tmp_path):
     single = train("cgd", root, tmp_path / "single", preset="smoke", config="tiny", iters=2, progress=False)
     one = single["model"].state_dict()
     assert any(not torch.equal(r0[k], one[k]) for k in r0)
+
+
+def test_identity_init_starts_at_the_input():
+    from nighttrack.denoisers.train import identity_init, make_net
+
+    for variant in ("full", "mkcr", "nrtc"):
+        net = make_net("cgd", "tiny", variant)
+        identity_init(net)
+        x = torch.rand(1, 3, 32, 32)
+        with torch.no_grad():
+            assert torch.equal(net.eval()(x), x)
+    assert get_train_preset("official").init == "default" and get_train_preset("cpu-small").init == "identity"

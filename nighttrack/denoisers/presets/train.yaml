@@ -19,6 +19,7 @@ official:
   log_every: 100
   precision: bf16
   seed: 100
+  init: default
 cpu-small:
   # What this 2-core CPU allows for the small configuration: a short run, growing patches
   # (the network is size-agnostic), batches shrinking as patches grow.
@@ -37,6 +38,7 @@ cpu-small:
   log_every: 10
   precision: bf16
   seed: 100
+  init: identity
 smoke:
   # Tests: a few iterations on tiny patches.
   iters: 4
@@ -54,3 +56,4 @@ smoke:
   log_every: 1
   precision: fp32
   seed: 0
+  init: identity

@@ -1,0 +1,143 @@
+"""Speed of the CGDenoiser stage against a faithful eager fp32 reference, in the same process.
+
+For each crop size (127, 255, 287, 256 by default) it times, as medians over ``--runs`` calls after a
+warm-up, one 1 x 3 x S x S frame through:
+
+* ``reference``: the official pipeline done the plain way: pad to a multiple of 8, resize to 256,
+  ``nighttrack.denoisers.eager.reference_forward`` (NCHW fp32, unfused attention, MKCR as 20 convs),
+  resize back, clamp, crop; official configuration, no DPE (as the official inference);
+* our stage (``build_denoiser('cgd', ...)``) for each configuration x resolution x precision asked for,
+  with the same weights;
+
+and prints ms per frame and the ratio reference / ours. It also checks the outputs: max |ours fp32 -
+reference| and the PSNR of the bf16 output against the fp32 output (dB). With ``--data`` (a pairs folder)
+it reports the PSNR against the clean images of fp32 and bf16 for the bundled small weights, whose
+difference is the bf16 quality cost.
+
+Usage: ``.venv/bin/python scripts/bench_denoisers.py [--runs 5] [--sizes 127,255,287,256]
+[--weights OFFICIAL.pth] [--data PAIRS] [--compile]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+
+def _median_ms(fn, x: torch.Tensor, runs: int) -> float:
+    fn(x)  # warm-up (also triggers compilation)
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        fn(x)
+        times.append(time.perf_counter() - t)
+    return 1000.0 * statistics.median(times)
+
+
+def _psnr(a: torch.Tensor, b: torch.Tensor) -> float:
+    mse = float(((a.float() - b.float()) ** 2).mean())
+    return float("inf") if mse == 0 else 10 * torch.log10(torch.tensor(1.0 / mse)).item()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--sizes", default="127,255,287,256")
+    parser.add_argument(
+        "--weights", default="random", help="official-configuration weights (default: random init)"
+    )
+    parser.add_argument("--stages", default="official:official,official:native,small:native")
+    parser.add_argument("--precisions", default="fp32,bf16")
+    parser.add_argument(
+        "--data", default=None, help="pairs folder for the bf16-vs-fp32 PSNR check (val split)"
+    )
+    parser.add_argument("--compile", action="store_true", help="also time torch.compile'd networks")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+
+    from nighttrack.denoisers import build_denoiser
+    from nighttrack.denoisers.eager import reference_forward
+    from nighttrack.denoisers.stage import official_pad_size, pad_reflect, resize
+
+    torch.manual_seed(args.seed)
+    official = build_denoiser("cgd", weights=args.weights, config="official", resolution="official")
+    state = {k: v.contiguous() for k, v in official.net.state_dict().items()}
+    cfg = official.net.config
+
+    def reference(x: torch.Tensor) -> torch.Tensor:
+        h, w = x.shape[2:]
+        ph, pw = official_pad_size(h), official_pad_size(w)
+        y = resize(pad_reflect(x, ph, pw), 256, 256)
+        z_x, z_k = torch.zeros(1, 48, 64, 64), torch.zeros(1, 60, 3, 3)
+        out = resize(reference_forward(state, cfg, y, z_x, z_k), ph, pw)
+        return out[:, :, :h, :w].clamp(0, 1)
+
+    stages = {}
+    for spec in args.stages.split(","):
+        config, resolution = spec.split(":")
+        weights = args.weights if config == "official" else None
+        for precision in args.precisions.split(","):
+            try:
+                stage = build_denoiser(
+                    "cgd", weights=weights, config=config, resolution=resolution, precision=precision
+                )
+            except Exception as exc:  # bundled weights missing: random init of the same configuration
+                print(f"note: {config}: {exc}; using random weights")
+                stage = build_denoiser(
+                    "cgd", weights="random", config=config, resolution=resolution, precision=precision
+                )
+            stage.check_inputs = False
+            stages[f"{config}/{resolution}/{precision}"] = stage.eval()
+            if args.compile:
+                compiled = build_denoiser(
+                    "cgd",
+                    weights=weights or "random",
+                    config=config,
+                    resolution=resolution,
+                    precision=precision,
+                ).eval()
+                compiled.net = torch.compile(compiled.net, dynamic=False)
+                compiled.check_inputs = False
+                stages[f"{config}/{resolution}/{precision}+compile"] = compiled
+
+    header = f"{'size':>5}  {'stage':<32} {'ms/frame':>10} {'x ref':>7}  check"
+    print(header)
+    print("-" * len(header))
+    with torch.inference_mode():
+        for size in (int(s) for s in args.sizes.split(",")):
+            x = torch.rand(1, 3, size, size, generator=torch.Generator().manual_seed(size))
+            ref_ms = _median_ms(reference, x, args.runs)
+            ref_out = reference(x)
+            print(f"{size:>5}  {'reference (eager fp32, official)':<32} {ref_ms:10.3f} {1.0:7.3f}")
+            fp32_out = {}
+            for name, stage in stages.items():
+                ms = _median_ms(stage, x, args.runs)
+                out = stage(x)
+                config, resolution, precision = name.split("/")
+                key = f"{config}/{resolution}"
+                check = ""
+                if precision == "fp32":
+                    fp32_out[key] = out
+                    if name == "official/official/fp32":
+                        check = f"max|d| vs ref {float((out - ref_out).abs().max()):.2e}"
+                elif key in fp32_out:
+                    check = f"PSNR vs fp32 {_psnr(out, fp32_out[key]):.2f} dB"
+                print(f"{size:>5}  {name:<32} {ms:10.3f} {ref_ms / ms:7.3f}  {check}")
+    if args.data:
+        from nighttrack.denoisers.evaluate import load_split, score
+
+        images = load_split(args.data, "val")
+        for precision in ("fp32", "bf16"):
+            stage = build_denoiser("cgd", precision=precision).eval()
+            row = score(f"cgd small bundled {precision}", stage, images)
+            print(f"{row.name}: PSNR {row.psnr:.3f} dB, SSIM {row.ssim:.3f} on {row.images} val pairs")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
