@@ -16,20 +16,16 @@ folder appears complete or not at all (written beside ``OUT``, then renamed).
 
 from __future__ import annotations
 
-import copy
 import logging
 import math
 import os
 import shutil
 import tempfile
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
-import yaml
 
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json
@@ -38,50 +34,29 @@ from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_stat
 from .camera import CameraModel, add_noise
 from .noise_params import sample_camera_params
 from .plan import SequencePlan, plan_sequence
+from .presets import Preset, attribute_rules, brightness_range, load_preset, preset_names
 from .render import Renderer
+
+__all__ = [
+    "attribute_rules",
+    "brightness_range",
+    "default_benchmark",
+    "generate_benchmark",
+    "load_preset",
+    "preset_names",
+    "render_sequence",
+]
 
 log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
 
-@lru_cache(maxsize=1)
-def _presets() -> dict[str, Any]:
-    return yaml.safe_load(resources.files(__package__).joinpath("presets.yaml").read_text(encoding="utf-8"))
-
-
-def preset_names() -> list[str]:
-    """Names of the generation presets (``mini``, ``full``)."""
-    return [k for k in _presets() if k not in ("attributes", "brightness")]
-
-
-def load_preset(name: str) -> dict[str, Any]:
-    """A copy of preset ``name``; raises :class:`UnknownNameError` listing the presets."""
-    if name not in preset_names():
-        raise UnknownNameError("SynthDark preset", name, preset_names())
-    return copy.deepcopy(_presets()[name])
-
-
-def attribute_rules() -> dict[str, Any]:
-    """The attribute thresholds and the NaN rule (``presets.yaml``, key ``attributes``)."""
-    return dict(_presets()["attributes"])
-
-
-def brightness_range(light: float) -> tuple[float, float]:
-    """Documented (low, high) mean 8-bit brightness of night frames at ``light`` (see ``presets.yaml``)."""
-    from .noise_params import default_camera_config, exposure_gain
-
-    cfg = default_camera_config()
-    b = _presets()["brightness"]
-    r = (light * exposure_gain(light, cfg) / cfg.exposure_target) ** (1.0 / cfg.gamma)
-    return float(b["low"] * r), float(b["high"] * r + b["noise_margin"])
-
-
-def _plan(rng: np.random.Generator, k: int, preset: dict[str, Any], frames: int, light: float):
+def _plan(rng: np.random.Generator, k: int, preset: Preset, frames: int, light: float) -> SequencePlan:
     """A plan whose first frame shows the whole target, unoccluded and inside the frame."""
     for _ in range(_PLAN_ATTEMPTS):
         plan = plan_sequence(rng, f"seq{k + 1}", preset, frames, light)
@@ -105,27 +80,27 @@ def _format_gt(gt: np.ndarray) -> str:
 
 
 def render_sequence(
-    seed: int, k: int, preset: dict[str, Any], frames: int, light: float | None
+    seed: int, k: int, preset: Preset, frames: int | None, light: float | None
 ) -> tuple[SequencePlan, Any, Renderer]:
     """Plan sequence ``k`` of ``seed`` and sample its camera: (plan, camera params, renderer)."""
     rng = np.random.default_rng([int(seed), int(k)])
     if light is None:
-        lo, hi = preset["light_range"]
+        lo, hi = preset.light_range
         light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
-    if preset.get("frames_range") and frames is None:
-        lo, hi = preset["frames_range"]
-        if preset.get("frames_log_normal"):
-            mu, sigma = preset["frames_log_normal"]
+    if preset.frames_range and frames is None:
+        lo, hi = preset.frames_range
+        if preset.frames_log_normal:
+            mu, sigma = preset.frames_log_normal
             frames = int(np.clip(round(math.exp(rng.normal(mu, sigma))), lo, hi))
         else:
             frames = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))
-    frames = int(frames or preset["frames"])
+    frames = int(frames or preset.frames)
     plan = _plan(rng, k, preset, frames, float(light))
-    params = sample_camera_params(rng, float(light), shot_model=preset["shot_model"])
+    params = sample_camera_params(rng, float(light), shot_model=preset.shot_model)
     return plan, params, Renderer(plan)
 
 
-def _write_sequence(job: tuple[Path, int, int, dict[str, Any], int | None, float | None]) -> dict[str, Any]:
+def _write_sequence(job: tuple[Path, int, int, Preset, int | None, float | None]) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)  # the noise sampler; parallelism comes from the worker processes
@@ -137,7 +112,7 @@ def _write_sequence(job: tuple[Path, int, int, dict[str, Any], int | None, float
     night_dir, day_dir = root / "data_seq" / name, root / "day" / "data_seq" / name
     night_dir.mkdir(parents=True)
     day_dir.mkdir(parents=True)
-    quality = preset["jpeg_quality"]
+    quality = preset.jpeg_quality
     stats, means = [], []
     for t in range(plan.frames):
         frame = renderer.render(t)
@@ -207,12 +182,12 @@ def generate_benchmark(
     out = Path(out)
     cfg = load_preset(preset)
     if size is not None:
-        cfg["size"] = [int(size[0]), int(size[1])]
+        cfg = cfg.replace(size=(int(size[0]), int(size[1])))
     if shot_model is not None:
         if shot_model not in ("poisson", "gaussian"):
             raise UnknownNameError("shot-noise model", shot_model, ("poisson", "gaussian"))
-        cfg["shot_model"] = shot_model
-    n_seq = int(sequences if sequences is not None else cfg["sequences"])
+        cfg = cfg.replace(shot_model=shot_model)
+    n_seq = int(sequences if sequences is not None else cfg.sequences)
     if n_seq < 1 or (frames is not None and frames < 2):
         raise InputContractError(f"sequences >= 1 and frames >= 2 expected, got {n_seq} and {frames}")
     if light is not None and not 0.0 < light <= 1.0:
@@ -235,9 +210,10 @@ def generate_benchmark(
             "version": GENERATOR_VERSION,
             "preset": preset,
             "seed": seed,
-            "size": cfg["size"],
+            "size": list(cfg.size),
             "light": light,
-            "shot_model": cfg["shot_model"],
+            "shot_model": cfg.shot_model,
+            "preset_values": cfg.to_dict(),
             "attribute_names": list(ATTRIBUTES),
             "ground_truth": "axis-aligned box of the visible target mask; NaN row when less than "
             f"{attribute_rules()['nan_visible_fraction']:g} of the target's projected area is visible",

@@ -11,12 +11,15 @@ World coordinates are pixels of the background image; the camera maps them to th
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from . import trajectories as tr
+from .presets import Preset
 from .scenes import Target, make_background, make_target, value_noise
+
+#: Side of an occluder patch before it is scaled into the world (pixels).
+OCCLUDER_PATCH_SIDE = 96
 
 
 @dataclass
@@ -105,105 +108,95 @@ def _layer(target: Target, pos, scale, aspect, angle) -> Layer:
 
 
 def plan_sequence(
-    rng: np.random.Generator, name_hint: str, preset: dict[str, Any], frames: int, light: float
+    rng: np.random.Generator, name_hint: str, preset: Preset, frames: int, light: float
 ) -> SequencePlan:
     """Draw one sequence from ``rng`` with the preset's probabilities and ranges (see ``presets.yaml``)."""
-    w, h = preset["size"]
+    w, h = preset.size
     n = frames
-    p = preset["challenges"]
-    attempt = {k: bool(rng.random() < p[k]) for k in ("FM", "LR", "VC", "OCC", "IV")}
-    world = (int(w * preset["world_scale"]), int(h * preset["world_scale"]))
+    attempt = {k: bool(rng.random() < preset.challenges[k]) for k in ("FM", "LR", "VC", "OCC", "IV")}
+    world = (int(w * preset.world_scale), int(h * preset.world_scale))
     background = make_background(rng, world[1], world[0])
     target = make_target(rng)
     side = max(target.image.shape[:2])
-    lo, hi = preset["target_side_small" if attempt["LR"] else "target_side"]
-    side_px = rng.uniform(lo, hi) * h  # longest side in frame pixels at zoom 1
+    side_px = rng.uniform(*(preset.target_side_small if attempt["LR"] else preset.target_side)) * h
     margin = 0.2 * min(world)
     bounds = (margin, margin, world[0] - margin, world[1] - margin)
     start = np.array(
         [rng.uniform(bounds[0] + w / 2, bounds[2] - w / 2), rng.uniform(bounds[1] + h / 2, bounds[3] - h / 2)]
     )
-    speed = rng.uniform(*preset["speed"]) * h
+    speed = rng.uniform(*preset.speed) * h
     envelope = None
     if attempt["FM"]:
-        envelope = tr.burst_envelope(rng, n, int(rng.integers(1, 4)), rng.uniform(*preset["fast_factor"]), 12)
+        bursts = int(rng.integers(preset.fast_bursts[0], preset.fast_bursts[1] + 1))
+        envelope = tr.burst_envelope(rng, n, bursts, rng.uniform(*preset.fast_factor), preset.burst_frames)
     pos = tr.target_path(rng, n, start, speed, bounds, envelope)
-    scale = side_px / side * tr.log_curve(rng, n, preset["scale_change"], 40)
+    scale = side_px / side * tr.log_curve(rng, n, preset.scale_change, 40)
     if attempt["VC"]:
-        aspect = tr.log_curve(rng, n, rng.uniform(*preset["vc_aspect_change"]), 30)
-        angle = rng.uniform(0, 2 * np.pi) + np.deg2rad(rng.uniform(*preset["vc_rotation_deg"])) * np.sin(
-            np.linspace(0, rng.uniform(0.5, 1.5) * np.pi, n)
-        )
+        aspect = tr.log_curve(rng, n, rng.uniform(*preset.vc_aspect_change), 30)
+        swing = np.deg2rad(rng.uniform(*preset.vc_rotation_deg))
+        angle = rng.uniform(0, 2 * np.pi) + swing * np.sin(np.linspace(0, rng.uniform(0.5, 1.5) * np.pi, n))
     else:
-        aspect = tr.log_curve(rng, n, 0.05, 40)
-        angle = rng.uniform(0, 2 * np.pi) + np.deg2rad(8) * tr.smooth_noise(rng, n, 40)[:, 0]
+        aspect = tr.log_curve(rng, n, preset.still_aspect_change, 40)
+        wobble = np.deg2rad(preset.still_rotation_deg)
+        angle = rng.uniform(0, 2 * np.pi) + wobble * tr.smooth_noise(rng, n, 40)[:, 0]
     tlayer = _layer(target, pos, scale, aspect, angle)
 
     # camera: follows the target with lag, pans, zooms and rotates a little
-    lag = preset["camera_follow_fast"] if attempt["FM"] else preset["camera_follow"]
-    cam_pos = tr.follow(pos, lag, 0.05 * h * tr.smooth_noise(rng, n, 50, dims=2))
-    zoom = tr.log_curve(rng, n, preset["zoom_change"], 60)
-    cam_angle = np.deg2rad(preset["camera_rotation_deg"]) * tr.smooth_noise(rng, n, 80)[:, 0]
+    lag = preset.camera_follow_fast if attempt["FM"] else preset.camera_follow
+    cam_pos = tr.follow(pos, lag, preset.camera_jitter * h * tr.smooth_noise(rng, n, 50, dims=2))
+    zoom = tr.log_curve(rng, n, preset.zoom_change, 60)
+    cam_angle = np.deg2rad(preset.camera_rotation_deg) * tr.smooth_noise(rng, n, 80)[:, 0]
 
     distractors = []
-    for _ in range(int(rng.integers(preset["distractors"][0], preset["distractors"][1] + 1))):
+    for _ in range(int(rng.integers(preset.distractors[0], preset.distractors[1] + 1))):
         twin = make_target(rng, target.name)
         dstart = start + rng.uniform(-0.4, 0.4, 2) * np.array([w, h])
         dpos = tr.target_path(rng, n, dstart, speed * rng.uniform(0.5, 1.2), bounds)
         dscale = scale[0] * rng.uniform(0.8, 1.2) * tr.log_curve(rng, n, 0.1, 40)
-        distractors.append(_layer(twin, dpos, dscale, np.ones(n), rng.uniform(0, 2 * np.pi) + 0 * dscale))
+        distractors.append(_layer(twin, dpos, dscale, np.ones(n), np.full(n, rng.uniform(0, 2 * np.pi))))
 
     occluders = []
     if attempt["OCC"]:
-        for _ in range(int(rng.integers(1, 3))):
-            t_occ = int(rng.uniform(0.25, 0.9) * n)
-            full = rng.random() < 0.5
-            size = side_px / zoom[t_occ] * (rng.uniform(1.6, 2.6) if full else rng.uniform(0.6, 1.0))
+        for _ in range(int(rng.integers(preset.occluders[0], preset.occluders[1] + 1))):
+            t_occ = int(rng.uniform(*preset.occlusion_time) * n)
+            full = rng.random() < preset.full_occlusion
+            factor = rng.uniform(*(preset.full_occluder_size if full else preset.partial_occluder_size))
+            size = side_px / zoom[t_occ] * factor
             centre = pos[t_occ] + (0 if full else rng.uniform(-0.45, 0.45, 2) * side_px)
-            psize = 96
-            img, alpha = _occluder_patch(rng, psize)
+            img, alpha = _occluder_patch(rng, OCCLUDER_PATCH_SIDE)
+            where = np.repeat(centre[None], n, 0)
             occluders.append(
-                Layer(
-                    img,
-                    alpha,
-                    np.repeat(centre[None], n, 0),
-                    np.full(n, size / psize),
-                    np.ones(n),
-                    np.zeros(n),
-                )
+                Layer(img, alpha, where, np.full(n, size / OCCLUDER_PATCH_SIDE), np.ones(n), np.zeros(n))
             )
 
     # lights: ambient ramps, street-light pools along the path, flicker
     ambient = np.ones(n)
-    pools = np.zeros((0, 3))
-    amplitude = np.zeros((n, 0))
     if attempt["IV"]:
-        k = int(rng.integers(2, 5))
-        when = rng.uniform(0.1, 1.0, k) * (n - 1)
-        pools = np.column_stack(
-            [pos[when.astype(int)] + rng.normal(0, 0.05 * h, (k, 2)), rng.uniform(0.06, 0.14, k) * h]
-        )
-        amplitude = np.tile(rng.uniform(*preset["pool_gain"], k), (n, 1))
-        if rng.random() < 0.5:  # an exposure ramp
+        k = int(rng.integers(preset.lamps[0], preset.lamps[1] + 1))
+        when = (rng.uniform(0.1, 1.0, k) * (n - 1)).astype(int)
+        centres = pos[when] + rng.normal(0, 0.05 * h, (k, 2))
+        pools = np.column_stack([centres, rng.uniform(*preset.lamp_sigma, k) * h])
+        amplitude = np.tile(rng.uniform(*preset.pool_gain, k), (n, 1))
+        if rng.random() < preset.ramp:
             t0, t1 = sorted(rng.uniform(0.2, 1.0, 2) * n)
-            ratio = rng.choice([rng.uniform(0.25, 0.5), rng.uniform(2.0, 3.0)])
+            ratio = rng.uniform(*(preset.ramp_dim if rng.random() < 0.5 else preset.ramp_bright))
             ambient = np.interp(np.arange(n), [t0, max(t1, t0 + 10)], [1.0, ratio])
-        if rng.random() < 0.5:  # flicker of one lamp
+        if rng.random() < preset.flicker:
             j = int(rng.integers(k))
-            period = rng.uniform(6, 20)
+            period = rng.uniform(*preset.flicker_period)
             amplitude[:, j] *= 0.5 + 0.5 * (np.sin(2 * np.pi * np.arange(n) / period) > 0)
-    else:  # a few faint lamps far from the target (scenery, not a challenge)
-        k = int(rng.integers(0, 3))
+    else:  # a few faint lamps anywhere (scenery, not a challenge)
+        k = int(rng.integers(preset.scenery_lamps[0], preset.scenery_lamps[1] + 1))
         pools = np.column_stack(
-            [rng.uniform(0, world[0], k), rng.uniform(0, world[1], k), np.full(k, 0.05 * h)]
+            [rng.uniform(0, world[0], k), rng.uniform(0, world[1], k), np.full(k, preset.lamp_sigma[0] * h)]
         )
-        amplitude = np.full((n, k), 0.3)
+        amplitude = np.full((n, k), preset.scenery_lamp_gain)
     lights = Lights(ambient, pools, amplitude)
     tilt = None
-    if rng.random() < preset.get("oblique", 0.0):  # an oblique view: the near (bottom) side magnified
+    if rng.random() < preset.oblique:  # an oblique view: the near (bottom) side magnified
         import cv2
 
-        k = rng.uniform(*preset["oblique_squeeze"]) / 2
+        k = rng.uniform(*preset.oblique_squeeze) / 2
         src = np.float32([[0, 0], [w, 0], [w * (1 - k), h], [w * k, h]])
         dst = np.float32([[0, 0], [w, 0], [w, h], [0, h]])
         tilt = cv2.getPerspectiveTransform(src, dst)

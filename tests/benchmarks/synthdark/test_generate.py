@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 from nighttrack.benchmarks.synthdark import generate as gen
+from nighttrack.benchmarks.synthdark import presets as presets_mod
 from nighttrack.benchmarks.synthdark.attributes import ATTRIBUTES, attribute_flags, sequence_statistics
 
 from nighttrack.errors import InputContractError, UnknownNameError
@@ -68,8 +69,7 @@ def test_layout_a_with_day_copy_and_manifest(bench):
 
 def test_annotation_matches_rendered_visible_mask(bench):
     manifest = json.loads((bench / "synthdark.json").read_text())
-    cfg = gen.load_preset("mini")
-    cfg["size"] = list(SIZE)
+    cfg = gen.load_preset("mini").replace(size=SIZE)
     rule = gen.attribute_rules()["nan_visible_fraction"]
     for rec in manifest["sequences"]:
         gt = _read_gt(bench / "anno" / f"{rec['name']}.txt")
@@ -100,9 +100,7 @@ def _render_stats(preset, k, frames=40):
 
 @pytest.mark.parametrize("attempt", [0.0, 1.0])
 def test_attribute_flags_follow_rendered_statistics(attempt):
-    preset = copy.deepcopy(gen.load_preset("mini"))
-    preset["size"] = [320, 180]
-    preset["challenges"] = {k: attempt for k in ATTRIBUTES}
+    preset = gen.load_preset("mini").replace(size=(320, 180), challenges={k: attempt for k in ATTRIBUTES})
     rules = gen.attribute_rules()
     seen = {a: [] for a in ATTRIBUTES}
     for k in range(3):
@@ -111,7 +109,7 @@ def test_attribute_flags_follow_rendered_statistics(attempt):
 
         gt = ground_truth(stats, rules["nan_visible_fraction"])
         summary = sequence_statistics(stats, gt)
-        flags = attribute_flags(summary, tuple(preset["size"]), rules)
+        flags = attribute_flags(summary, preset.size, rules)
         # the statistics themselves, recomputed here from the rendered frames
         valid = ~np.isnan(gt[:, 0])
         centres = gt[:, :2] + gt[:, 2:] / 2
@@ -187,9 +185,9 @@ def test_reads_with_uavdark_reader_and_passes_audit(bench):
 
 
 def test_default_benchmark_generates_once_and_reuses(tmp_path, monkeypatch):
-    tiny = copy.deepcopy(gen._presets())
+    tiny = copy.deepcopy(presets_mod.raw_presets())
     tiny["mini"].update(sequences=1, frames=3, size=[96, 64])
-    monkeypatch.setattr(gen, "_presets", lambda: tiny)
+    monkeypatch.setattr(presets_mod, "raw_presets", lambda: tiny)
     path = gen.default_benchmark(tmp_path)
     assert path == tmp_path / "synthdark-mini" and (path / "synthdark.json").is_file()
     stamp = (path / "synthdark.json").stat().st_mtime_ns
@@ -201,6 +199,21 @@ def test_default_benchmark_generates_once_and_reuses(tmp_path, monkeypatch):
     gen.default_benchmark(tmp_path)
     assert json.loads((path / "synthdark.json").read_text())["version"] == gen.GENERATOR_VERSION
     assert sorted(p.name for p in tmp_path.iterdir() if not p.name.endswith(".lock")) == ["synthdark-mini"]
+
+
+def test_presets_are_typed_and_checked():
+    from nighttrack.errors import ConfigError
+
+    mini, full = gen.load_preset("mini"), gen.load_preset("full")
+    assert mini.size == (640, 360) and mini.sequences == 12 and mini.shot_model == "gaussian"
+    assert full.sequences == 135 and full.size == (1920, 1080) and full.shot_model == "poisson"
+    assert mini.occlusion_time == full.occlusion_time  # both inherit the defaults
+    with pytest.raises(ConfigError, match="unknown key"):
+        mini.replace(colour="red")
+    with pytest.raises(ConfigError, match="size"):
+        mini.replace(size=(161, 90))
+    with pytest.raises(ConfigError, match="shot_model"):
+        mini.replace(shot_model="laplace")
 
 
 def test_bad_arguments(tmp_path, bench):
@@ -215,8 +228,7 @@ def test_bad_arguments(tmp_path, bench):
 def test_oblique_view_warps_frame_and_mask_together():
     import cv2
 
-    preset = copy.deepcopy(gen.load_preset("mini"))
-    preset.update(size=[192, 108], oblique=1.0)
+    preset = gen.load_preset("mini").replace(size=(192, 108), oblique=1.0)
     plan, _, renderer = gen.render_sequence(2, 0, preset, 6, 0.02)
     assert plan.tilt is not None
     top = copy.copy(plan)
@@ -237,9 +249,9 @@ def test_oblique_view_warps_frame_and_mask_together():
 
 def test_registered_name_resolves_to_default_benchmark(tmp_path, monkeypatch):
     bm = pytest.importorskip("nighttrack.benchmarks")
-    tiny = copy.deepcopy(gen._presets())
+    tiny = copy.deepcopy(presets_mod.raw_presets())
     tiny["mini"].update(sequences=2, frames=3, size=[96, 64])
-    monkeypatch.setattr(gen, "_presets", lambda: tiny)
+    monkeypatch.setattr(presets_mod, "raw_presets", lambda: tiny)
     monkeypatch.setenv("NIGHTTRACK_HOME", str(tmp_path / "home"))
     benchmark = bm.load_benchmark("synthdark-mini")
     assert benchmark.root == tmp_path / "home" / "benchmarks" / "synthdark-mini"
