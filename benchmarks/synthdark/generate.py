@@ -51,7 +51,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 4
+GENERATOR_VERSION = 5
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
@@ -84,17 +84,20 @@ def render_sequence(
 ) -> tuple[SequencePlan, Any, Renderer]:
     """Plan sequence ``k`` of ``seed`` and sample its camera: (plan, camera params, renderer)."""
     rng = np.random.default_rng([int(seed), int(k)])
-    if light is None:
-        lo, hi = preset.light_range
-        light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
-    if preset.frames_range and frames is None:
+    # the light level and the length are always drawn, then overridden, so that the same seed gives the
+    # same scene, motion and camera at any --light or --frames (light sweeps compare like with like)
+    lo, hi = preset.light_range
+    drawn_light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+    drawn_frames = preset.frames
+    if preset.frames_range:
         lo, hi = preset.frames_range
         if preset.frames_log_normal:
             mu, sigma = preset.frames_log_normal
-            frames = int(np.clip(round(math.exp(rng.normal(mu, sigma))), lo, hi))
+            drawn_frames = int(np.clip(round(math.exp(rng.normal(mu, sigma))), lo, hi))
         else:
-            frames = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))
-    frames = int(frames or preset.frames)
+            drawn_frames = int(round(math.exp(rng.uniform(math.log(lo), math.log(hi)))))
+    light = drawn_light if light is None else float(light)
+    frames = drawn_frames if frames is None else int(frames)
     plan = _plan(rng, k, preset, frames, float(light))
     params = sample_camera_params(rng, float(light), shot_model=preset.shot_model)
     return plan, params, Renderer(plan)

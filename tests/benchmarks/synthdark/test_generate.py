@@ -159,6 +159,17 @@ def test_brightness_lies_in_documented_range(tmp_path, light):
         assert lo <= rec["mean_brightness"] <= hi
 
 
+def test_light_sweep_keeps_the_scene(tmp_path):
+    bright = _tiny(tmp_path, "bright", light=0.05, sequences=1, frames=3)
+    dark = _tiny(tmp_path, "dark", light=0.005, sequences=1, frames=3)
+    day = sorted(p.relative_to(bright) for p in (bright / "day").rglob("*") if p.is_file())
+    assert day and all((bright / f).read_bytes() == (dark / f).read_bytes() for f in day)
+    night = sorted(p.relative_to(bright) for p in (bright / "data_seq").rglob("*.jpg"))
+    assert all((bright / f).read_bytes() != (dark / f).read_bytes() for f in night)
+    a, b = (json.loads((d / "synthdark.json").read_text())["sequences"][0] for d in (bright, dark))
+    assert a["camera"]["shot"] < b["camera"]["shot"] and a["camera"]["gain"] < b["camera"]["gain"]
+
+
 def test_reads_with_uavdark_reader_and_passes_audit(bench):
     bm = pytest.importorskip("nighttrack.benchmarks")
     benchmark = bm.load_benchmark(bench)
