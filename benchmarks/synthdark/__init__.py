@@ -3,7 +3,7 @@
 Public API (imports are lazy: ``import nighttrack.benchmarks.synthdark`` loads nothing heavy):
 
 * :func:`simulate_night`, :class:`CameraModel`, :class:`NightFrame`, :func:`sample_camera_params`
-* :func:`generate_benchmark`, :func:`default_benchmark`
+* :func:`generate_benchmark`, :func:`default_benchmark`, :func:`load_preset`, :func:`brightness_range`
 * :func:`generate_pairs`, :func:`read_pairs`
 * :func:`read_sidd_medium`, :func:`read_sidd_blocks`
 """
@@ -22,6 +22,9 @@ _EXPORTS = {
     "sample_camera_params": "noise_params",
     "generate_benchmark": "generate",
     "default_benchmark": "generate",
+    "Preset": "presets",
+    "load_preset": "presets",
+    "brightness_range": "presets",
     "generate_pairs": "pairs",
     "read_pairs": "pairs",
     "read_sidd_medium": "sidd",
