@@ -21,6 +21,7 @@ import math
 import os
 import shutil
 import tempfile
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -30,7 +31,13 @@ import cv2
 import numpy as np
 import yaml
 
-from nighttrack.errors import DataFormatError, InputContractError, MissingDataError, UnknownNameError
+from nighttrack.errors import (
+    ConfigError,
+    DataFormatError,
+    InputContractError,
+    MissingDataError,
+    UnknownNameError,
+)
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json
 
 from .camera import CameraModel, add_noise, jpeg_roundtrip
@@ -44,10 +51,38 @@ MANIFEST = "pairs.json"
 INPUT_DIR, TARGET_DIR = "input_crops", "target_crops"
 
 
+@dataclass(frozen=True)
+class SiddPairsConfig:
+    """``sidd`` mode: normally exposed shots; analogue gain log-uniform in ``gain_range``."""
+
+    gain_range: tuple[float, float]
+    jpeg_quality: int
+
+
+@dataclass(frozen=True)
+class EnhancedPairsConfig:
+    """``enhanced`` mode: light log-uniform in ``light_range``, brightened to a mean in the target range."""
+
+    light_range: tuple[float, float]
+    target_mean_range: tuple[float, float]
+    curves: tuple[str, ...]
+    le_iterations: int
+    jpeg_quality: int
+
+
 @lru_cache(maxsize=1)
-def pair_presets() -> dict[str, Any]:
-    """The packaged ``pairs.yaml``."""
-    return yaml.safe_load(resources.files(__package__).joinpath("pairs.yaml").read_text(encoding="utf-8"))
+def pair_presets() -> dict[str, SiddPairsConfig | EnhancedPairsConfig]:
+    """The packaged ``pairs.yaml``, one typed config per mode; unknown keys raise :class:`ConfigError`."""
+    raw = yaml.safe_load(resources.files(__package__).joinpath("pairs.yaml").read_text(encoding="utf-8"))
+    out: dict[str, SiddPairsConfig | EnhancedPairsConfig] = {}
+    for mode, cls in (("sidd", SiddPairsConfig), ("enhanced", EnhancedPairsConfig)):
+        data = raw.get(mode) or {}
+        names = {f.name for f in fields(cls)}
+        if set(data) != names:
+            bad = sorted(set(data) ^ names)
+            raise ConfigError(f"synthdark/pairs.yaml: {mode}: unknown or missing key(s) {', '.join(bad)}")
+        out[mode] = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+    return out
 
 
 def brighten(image: np.ndarray, curve: str, strength: float, iterations: int = 8) -> np.ndarray:
@@ -91,29 +126,29 @@ def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, 
     rng = np.random.default_rng([int(seed), int(index)])
     cfg = pair_presets()[mode]
     day = random_crop(rng, size)
-    if mode == "sidd":
-        lo, hi = cfg["gain_range"]
+    if isinstance(cfg, SiddPairsConfig):
+        lo, hi = cfg.gain_range
         gain = math.exp(rng.uniform(math.log(lo), math.log(hi)))
         light = default_camera_config().exposure_target / gain  # the exposure that sets this gain
-        params = sample_camera_params(rng, min(light, 1.0), jpeg_quality=cfg["jpeg_quality"])
+        params = sample_camera_params(rng, min(light, 1.0), jpeg_quality=cfg.jpeg_quality)
         cam = CameraModel(params)
         raw = cam.unprocess(day)  # normal exposure: the analogue gain makes up for less light
         noisy = cam.process(add_noise(raw, params, rng))
         clean = cam.process(raw)
         info: dict[str, Any] = {"camera": params.to_dict()}
     else:
-        lo, hi = cfg["light_range"]
+        lo, hi = cfg.light_range
         light = math.exp(rng.uniform(math.log(lo), math.log(hi)))
-        params = sample_camera_params(rng, light, jpeg_quality=cfg["jpeg_quality"])
+        params = sample_camera_params(rng, light, jpeg_quality=cfg.jpeg_quality)
         cam = CameraModel(params)
         raw = cam.expose(cam.unprocess(day))
         noisy_night = cam.process(add_noise(raw, params, rng)).astype(np.float32) / 255.0
         clean_night = cam.process(raw).astype(np.float32) / 255.0
-        curve = str(cfg["curves"][int(rng.integers(len(cfg["curves"])))])
-        target = rng.uniform(*cfg["target_mean_range"])
-        strength = _solve_strength(float(clean_night.mean()), target, curve, cfg["le_iterations"])
-        noisy = (brighten(noisy_night, curve, strength, cfg["le_iterations"]) * 255 + 0.5).astype(np.uint8)
-        clean = (brighten(clean_night, curve, strength, cfg["le_iterations"]) * 255 + 0.5).astype(np.uint8)
+        curve = str(cfg.curves[int(rng.integers(len(cfg.curves)))])
+        target = rng.uniform(*cfg.target_mean_range)
+        strength = _solve_strength(float(clean_night.mean()), target, curve, cfg.le_iterations)
+        noisy = (brighten(noisy_night, curve, strength, cfg.le_iterations) * 255 + 0.5).astype(np.uint8)
+        clean = (brighten(clean_night, curve, strength, cfg.le_iterations) * 255 + 0.5).astype(np.uint8)
         info = {"camera": params.to_dict(), "curve": curve, "strength": strength}
     if params.jpeg_quality:
         noisy = jpeg_roundtrip(noisy, params.jpeg_quality)

@@ -52,9 +52,9 @@ def test_enhanced_pairs_are_bright_and_noisier_than_sidd():
             noisy, clean, info = make_pair(i, 64, mode, seed=0)
             noise[mode].append(np.abs(noisy.astype(float) - clean).mean())
             if mode == "enhanced":
-                lo, hi = cfg["target_mean_range"]
+                lo, hi = cfg.target_mean_range
                 assert lo - 0.08 < clean.mean() / 255 < hi + 0.08  # brightened to the drawn mean
-                assert info["curve"] in cfg["curves"]
+                assert info["curve"] in cfg.curves
     assert np.median(noise["enhanced"]) > np.median(noise["sidd"])
 
 
