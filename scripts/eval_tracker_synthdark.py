@@ -55,6 +55,8 @@ def main() -> None:
             tracker_weights=args.tracker_weights,
             enhancer=enhancer,
             denoiser=denoiser,
+            enhancer_weights=args.enhancer_weights if enhancer != "none" else None,
+            denoiser_weights=args.denoiser_weights if denoiser != "none" else None,
         )
         name = f"{args.tracker}-{cond}"
         try:
