@@ -5,6 +5,7 @@ Layout written by :func:`generate_benchmark`::
     OUT/data_seq/<seq>/00001.jpg ...   night frames (noisy camera output, JPEG)
     OUT/anno/<seq>.txt                 one "x,y,w,h" line per frame; "NaN,NaN,NaN,NaN" when hidden
     OUT/anno/att/<seq>.txt             "VC,FM,LR,OCC,IV" flags as one line of 0/1, comma separated
+    OUT/attribute_names.txt            "VC,FM,LR,OCC,IV" (the flag order; also in OUT/day/)
     OUT/day/data_seq/<seq>/00001.jpg   the same frames in daylight (oracle experiments)
     OUT/day/anno/...                   the same annotation and attribute files
     OUT/synthdark.json                 manifest: preset, seed, and per sequence its light level,
@@ -51,7 +52,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 5
+GENERATOR_VERSION = 6
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
@@ -222,6 +223,8 @@ def generate_benchmark(
             f"{attribute_rules()['nan_visible_fraction']:g} of the target's projected area is visible",
             "sequences": records,
         }
+        for base in (tmp, tmp / "day"):  # flag names for readers of the night and the day folder alike
+            (base / "attribute_names.txt").write_text(",".join(ATTRIBUTES) + "\n")
         atomic_write_json(tmp / MANIFEST, manifest)
         if out.exists():
             shutil.rmtree(out)

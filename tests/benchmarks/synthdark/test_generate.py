@@ -193,6 +193,9 @@ def test_reads_with_uavdark_reader_and_passes_audit(bench):
     assert totals["nan_rows"] == sum(s["statistics"]["absent_frames"] for s in manifest["sequences"])
     day = bm.load_benchmark(bench / "day")
     assert sorted(day.names()) == sorted(benchmark.names())
+    assert day.attribute_names == benchmark.attribute_names == list(ATTRIBUTES)
+    for rec in manifest["sequences"]:
+        assert day[rec["name"]].attributes == benchmark[rec["name"]].attributes == rec["attributes"]
 
 
 def test_default_benchmark_generates_once_and_reuses(tmp_path, monkeypatch):
