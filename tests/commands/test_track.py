@@ -140,3 +140,10 @@ def test_sources_and_init_parsing(tmp_path):
     with pytest.raises(InputContractError):
         parse_init("a,b,c,d")
     assert square_box(0, 1.0) == parse_init("4,6,10,10")
+
+
+def test_unopenable_camera_and_stream_are_one_line_errors(capsys):
+    assert main(["track", "7", "--init", "1,2,3,4", "--tracker", "identity"]) == 2
+    assert "7: OpenCV cannot open this camera" in capsys.readouterr().err
+    assert main(["track", "rtsp://127.0.0.1:9/none", "--init", "1,2,3,4", "--tracker", "identity"]) == 2
+    assert "cannot open this stream" in capsys.readouterr().err
