@@ -96,6 +96,33 @@ def standard_normal(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndar
     return torch.randn(tuple(shape), generator=gen, dtype=torch.float32).numpy()
 
 
+def tukey_lambda_variance(lam: float) -> float:
+    """Variance of the standard Tukey-lambda distribution with shape ``lam`` (> -1/2)."""
+    if abs(lam) < 1e-6:
+        return math.pi**2 / 3.0  # the logistic distribution
+    log_ratio = 2.0 * math.lgamma(lam + 1.0) - math.lgamma(2.0 * lam + 2.0)
+    return 2.0 / lam**2 * (1.0 / (1.0 + 2.0 * lam) - math.exp(log_ratio))
+
+
+def tukey_lambda(rng: np.random.Generator, shape: tuple[int, ...], lam: float) -> np.ndarray:
+    """float32 Tukey-lambda samples of unit variance (inverse CDF of uniforms), shape ``lam`` > -1/2."""
+    if lam <= -0.5:
+        raise InputContractError(f"read_lambda: expected > -0.5 (finite variance), got {lam}")
+    u = rng.random(shape)
+    u = np.clip(u, 1e-12, 1.0 - 1e-12)
+    if abs(lam) < 1e-6:
+        q = np.log(u / (1.0 - u))
+    else:
+        q = (u**lam - (1.0 - u) ** lam) / lam
+    return (q / math.sqrt(tukey_lambda_variance(lam))).astype(np.float32)
+
+
+def _read_noise(rng: np.random.Generator, shape: tuple[int, ...], params: CameraParams) -> np.ndarray:
+    if params.read_lambda is None:
+        return standard_normal(rng, shape)
+    return tukey_lambda(rng, shape, params.read_lambda)
+
+
 def quantise(raw: np.ndarray, bits: int) -> np.ndarray:
     """Round raw values (white level 1) to the ``bits``-bit ADC grid (quantisation noise of Wei et al.)."""
     levels = float(2**bits - 1)
@@ -112,7 +139,8 @@ def add_noise(
 
     Shot noise: ``shot * Poisson(raw / shot)`` (``shot_model='poisson'``) or ``raw + N(0, shot * raw)``
     (``'gaussian'``, Brooks et al.'s approximation, faster); read noise ``N(0, read)``; row noise one
-    ``N(0, row^2)`` offset per row; then rounding to the ADC grid of ``params.bits`` bits.
+    ``N(0, row^2)`` offset per row; then rounding to the ADC grid of ``params.bits`` bits. With
+    ``params.read_lambda`` set, the read noise is Tukey-lambda of the same variance (Wei et al.).
     Expected variance: ``shot * raw + read + row^2 (+ step^2 / 12)``. Values are not clipped (a real sensor
     keeps negative readings above its black level).
     """
@@ -124,10 +152,13 @@ def add_noise(
         else:
             noisy = x.copy()
         if params.read > 0:
-            noisy += np.float32(math.sqrt(params.read)) * standard_normal(rng, x.shape)
-    else:  # one Gaussian draw carries shot and read variance together
+            noisy += np.float32(math.sqrt(params.read)) * _read_noise(rng, x.shape, params)
+    elif params.read_lambda is None:  # one Gaussian draw carries shot and read variance together
         std = np.sqrt(x * np.float32(params.shot) + np.float32(params.read))
         noisy = x + std * standard_normal(rng, x.shape)
+    else:
+        noisy = x + np.sqrt(x * np.float32(params.shot)) * standard_normal(rng, x.shape)
+        noisy += np.float32(math.sqrt(params.read)) * _read_noise(rng, x.shape, params)
     if params.row > 0:
         rows = standard_normal(rng, x.shape[:-1] + (1,))
         noisy += np.float32(params.row) * rows

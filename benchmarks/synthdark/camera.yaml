@@ -38,6 +38,10 @@ read_log_std: 0.26
 # Row (banding) noise of Wei et al. 2020: one zero-mean Gaussian offset per sensor row, its sigma a
 # fraction of the read-noise sigma (log-linear in the system gain, as Wei et al. model it).
 row_ratio_range: [0.05, 0.25]
+# Read-noise shape: Wei et al. fit a Tukey-lambda distribution to the read noise of some sensors. null
+# keeps the Gaussian; [lo, hi] draws the shape lambda uniformly per camera (e.g. [-0.1, 0.1]), scaled
+# to the same variance.
+read_tukey_lambda_range: null
 # Sensor ADC bit depth (quantisation noise of Wei et al.), one drawn per camera.
 bit_depths: [10, 12, 14]
 

@@ -37,6 +37,7 @@ class CameraConfig:
     read_log_intercept: float
     read_log_std: float
     row_ratio_range: tuple[float, float]
+    read_tukey_lambda_range: tuple[float, float] | None
     bit_depths: tuple[int, ...]
     exposure_target: float
     gain_max: float
@@ -90,6 +91,7 @@ class CameraParams:
         bits: ADC bit depth (quantisation step 1 / (2**bits - 1)).
         shot_model: ``"poisson"`` (exact scaled Poisson) or ``"gaussian"`` (heteroscedastic Gaussian).
         jpeg_quality: JPEG quality of the noisy output (0 = no JPEG), 1..100.
+        read_lambda: Tukey-lambda shape of the read noise (same variance ``read``); None = Gaussian.
     """
 
     rgb2cam: tuple[tuple[float, ...], ...]
@@ -104,6 +106,7 @@ class CameraParams:
     bits: int
     shot_model: str = "poisson"
     jpeg_quality: int = 0
+    read_lambda: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values (for manifests)."""
@@ -172,6 +175,9 @@ def sample_camera_params(
     read = read_variance(shot, rng, cfg)
     row = rng.uniform(*cfg.row_ratio_range) * math.sqrt(read)
     bits = int(cfg.bit_depths[int(rng.integers(len(cfg.bit_depths)))])
+    read_lambda = None
+    if cfg.read_tukey_lambda_range is not None:  # drawn only when enabled: other draws stay the same
+        read_lambda = float(rng.uniform(*cfg.read_tukey_lambda_range))
     return CameraParams(
         rgb2cam=tuple(tuple(float(x) for x in r) for r in rgb2cam),
         rgb_gain=float(rgb_gain),
@@ -185,4 +191,5 @@ def sample_camera_params(
         bits=bits,
         shot_model=shot_model,
         jpeg_quality=int(jpeg_quality),
+        read_lambda=read_lambda,
     )

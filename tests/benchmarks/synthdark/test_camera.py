@@ -163,3 +163,42 @@ def test_bad_inputs_raise_clear_errors():
     data = dataclasses.asdict(default_camera_config())
     with pytest.raises(ConfigError, match="gamm"):
         CameraConfig.from_dict({**data, "gamm": 2.2})
+
+
+@pytest.mark.parametrize("lam", [-0.2, 0.0, 0.14, 0.5])
+def test_tukey_lambda_read_noise_has_unit_variance_and_its_own_tails(lam):
+    from nighttrack.benchmarks.synthdark.camera import tukey_lambda
+
+    z = tukey_lambda(np.random.default_rng(0), (400_000,), lam).astype(np.float64)
+    assert abs(z.var() - 1.0) < 0.03 and abs(z.mean()) < 0.01
+    kurtosis = np.mean(z**4) / z.var() ** 2
+    gaussian = 3.0
+    if lam < 0.1:  # negative shapes and the logistic have heavier tails than the Gaussian
+        assert kurtosis > gaussian + 0.5
+    elif lam == 0.5:  # lighter tails
+        assert kurtosis < gaussian - 0.5
+    with pytest.raises(InputContractError, match="read_lambda"):
+        tukey_lambda(np.random.default_rng(0), (4,), -0.6)
+
+
+@pytest.mark.parametrize("shot_model", ["poisson", "gaussian"])
+def test_variance_fit_with_tukey_read_noise(shot_model):
+    rng = np.random.default_rng(4)
+    params = dataclasses.replace(sample_camera_params(rng, 1 / 100, shot_model=shot_model), read_lambda=-0.1)
+    levels = np.array([0.0, 0.001, 0.002, 0.005, 0.01, 0.02])
+    flat = np.ones((len(levels), 384, 384), dtype=np.float32) * levels[:, None, None].astype(np.float32)
+    noisy = add_noise(flat, params, rng)
+    means, variances = noisy.reshape(len(levels), -1).mean(1), noisy.reshape(len(levels), -1).var(1)
+    slope, intercept = np.polyfit(means, variances, 1, w=1.0 / variances)
+    expected = params.read + params.row**2 + (1.0 / (2**params.bits - 1)) ** 2 / 12
+    assert abs(slope - params.shot) / params.shot < 0.10
+    assert abs(intercept - expected) / expected < 0.10
+
+
+def test_tukey_option_is_drawn_only_when_configured():
+    cfg = default_camera_config()
+    on = dataclasses.replace(cfg, read_tukey_lambda_range=(-0.1, 0.1))
+    a = sample_camera_params(np.random.default_rng(0), 0.02, config=cfg)
+    b = sample_camera_params(np.random.default_rng(0), 0.02, config=on)
+    assert a.read_lambda is None and -0.1 <= b.read_lambda <= 0.1
+    assert dataclasses.replace(b, read_lambda=None) == a  # every other parameter is unchanged
