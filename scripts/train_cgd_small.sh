@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-/work/dn_data/synthdark-enhanced-128}
-RUNS=${RUNS:-/work/dn_runs}
+RUNS=${RUNS:-/work/dn_runs/800}
 if [ ! -d "$DATA" ]; then
   .venv/bin/nighttrack data synth-pairs --out "$DATA" --count 640 --size 128 --mode enhanced --seed 0 --val-fraction 0.1
 fi

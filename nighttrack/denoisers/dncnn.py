@@ -1,7 +1,8 @@
 """DnCNN (Zhang et al., TIP 2017): 17 conv layers, 64 features, residual (predicts the noise).
 
-Layout of the KAIR ``DnCNN(nc=64, nb=17, act_mode='BR')`` colour model, keys ``model.<i>.*``: conv 3->64 +
-ReLU, 15 x (conv 64->64 without bias + BatchNorm + ReLU), conv 64->3; output = input - noise.
+The layout of the authors' PyTorch re-implementation: conv 3->64 with bias + ReLU, 15 x (conv 64->64
+without bias, BatchNorm (eps 1e-4, momentum 0.95), ReLU), conv 64->3 without bias; output = input -
+noise. Keys ``model.<i>.*`` (a plain Sequential); no official colour checkpoint is bundled or assumed.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ class DnCNN(nn.Module):
         for _ in range(depth - 2):
             layers += [
                 nn.Conv2d(features, features, 3, padding=1, bias=False),
-                nn.BatchNorm2d(features, momentum=0.9, eps=1e-4),
+                nn.BatchNorm2d(features, momentum=0.95, eps=1e-4),
                 nn.ReLU(inplace=True),
             ]
         layers.append(nn.Conv2d(features, channels, 3, padding=1, bias=False))

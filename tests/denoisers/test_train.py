@@ -23,7 +23,8 @@ def make_pairs(root: Path, n: int = 4, size: int = 40, val: int = 1) -> Path:
         for sub in ("input_crops", "target_crops"):
             (root / split / sub).mkdir(parents=True, exist_ok=True)
         for i in range(count):
-            clean = rng.integers(0, 256, (size, size + 4, 3), dtype=np.uint8)
+            coarse = rng.integers(30, 226, (4, 4, 3), dtype=np.uint8)  # a smooth image: noise is removable
+            clean = cv2.resize(coarse, (size + 4, size), interpolation=cv2.INTER_LINEAR)
             noisy = np.clip(clean + rng.normal(0, 25, clean.shape), 0, 255).astype(np.uint8)
             cv2.imwrite(str(root / split / "input_crops" / f"{i:03d}.png"), noisy)
             cv2.imwrite(str(root / split / "target_crops" / f"{i:03d}.png"), clean)

@@ -23,7 +23,7 @@ official:
 cpu-small:
   # What this 2-core CPU allows for the small configuration: a short run, growing patches
   # (the network is size-agnostic), batches shrinking as patches grow.
-  iters: 300
+  iters: 800
   lr: 1.0e-3
   min_lr: 1.0e-6
   betas: [0.9, 0.999]
@@ -33,7 +33,7 @@ cpu-small:
   kl_weight: 100.0
   loss: cgd
   stages: [[0.5, 64, 4], [0.3, 96, 3], [0.2, 128, 2]]
-  val_every: 100
+  val_every: 200
   ckpt_every: 20
   log_every: 10
   precision: bf16
