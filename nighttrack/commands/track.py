@@ -70,7 +70,8 @@ def stage_strip(frame, box, chain, side: int = STRIP_SIDE):
     matrix = np.array(
         [[scale, 0, side / 2 - cx * scale], [0, scale, side / 2 - cy * scale]], dtype=np.float32
     )
-    crop = cv2.warpAffine(frame, matrix, (side, side), borderMode=cv2.BORDER_REPLICATE)
+    fill = tuple(float(v) for v in frame.reshape(-1, 3).mean(axis=0))  # average-colour padding, as pysot
+    crop = cv2.warpAffine(frame, matrix, (side, side), borderMode=cv2.BORDER_CONSTANT, borderValue=fill)
     tiles, labels = [crop], ["raw"]
     if chain is not None and len(chain.search_stages):
         x = torch.from_numpy(crop).permute(2, 0, 1)[None].float() / 255.0
