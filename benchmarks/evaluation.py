@@ -12,19 +12,22 @@ import numpy as np
 from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
 
 from .benchmark import Benchmark
-from .ope import PRECISION_INDEX, Curves, score_sequences
+from .ope import PRECISION_INDEX, Curves, rule_violation, score_sequences
 from .results import list_result_sequences, read_results, read_times, tracker_dir
 from .rules import Rule, get_rule
 
 log = logging.getLogger(__name__)
 
 
-def match_length(pred: np.ndarray, n_gt: int, pad: bool = False, source: str = "results") -> np.ndarray:
+def match_length(
+    pred: np.ndarray, n_gt: int, pad: bool = False, source: str = "results", fill: float = float("nan")
+) -> np.ndarray:
     """Apply the length-mismatch policy (spec §3.6) to one prediction array.
 
     A longer prediction is cut to the ground truth's ``n_gt`` rows with a warning. A shorter one raises
-    :class:`DataFormatError` unless ``pad``, which appends NaN rows (scored as misses; ``otb-matlab``'s
-    repair gives them the previous box, as that toolkit does for NaN predictions).
+    :class:`DataFormatError` unless ``pad``, which appends rows of ``fill`` (the rule's ``pad_value``: NaN
+    rows score as misses, and ``otb-matlab``'s repair gives them the previous box as that toolkit does for
+    NaN predictions; pytracking pads zeros, which its repair also carries over).
     """
     n = len(pred)
     if n == n_gt:
@@ -36,8 +39,8 @@ def match_length(pred: np.ndarray, n_gt: int, pad: bool = False, source: str = "
         raise DataFormatError(
             f"{source}: {n} result lines for {n_gt} ground-truth rows (use --pad to pad with NaN rows)"
         )
-    log.warning("%s: %d result lines for %d ground-truth rows; padded with NaN", source, n, n_gt)
-    return np.vstack([pred, np.full((n_gt - n, 4), np.nan)])
+    log.warning("%s: %d result lines for %d ground-truth rows; padded with %s", source, n, n_gt, fill)
+    return np.vstack([pred, np.full((n_gt - n, 4), fill)])
 
 
 @dataclass
@@ -162,8 +165,10 @@ def evaluate_tracker(
         benchmark: from :func:`~nighttrack.benchmarks.load_benchmark`.
         results_root: the results root (or directly the benchmark's results folder).
         tracker_name: the tracker's folder name.
-        rule: rule set (``pysot``, ``pysot-toolkit``, ``got10k-otb``, ``got10k-uav``, ``otb-matlab``).
-        pad: pad a shorter result with NaN rows instead of raising.
+        rule: rule set (``pysot``, ``pysot-toolkit``, ``got10k-otb``, ``got10k-uav``, ``otb-matlab``,
+            ``pytracking``, ``pytracking-uav``).
+        pad: pad a shorter result (rows of the rule's ``pad_value``: NaN, or 0 for pytracking) instead
+            of raising.
         skip_bad: warn and skip a sequence whose results are missing or malformed, and results files of
             sequences the benchmark does not have, instead of raising.
 
@@ -190,7 +195,10 @@ def evaluate_tracker(
         try:
             if not path.is_file():
                 raise MissingDataError(f"{path}: no results for sequence '{seq.name}'")
-            pred = match_length(read_results(path), len(seq.groundtruth), pad, str(path))
+            pred = match_length(read_results(path), len(seq.groundtruth), pad, str(path), rule.pad_value)
+            problem = rule_violation(seq.groundtruth, pred, rule)
+            if problem:
+                raise DataFormatError(f"{path}: {problem}")
             times = read_times(path)
         except NightTrackError as exc:
             _guard(skip_bad, warnings, exc)

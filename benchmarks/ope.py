@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nighttrack.errors import InputContractError
+
 from .rules import Rule, get_rule
 
 #: Success thresholds i * 0.05, i = 0..20 (bit-identical to pysot's ``np.arange(0, 1.05, 0.05)``).
@@ -180,6 +182,39 @@ def _repair_carry_previous(gt: np.ndarray, pred: np.ndarray, starts: np.ndarray)
     return pred[:, source]
 
 
+def _repair_carry_zero_size(pred: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """pytracking repair on 4 x N column arrays: frame i >= 1 whose prediction has w == 0 or h == 0 takes
+    the (already repaired) box of frame i - 1."""
+    replace = (pred[2] == 0) | (pred[3] == 0)
+    replace[starts] = False
+    if not replace.any():
+        return pred
+    source = np.where(replace, 0, np.arange(pred.shape[1]))
+    np.maximum.accumulate(source, out=source)
+    return pred[:, source]
+
+
+def rule_violation(gt: np.ndarray, pred: np.ndarray, rule: str | Rule) -> str | None:
+    """Why one sequence cannot be scored under ``rule`` (pytracking refuses NaN ground truth outside its
+    'uav' tag, and NaN predictions or negative sizes), or ``None``. Frame 0 is not checked when the rule
+    replaces it by the ground truth. Rows are 1-based in the message, like file lines."""
+    rule = get_rule(rule)
+    first = 1 if rule.frame0 == "groundtruth" else 0
+    if rule.nan_gt == "error":
+        rows = np.flatnonzero(np.isnan(gt).any(axis=1))
+        if len(rows):
+            return f"NaN ground truth at row {rows[0] + 1} ({len(rows)} rows); rule {rule.name} refuses it"
+    if rule.bad_prediction == "error":
+        p = pred[first:]
+        with np.errstate(invalid="ignore"):
+            bad = np.isnan(p).any(axis=1) | (p[:, 2] < 0) | (p[:, 3] < 0)
+        rows = np.flatnonzero(bad)
+        if len(rows):
+            return (f"NaN or negative-size prediction at line {rows[0] + first + 1} ({len(rows)} lines); "
+                    f"rule {rule.name} refuses it")  # fmt: skip
+    return None
+
+
 def _columns(arrays: SequenceABC[np.ndarray]) -> np.ndarray:
     """Concatenate N_s x 4 arrays into one C-contiguous 4 x N float64 array (fast column access)."""
     out = np.empty((4, sum(len(a) for a in arrays)), dtype=np.float64)
@@ -206,9 +241,13 @@ def score_sequences(
     lengths = np.fromiter((len(g) for g in groundtruths), dtype=np.int64, count=n_seq)
     if n_seq == 0:
         return Curves(np.zeros((0, 21)), np.zeros((0, 51)), np.zeros((0, 51)), frames=lengths)
-    for g, p in zip(groundtruths, predictions):
+    for i, (g, p) in enumerate(zip(groundtruths, predictions)):
         if len(g) != len(p):
             raise ValueError(f"prediction has {len(p)} rows for {len(g)} ground-truth rows")
+        if rule.nan_gt == "error" or rule.bad_prediction == "error":
+            problem = rule_violation(np.asarray(g, dtype=np.float64), np.asarray(p, dtype=np.float64), rule)
+            if problem:
+                raise InputContractError(f"sequence {i}: {problem}")
     with np.errstate(invalid="ignore", divide="ignore"):
         return _score(_columns(groundtruths), _columns(predictions), lengths, rule)
 
@@ -221,6 +260,8 @@ def _score(gt: np.ndarray, pred: np.ndarray, lengths: np.ndarray, rule: Rule) ->
         pred[:, starts] = gt[:, starts]
     if rule.repair == "carry_previous":
         pred = _repair_carry_previous(gt, pred, starts)
+    elif rule.repair == "carry_zero_size":
+        pred = _repair_carry_zero_size(pred, starts)
     if rule.drop_nan_gt:
         nan_g = np.isnan(gt)
         keep = ~(nan_g[0] | nan_g[1] | nan_g[2] | nan_g[3])
@@ -262,15 +303,18 @@ def _score(gt: np.ndarray, pred: np.ndarray, lengths: np.ndarray, rule: Rule) ->
     pcx, pcy = _centre(px, pw), _centre(py, ph)
     p_mask = _valid_cols(gx, gy, gw, gh, gcx, gcy, rule.precision_mask)
     cle = _distance(np.subtract(gcx, pcx, out=iou), np.subtract(gcy, pcy, out=union), tmp)
+    invalid = -1.0 if rule.invalid_precision == "hit" else np.inf
     np.copyto(cle, np.inf, where=np.isnan(cle))
-    np.copyto(cle, -1.0, where=~p_mask)
+    np.copyto(cle, invalid, where=~p_mask)
     k_cle = _integer_threshold_index(cle, len(PRECISION_THRESHOLDS))
 
     # normalised precision: centres over the GT size, then the distance
     if rule.norm_precision == "pysot":
         sw, sh = np.add(gw, PYSOT_NORM_EPS), np.add(gh, PYSOT_NORM_EPS)
-    else:  # got10k master: over max(1, GT size), no mask
+    elif rule.norm_precision == "got10k":  # got10k master: over max(1, GT size), no mask
         sw, sh = np.maximum(gw, 1.0), np.maximum(gh, 1.0)
+    else:  # pytracking: over the GT size
+        sw, sh = gw, gh
     gcx /= sw
     gcy /= sh
     if rule.norm_precision == "pysot" and rule.precision_mask == "centre_positive":
@@ -282,7 +326,7 @@ def _score(gt: np.ndarray, pred: np.ndarray, lengths: np.ndarray, rule: Rule) ->
     np.subtract(gcy, np.divide(pcy, sh, out=pcy), out=gcy)
     ncle = _distance(gcx, gcy, tmp)
     np.copyto(ncle, np.inf, where=np.isnan(ncle))
-    np.copyto(ncle, -1.0, where=~n_mask)
+    np.copyto(ncle, invalid, where=~n_mask)
     k_ncle = _threshold_index(ncle, NORM_PRECISION_THRESHOLDS, 100.0)
 
     denom = np.maximum(frames, 1)[:, None].astype(np.float64)

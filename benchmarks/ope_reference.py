@@ -62,6 +62,10 @@ def reference_curves(gt: np.ndarray, pred: np.ndarray, rule: str | Rule = "pysot
             bad = p[i][2] <= 0 or p[i][3] <= 0 or all_nan
             if bad and not any(math.isnan(v) for v in g[i]):
                 p[i] = list(p[i - 1])
+    elif rule.repair == "carry_zero_size":
+        for i in range(1, len(p)):
+            if p[i][2] == 0 or p[i][3] == 0:
+                p[i] = list(p[i - 1])
     if rule.drop_nan_gt:
         pairs = [(a, b) for a, b in zip(g, p) if not any(math.isnan(v) for v in a)]
         g, p = [a for a, _ in pairs], [b for _, b in pairs]
@@ -76,7 +80,8 @@ def reference_curves(gt: np.ndarray, pred: np.ndarray, rule: str | Rule = "pysot
                 success[i] += 1
         p_valid = _valid(a, rule.precision_mask)
         (ax, ay), (bx, by) = _centre(a), _centre(b)
-        err = math.sqrt((ax - bx) ** 2 + (ay - by) ** 2) if p_valid else -1.0
+        invalid = -1.0 if rule.invalid_precision == "hit" else math.inf
+        err = math.sqrt((ax - bx) ** 2 + (ay - by) ** 2) if p_valid else invalid
         for i, t in enumerate(PRECISION_THRESHOLDS):
             if not math.isnan(err) and err <= t:
                 precision[i] += 1
@@ -84,11 +89,15 @@ def reference_curves(gt: np.ndarray, pred: np.ndarray, rule: str | Rule = "pysot
             sw, sh = a[2] + PYSOT_NORM_EPS, a[3] + PYSOT_NORM_EPS
             nax, nay, nbx, nby = ax / sw, ay / sh, bx / sw, by / sh
             n_valid = (nax > 0 and nay > 0) if rule.precision_mask == "centre_positive" else p_valid
-        else:
+        elif rule.norm_precision == "got10k":
             sw, sh = max(1.0, a[2]), max(1.0, a[3])
             nax, nay, nbx, nby = ax / sw, ay / sh, bx / sw, by / sh
             n_valid = p_valid
-        nerr = math.sqrt((nax - nbx) ** 2 + (nay - nby) ** 2) if n_valid else -1.0
+        else:  # pytracking: over the GT size (only valid rows, w, h > 0, are divided)
+            n_valid = p_valid
+            sw, sh = (a[2], a[3]) if n_valid else (1.0, 1.0)
+            nax, nay, nbx, nby = ax / sw, ay / sh, bx / sw, by / sh
+        nerr = math.sqrt((nax - nbx) ** 2 + (nay - nby) ** 2) if n_valid else invalid
         for i, t in enumerate(NORM_PRECISION_THRESHOLDS):
             if not math.isnan(nerr) and nerr <= t:
                 norm[i] += 1

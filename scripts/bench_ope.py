@@ -65,6 +65,14 @@ def make_case(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]
     return gt, pred
 
 
+def accepted_by_pytracking(gts: list[np.ndarray], preds: list[np.ndarray]) -> tuple[list, list]:
+    """The same case without what pytracking refuses: NaN GT rows (filled) and NaN/negative boxes."""
+    return (
+        [np.where(np.isnan(g), 50.0, g) for g in gts],
+        [np.where(np.isnan(p), 50.0, np.abs(p)) for p in preds],
+    )
+
+
 def reference(gts: list[np.ndarray], preds: list[np.ndarray], rule_name: str) -> np.ndarray:
     """pysot-toolkit-style scoring: per sequence, one numpy reduction per threshold."""
     rule = get_rule(rule_name)
@@ -78,6 +86,10 @@ def reference(gts: list[np.ndarray], preds: list[np.ndarray], rule_name: str) ->
                 r = pred[i]
                 if (r[2] <= 0 or r[3] <= 0 or np.isnan(r).all()) and not np.isnan(gt[i]).any():
                     pred[i] = pred[i - 1]
+        elif rule.repair == "carry_zero_size":
+            for i in range(1, len(pred)):
+                if pred[i, 2] == 0 or pred[i, 3] == 0:
+                    pred[i] = pred[i - 1]
         if rule.drop_nan_gt:
             keep = ~np.isnan(gt).any(axis=1)
             gt, pred = gt[keep], pred[keep]
@@ -89,18 +101,26 @@ def reference(gts: list[np.ndarray], preds: list[np.ndarray], rule_name: str) ->
         pm = valid_mask(gt, rule.precision_mask)
         dist = np.ones(len(gt)) * -1
         dist[pm] = np.sqrt(np.sum((centres(gt[pm]) - centres(pred[pm])) ** 2, axis=1))
+        if rule.invalid_precision == "miss":
+            dist[~pm] = np.inf
         precision = [np.sum(dist <= t) / n for t in PRECISION_THRESHOLDS]
         if rule.norm_precision == "pysot":
             size = gt[:, 2:] + PYSOT_NORM_EPS
             gc, pc = centres(gt) / size, centres(pred) / size
             with np.errstate(invalid="ignore"):
                 nm = (gc > 0).all(axis=1) if rule.precision_mask == "centre_positive" else pm
-        else:
+        elif rule.norm_precision == "got10k":
             size = np.maximum(gt[:, 2:], 1.0)
+            gc, pc = centres(gt) / size, centres(pred) / size
+            nm = pm
+        else:
+            size = gt[:, 2:]
             gc, pc = centres(gt) / size, centres(pred) / size
             nm = pm
         nd = np.ones(len(gt)) * -1
         nd[nm] = np.sqrt(np.sum((gc[nm] - pc[nm]) ** 2, axis=1))
+        if rule.invalid_precision == "miss":
+            nd[~nm] = np.inf
         norm = [np.sum(nd <= t) / n for t in NORM_PRECISION_THRESHOLDS]
         rows.append(np.concatenate([success, precision, norm]))
     return np.array(rows)
@@ -129,17 +149,21 @@ def main() -> int:
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     gts, preds = zip(*(make_case(n, rng) for n in lengths(args.sequences, args.frames, rng)))
-    gts, preds = list(gts), list(preds)
+    gts_all, preds_all = list(gts), list(preds)
     print(f"{len(gts)} sequences, {sum(len(g) for g in gts)} frames, median of {args.runs} runs")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs; times in ms (wall / CPU)")
     print(f"{'rule':<14} {'vectorised':>15} {'reference':>17} {'ratio':>13}  same curves")
     with np.errstate(invalid="ignore", divide="ignore"):
         for rule in list_rules():
+            if get_rule(rule).nan_gt == "error" or get_rule(rule).bad_prediction == "error":
+                gts, preds = accepted_by_pytracking(gts_all, preds_all)
+            else:
+                gts, preds = gts_all, preds_all
             c = score_sequences(gts, preds, rule)
             ours = np.hstack([c.success, c.precision, c.norm_precision])
             same = bool(np.array_equal(ours, reference(gts, preds, rule)))
-            (vw, vc) = median_times(lambda r=rule: score_sequences(gts, preds, r), args.runs)
-            (rw, rc) = median_times(lambda r=rule: reference(gts, preds, r), args.runs)
+            (vw, vc) = median_times(lambda r=rule, g=gts, p=preds: score_sequences(g, p, r), args.runs)
+            (rw, rc) = median_times(lambda r=rule, g=gts, p=preds: reference(g, p, r), args.runs)
             print(
                 f"{rule:<14} {vw * 1e3:7.1f} / {vc * 1e3:5.1f} {rw * 1e3:8.1f} / {rc * 1e3:6.1f}"
                 f" {rw / vw:5.1f}x / {rc / vc:4.1f}x  {same}"

@@ -16,7 +16,9 @@ DESCRIPTION = (
 #: Report formats (see nighttrack.benchmarks.report.FORMATS).
 FORMAT_CHOICES = ("table", "csv", "json", "latex")
 #: Rule sets (see nighttrack/benchmarks/rules.json); kept here so --help imports nothing heavy.
-RULE_CHOICES = ("pysot", "pysot-toolkit", "got10k-otb", "got10k-uav", "otb-matlab")
+RULE_CHOICES = (
+    "pysot", "pysot-toolkit", "got10k-otb", "got10k-uav", "otb-matlab", "pytracking", "pytracking-uav",
+)  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -13,9 +13,10 @@ from nighttrack.benchmarks import (
     score_sequence,
     score_sequences,
 )
+from nighttrack.benchmarks.ope import rule_violation
 from nighttrack.benchmarks.ope_reference import reference_curves
 
-from nighttrack.errors import UnknownNameError
+from nighttrack.errors import InputContractError, UnknownNameError
 
 NAN = [np.nan] * 4
 #: 8 frames: frame 0 = GT + 0.5 (pysot trackers), an exact frame, a GT touching the left border (x = 0),
@@ -37,7 +38,10 @@ HAND = {
     "got10k-otb":    ([20, 20, 7, 0, 0, 7, 0, 0],          8,      5),  # frame 0 = GT; NaN/zero GT miss
     "got10k-uav":    ([20, 20, 7, 0, 7, 0, 0],             7,      5),  # NaN row dropped
     "otb-matlab":    ([20, 20, 0, 0, 0, 7, 7, 0],          8,      7),  # zero-size prediction carried over
+    "pytracking-uav": ([20, 20, 7, 0, 0, 7, 7, 0],         8,      7),  # w, h > 0 mask; zero size carried
 }  # fmt: skip
+#: ``pytracking`` refuses the NaN GT row; without it (frame 3 dropped) invalid rows are precision misses.
+HAND_PYTRACKING = ([20, 20, 7, 0, 7, 7, 0], 7, 5)
 
 
 @pytest.mark.parametrize("rule", list(HAND))
@@ -47,6 +51,26 @@ def test_hand_computed_example(rule):
     assert c.frames.tolist() == [frames]
     assert c.success[0].mean() == pytest.approx(sum(hits) / (21 * frames), abs=1e-12)
     assert c.precision[0, 20] == pytest.approx(p20 / frames, abs=1e-12)
+
+
+def test_pytracking_rule_refuses_nan_gt_and_scores_invalid_rows_as_misses():
+    with pytest.raises(InputContractError, match="NaN ground truth at row 4"):
+        score_sequence(GT, PRED, "pytracking")
+    keep = [0, 1, 2, 4, 5, 6, 7]
+    c = score_sequence(GT[keep], PRED[keep], "pytracking")
+    hits, frames, p20 = HAND_PYTRACKING
+    assert c.success[0].mean() == pytest.approx(sum(hits) / (21 * frames))
+    assert c.precision[0, 20] == pytest.approx(p20 / frames)
+    bad = PRED[keep].copy()
+    bad[3, 2] = -1.0
+    with pytest.raises(InputContractError, match="negative-size prediction at line 4"):
+        score_sequence(GT[keep], bad, "pytracking-uav")
+    bad[3] = np.nan
+    with pytest.raises(InputContractError, match="NaN or negative-size prediction at line 4"):
+        score_sequence(GT[keep], bad, "pytracking")
+    ok = PRED[keep].copy()
+    ok[0] = np.nan  # frame 0 is replaced by the ground truth: not checked
+    assert rule_violation(GT[keep], ok, "pytracking") is None
 
 
 def test_hand_computed_values_written_out():
@@ -126,7 +150,7 @@ def test_length_check_and_unknown_rule():
         score_sequences([np.zeros((2, 4))], [np.zeros((3, 4))])
     with pytest.raises(UnknownNameError, match="did you mean 'pysot'"):
         get_rule("pysott")
-    assert list_rules()[0] == "pysot" and set(list_rules()) == set(HAND)
+    assert list_rules()[0] == "pysot" and set(list_rules()) == set(HAND) | {"pytracking"}
 
 
 def _random_case(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -148,10 +172,13 @@ def _random_case(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarr
     return gt, pred
 
 
-@pytest.mark.parametrize("rule", list(HAND))
+@pytest.mark.parametrize("rule", [*HAND, "pytracking"])
 def test_vectorised_matches_frame_by_frame_reference(rule):
     rng = np.random.default_rng(7)
     gts, preds = zip(*(_random_case(rng, int(n)) for n in rng.integers(1, 60, 12)))
+    if rule.startswith("pytracking"):  # inputs it accepts: no NaN GT (pytracking), no NaN/negative boxes
+        gts = [np.where(np.isnan(g), 3.0, g) for g in gts] if rule == "pytracking" else gts
+        preds = [np.where(np.isnan(p), 7.0, np.abs(p)) for p in preds]
     curves = score_sequences(list(gts), list(preds), rule)
     for i, (g, p) in enumerate(zip(gts, preds)):
         ref = reference_curves(g, p, rule)

@@ -10,6 +10,7 @@ import pytest
 from nighttrack.benchmarks import (
     compare,
     evaluate_tracker,
+    list_rules,
     load_benchmark,
     match_length,
     report,
@@ -70,6 +71,26 @@ def test_length_policy(tmp_path, bench, caplog):
         evaluate_tracker(bench, res, "trk")
     ev = evaluate_tracker(bench, res, "trk", pad=True)
     assert ev.sequence_scores()["b"]["precision_20"] == pytest.approx(5 / 9)
+
+
+def test_pytracking_rule_names_the_file_and_pads_zeros(tmp_path, bench):
+    res = tmp_path / "results"
+    _write_tracker(res, bench, "trk", 0.0)
+    path = res / bench.name / "trk" / "b.txt"
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:3]) + "nan,nan,nan,nan\n" + "".join(lines[4:]))
+    assert evaluate_tracker(bench, res, "trk", rule="pysot").frames == 19  # a miss under pysot
+    with pytest.raises(DataFormatError, match=r"b\.txt: NaN or negative-size prediction at line 4"):
+        evaluate_tracker(bench, res, "trk", rule="pytracking")
+    path.write_text("".join(lines[:5]))
+    ev = evaluate_tracker(bench, res, "trk", rule="pytracking", pad=True)  # zero rows, carried over
+    gt = bench["b"].groundtruth
+    padded = np.vstack([gt[:5], np.zeros((4, 4))])
+    ref = reference_curves(gt, padded, "pytracking")
+    assert ev.sequence_scores()["b"]["precision_20"] == ref["precision"][20]
+    assert ev.sequence_scores()["b"]["success_auc"] == pytest.approx(ref["success"].mean())
+    carried = reference_curves(gt, np.vstack([gt[:5], np.repeat(gt[4:5], 4, 0)]), "pytracking")
+    assert ref["success"].tolist() == carried["success"].tolist()  # zero rows take frame 4's box
 
 
 def test_bad_results_errors_and_skip_bad(tmp_path, bench):
@@ -141,7 +162,7 @@ def test_legend_labels_sorted_with_scores(tmp_path, bench):
     assert p[0].startswith(f"[{rep.evals['good'].precision_20:.3f}]")
 
 
-@pytest.mark.parametrize("rule", ["pysot", "pysot-toolkit", "got10k-otb", "got10k-uav", "otb-matlab"])
+@pytest.mark.parametrize("rule", list_rules())
 def test_report_every_rule(tmp_path, bench, rule):
     res = tmp_path / "results"
     _write_tracker(res, bench, "t", [2.0, 1.0, 0.0, 0.0])
