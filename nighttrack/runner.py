@@ -247,16 +247,22 @@ def _is_complete(path: Path, n_frames: int) -> bool:
 
 
 def _iter_serial(factory: TrackerFactory, todo: list[Sequence], threads: int, seed: int, bar):
-    _set_threads(threads)
+    import torch
+
+    before = torch.get_num_threads()
+    _set_threads(threads)  # the same thread count as a worker: the same numerics
     try:
-        tracker = factory()
-    except Exception as exc:  # noqa: BLE001
-        message = f"building the tracker failed: {_one_line(exc)}"
+        try:
+            tracker = factory()
+        except Exception as exc:  # noqa: BLE001
+            message = f"building the tracker failed: {_one_line(exc)}"
+            for seq in todo:
+                yield SequenceOutcome(seq.name, error=message)
+            return
         for seq in todo:
-            yield SequenceOutcome(seq.name, error=message)
-        return
-    for seq in todo:
-        yield _run_guarded(tracker, seq, seed, bar.update)
+            yield _run_guarded(tracker, seq, seed, bar.update)
+    finally:
+        _set_threads(before)
 
 
 def _default_context() -> str:

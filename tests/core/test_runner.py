@@ -117,6 +117,17 @@ def test_corrupt_frame_fails_only_its_sequence(tmp_path, executor):
     assert not [p for p in folder.iterdir() if p.name.startswith(".")]  # no temporary leftovers
 
 
+def test_serial_run_restores_the_thread_count(tmp_path):
+    import torch
+
+    torch.set_num_threads(2)
+    try:
+        run_benchmark(CentroidFactory(), _sequences(1), tmp_path, "toy", "t", executor="serial", threads=1)
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(1)
+
+
 def test_tracker_that_cannot_be_built_fails_every_sequence(tmp_path):
     summary = run_benchmark(FailingFactory(), _sequences(2), tmp_path, "toy", "t", executor="serial")
     assert summary.done == [] and set(summary.failed) == {"seq0", "seq1"}
