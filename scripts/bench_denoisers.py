@@ -78,31 +78,33 @@ def main() -> int:
         return out[:, :, :h, :w].clamp(0, 1)
 
     stages = {}
+    shared: dict[str, dict[str, torch.Tensor]] = {"official": state}  # one set of weights per configuration
+
+    def make(config: str, resolution: str, precision: str):
+        weights = args.weights if config == "official" else None
+        try:
+            stage = build_denoiser(
+                "cgd", weights=weights, config=config, resolution=resolution, precision=precision
+            )
+        except Exception as exc:  # bundled weights missing: random init of the same configuration
+            print(f"note: {config}: {type(exc).__name__}; using random weights")
+            stage = build_denoiser(
+                "cgd", weights="random", config=config, resolution=resolution, precision=precision
+            )
+        if config in shared:  # the same weights in every stage of a configuration
+            stage.net.load_state_dict(shared[config])
+        else:
+            shared[config] = {k: v.clone() for k, v in stage.net.state_dict().items()}
+        stage.check_inputs = False
+        return stage.eval()
+
     for spec in args.stages.split(","):
         config, resolution = spec.split(":")
-        weights = args.weights if config == "official" else None
         for precision in args.precisions.split(","):
-            try:
-                stage = build_denoiser(
-                    "cgd", weights=weights, config=config, resolution=resolution, precision=precision
-                )
-            except Exception as exc:  # bundled weights missing: random init of the same configuration
-                print(f"note: {config}: {exc}; using random weights")
-                stage = build_denoiser(
-                    "cgd", weights="random", config=config, resolution=resolution, precision=precision
-                )
-            stage.check_inputs = False
-            stages[f"{config}/{resolution}/{precision}"] = stage.eval()
+            stages[f"{config}/{resolution}/{precision}"] = make(config, resolution, precision)
             if args.compile:
-                compiled = build_denoiser(
-                    "cgd",
-                    weights=weights or "random",
-                    config=config,
-                    resolution=resolution,
-                    precision=precision,
-                ).eval()
+                compiled = make(config, resolution, precision)
                 compiled.net = torch.compile(compiled.net, dynamic=False)
-                compiled.check_inputs = False
                 stages[f"{config}/{resolution}/{precision}+compile"] = compiled
 
     header = f"{'size':>5}  {'stage':<32} {'ms/frame':>10} {'x ref':>7}  check"
