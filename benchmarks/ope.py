@@ -241,15 +241,31 @@ def score_sequences(
     lengths = np.fromiter((len(g) for g in groundtruths), dtype=np.int64, count=n_seq)
     if n_seq == 0:
         return Curves(np.zeros((0, 21)), np.zeros((0, 51)), np.zeros((0, 51)), frames=lengths)
-    for i, (g, p) in enumerate(zip(groundtruths, predictions)):
+    for g, p in zip(groundtruths, predictions):
         if len(g) != len(p):
             raise ValueError(f"prediction has {len(p)} rows for {len(g)} ground-truth rows")
-        if rule.nan_gt == "error" or rule.bad_prediction == "error":
-            problem = rule_violation(np.asarray(g, dtype=np.float64), np.asarray(p, dtype=np.float64), rule)
-            if problem:
-                raise InputContractError(f"sequence {i}: {problem}")
+    gt, pred = _columns(groundtruths), _columns(predictions)
+    if rule.nan_gt == "error" or rule.bad_prediction == "error":
+        _check_refusals(gt, pred, lengths, rule, groundtruths, predictions)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return _score(_columns(groundtruths), _columns(predictions), lengths, rule)
+        return _score(gt, pred, lengths, rule)
+
+
+def _check_refusals(gt, pred, lengths, rule: Rule, groundtruths, predictions) -> None:
+    """One vectorised pass for the rule's refusals; the first offending sequence is named by its index."""
+    bad = np.zeros(gt.shape[1], dtype=bool)
+    if rule.nan_gt == "error":
+        bad |= np.isnan(gt).any(axis=0)
+    if rule.bad_prediction == "error":
+        with np.errstate(invalid="ignore"):
+            b = np.isnan(pred).any(axis=0) | (pred[2] < 0) | (pred[3] < 0)
+        if rule.frame0 == "groundtruth":
+            b[np.concatenate(([0], np.cumsum(lengths)[:-1]))] = False
+        bad |= b
+    if bad.any():
+        i = int(np.searchsorted(np.cumsum(lengths), np.flatnonzero(bad)[0], side="right"))
+        g, p = (np.asarray(a[i], dtype=np.float64) for a in (groundtruths, predictions))
+        raise InputContractError(f"sequence {i}: {rule_violation(g, p, rule)}")
 
 
 def _score(gt: np.ndarray, pred: np.ndarray, lengths: np.ndarray, rule: Rule) -> Curves:
