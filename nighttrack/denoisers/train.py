@@ -174,6 +174,21 @@ def make_net(model: str, config: str | None = None, variant: str = "full") -> nn
     raise UnknownNameError("trainable denoiser", model, ["cgd", "cgd-mkcr", "cgd-nrtc", "dncnn", "restormer"])
 
 
+def export_weights(
+    checkpoint: str | Path,
+    out: str | Path,
+    model: str = "cgd",
+    config: str | None = None,
+    variant: str = "full",
+) -> Path:
+    """Write the fp16 inference weights (DPE dropped) of a training checkpoint, e.g. of an unfinished run."""
+    net = make_net(model, config, variant)
+    step = load_training_state(checkpoint, net, restore_rng=False)["step"]
+    state = {k: v for k, v in net.state_dict().items() if not k.startswith("pe.")}
+    log.info("%s: exporting step %d to %s", checkpoint, step, out)
+    return save_state_dict(state, out, half=True)
+
+
 @torch.no_grad()
 def identity_init(net: nn.Module) -> None:
     """Make a CGD output its input at the start: zero noise map, MKCR integration = pass d_x through."""
