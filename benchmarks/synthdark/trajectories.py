@@ -9,24 +9,24 @@ import numpy as np
 
 
 def smooth_noise(rng: np.random.Generator, n: int, sigma_frames: float, dims: int = 1) -> np.ndarray:
-    """n x dims zero-mean, unit-std noise low-pass filtered with a Gaussian of ``sigma_frames`` frames."""
+    """n x dims stationary Gaussian noise, zero mean and unit variance (per sample, over the process, not
+    re-normalised per sequence: a short sequence changes as slowly as a long one), low-pass filtered
+    with a Gaussian of ``sigma_frames`` frames."""
     pad = int(3 * sigma_frames) + 1
     white = rng.standard_normal((n + 2 * pad, dims))
     k = np.exp(-0.5 * (np.arange(-pad, pad + 1) / max(sigma_frames, 1e-3)) ** 2)
-    k /= k.sum()
-    out = np.stack([np.convolve(white[:, d], k, mode="valid") for d in range(dims)], axis=1)[:n]
-    std = out.std(axis=0, keepdims=True)
-    return (out - out.mean(axis=0, keepdims=True)) / np.where(std > 0, std, 1.0)
+    k /= np.sqrt(np.sum(k**2))  # unit variance of the filtered process
+    return np.stack([np.convolve(white[:, d], k, mode="valid") for d in range(dims)], axis=1)[:n]
 
 
 def burst_envelope(rng: np.random.Generator, n: int, bursts: int, peak: float, width: float) -> np.ndarray:
     """Speed multiplier per frame: 1 with ``bursts`` smooth bumps up to ``peak`` lasting ~``width`` frames."""
-    env = np.ones(n)
+    bump = np.zeros(n)
     t = np.arange(n)
-    for _ in range(bursts):
+    for _ in range(bursts):  # overlapping bursts do not add up: the speed never exceeds peak x
         c = rng.uniform(0.15 * n, 0.9 * n)
-        env += (peak - 1.0) * np.exp(-0.5 * ((t - c) / max(width / 2.0, 1.0)) ** 2)
-    return env
+        bump = np.maximum(bump, np.exp(-0.5 * ((t - c) / max(width / 2.0, 1.0)) ** 2))
+    return 1.0 + (peak - 1.0) * bump
 
 
 def target_path(

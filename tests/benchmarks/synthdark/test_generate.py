@@ -271,3 +271,16 @@ def test_registered_name_resolves_to_default_benchmark(tmp_path, monkeypatch):
     assert benchmark.root == tmp_path / "home" / "benchmarks" / "synthdark-mini"
     assert len(benchmark.sequences) == 2 and all(len(s) == 3 for s in benchmark.sequences)
     assert benchmark.attribute_names == list(ATTRIBUTES)
+
+
+@pytest.mark.parametrize("n", [5, 150])
+def test_motion_curves_do_not_depend_on_sequence_length(n):
+    from nighttrack.benchmarks.synthdark import trajectories as tr
+
+    rng = np.random.default_rng(0)
+    env = tr.burst_envelope(rng, n, bursts=3, peak=8.0, width=12)
+    assert env.min() >= 1.0 and env.max() <= 8.0 + 1e-9
+    noise = np.concatenate([tr.smooth_noise(rng, n, 40)[:, 0] for _ in range(400)])
+    assert abs(noise.std() - 1.0) < 0.15  # the process variance, not re-normalised per sequence
+    steps = np.abs(np.diff(tr.smooth_noise(rng, n, 40)[:, 0]))
+    assert steps.max() < 0.2  # smooth: about 1/sigma per frame
