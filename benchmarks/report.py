@@ -124,11 +124,13 @@ class Report:
     @property
     def text(self) -> str:
         """The whole-benchmark table, then one table per reported attribute."""
-        shown = [
-            a for a in self.attribute_names if any(e.attribute(a).sequences for e in self.evals.values())
-        ]
+        shown = self.shown_attributes()
         notes = "".join(f"\nnote: {n}" for n in self.notes + self.sequence_notes())
         return self.table() + notes + "".join("\n\n" + self.table(a) for a in shown)
+
+    def shown_attributes(self) -> list[str]:
+        """The reported attributes that have at least one sequence (tables skip the others)."""
+        return [a for a in self.attribute_names if any(e.attribute(a).sequences for e in self.evals.values())]
 
     def sequence_notes(self) -> list[str]:
         """A note per tracker scored on fewer sequences than the others (``--skip-bad``)."""
@@ -206,7 +208,7 @@ class Report:
         if fmt == "json":
             return json.dumps(self.to_dict(), indent=2)
         if fmt == "latex":
-            return "\n".join(self.to_latex(a) for a in [ALL, *self.attribute_names])
+            return "\n".join(self.to_latex(a) for a in [ALL, *self.shown_attributes()])
         raise UnknownNameError("report format", fmt, FORMATS)
 
     def write(

@@ -118,12 +118,15 @@ def list_trackers(results_root: str | os.PathLike, benchmark_name: str) -> list[
 
     When ``<results_root>/<benchmark_name>`` does not exist, ``results_root`` itself is taken as the
     benchmark's results folder (so both ``--results results`` and ``--results results/UAVDark135`` work).
+    Folders whose names start with ``.`` or ``_`` (e.g. ``_reports``) are not trackers.
     """
     root = Path(results_root)
     if not root.is_dir():
         raise MissingDataError(f"{root}: results folder not found")
     base = root / benchmark_name if (root / benchmark_name).is_dir() else root
-    names = sorted(p.name for p in base.iterdir() if p.is_dir() and any(p.glob("*.txt")))
+    names = sorted(
+        p.name for p in base.iterdir() if p.is_dir() and p.name[0] not in "._" and any(p.glob("*.txt"))
+    )
     if not names:
         raise MissingDataError(f"{base}: no tracker folders with .txt results")
     return names

@@ -141,6 +141,7 @@ def test_report_table_json_csv_latex_and_plots(tmp_path, bench):
     assert csv_lines[1].startswith("good,ALL,3,19,")
     tex = (out / "report.tex").read_text()
     assert r"\begin{tabular}" in tex and r"bad\_one" in tex and r"\textbf{" in tex
+    assert "(IV)" in tex and "(OCC)" not in tex  # one tabular per attribute that has sequences
     assert "OPE on UAVDark135 - IV" in (out / "report.txt").read_text()
     assert "- OCC" not in rep.text  # attributes with no sequence print no table
     for kind in ("success", "precision", "norm_precision"):
@@ -170,6 +171,14 @@ def test_report_every_rule(tmp_path, bench, rule):
     assert rep.rule == rule and f"rule {rule}" in rep.text
     refs = [reference_curves(s.groundtruth, s.groundtruth + [2.0, 1.0, 0, 0], rule) for s in bench]
     assert rep.evals["t"].success_auc == pytest.approx(np.mean([r["success"].mean() for r in refs]))
+
+
+def test_underscore_folders_are_not_trackers(tmp_path, bench):
+    res = tmp_path / "results"
+    _write_tracker(res, bench, "t", 0.0)
+    (res / bench.name / "_reports").mkdir()
+    (res / bench.name / "_reports" / "report.txt").write_text("x\n")
+    assert list(report(res, bench).evals) == ["t"]
 
 
 def test_report_errors(tmp_path, bench):
