@@ -4,13 +4,22 @@ Per sequence: frames, annotation rows, NaN rows, all-zero rows, rows with w <= 0
 x <= 0 or y <= 0 (targets touching the left/top border), the frame/annotation count mismatch, missing
 images (files listed but absent, or gaps in the numbering of the frame names) and unreadable images
 (empty files or files whose header is not an image; with ``decode=True`` every frame is decoded).
+
+For UAVDark135 and DarkTrack2021 the audit also compares with the public facts of
+``sequence_facts.csv`` (spec §1.2-§1.3, from shared/specs): the frame count of the published raw
+results of each sequence and its first-frame box, and lists the sequences missing or unknown. This tells
+which on-disk version one has (DarkTrack2021 ``person_9``: 342 frames in SCT's results, 298 in
+CGDenoiser's).
 """
 
 from __future__ import annotations
 
+import csv
 import logging
 import re
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +49,21 @@ COUNTERS = (
 )
 
 
+@lru_cache(maxsize=1)
+def sequence_facts() -> dict[str, dict[str, tuple[int, tuple[float, float, float, float]]]]:
+    """Dataset -> sequence -> (frames in the published results, first-frame GT box), from the CSV."""
+    text = resources.files(__package__).joinpath("sequence_facts.csv").read_text(encoding="utf-8")
+    out: dict[str, dict] = {}
+    for row in csv.DictReader(text.splitlines()):
+        box = tuple(float(row[k]) for k in ("init_x", "init_y", "init_w", "init_h"))
+        out.setdefault(row["dataset"], {})[row["sequence"]] = (int(row["n_frames_sct_results"]), box)
+    return out
+
+
 @dataclass
 class SequenceAudit:
-    """Counts for one sequence; ``mismatch`` = frames - annotation rows."""
+    """Counts for one sequence; ``mismatch`` = frames - annotation rows; ``known_frames`` and
+    ``init_box_matches``: the published facts (``None`` for benchmarks without facts)."""
 
     name: str
     frames: int
@@ -53,14 +74,23 @@ class SequenceAudit:
     nonpositive_origin: int = 0
     missing_images: int = 0
     unreadable_images: int = 0
+    known_frames: int | None = None
+    init_box_matches: bool | None = None
 
     @property
     def mismatch(self) -> int:
         return self.frames - self.annotations
 
     @property
+    def matches_facts(self) -> bool:
+        """False when the published frame count or first box differs from this copy."""
+        if self.known_frames is None:
+            return True
+        return self.known_frames == self.annotations and bool(self.init_box_matches)
+
+    @property
     def clean(self) -> bool:
-        return self.mismatch == 0 and not any(getattr(self, c) for c in COUNTERS)
+        return self.mismatch == 0 and self.matches_facts and not any(getattr(self, c) for c in COUNTERS)
 
 
 @dataclass
@@ -69,6 +99,9 @@ class AuditReport:
 
     benchmark: str
     sequences: list[SequenceAudit] = field(default_factory=list)
+    facts_of: str | None = None
+    missing_sequences: list[str] = field(default_factory=list)
+    unknown_sequences: list[str] = field(default_factory=list)
 
     def totals(self) -> dict[str, int]:
         """Sums over sequences, plus ``mismatched_sequences``."""
@@ -77,26 +110,50 @@ class AuditReport:
         }
         out["mismatched_sequences"] = sum(1 for s in self.sequences if s.mismatch)
         out["sequences"] = len(self.sequences)
+        if self.facts_of:
+            out["differ_from_facts"] = sum(1 for s in self.sequences if not s.matches_facts)
+            out["missing_sequences"] = len(self.missing_sequences)
+            out["unknown_sequences"] = len(self.unknown_sequences)
         return out
 
     def table(self, all_sequences: bool = False) -> str:
         """Text table: the sequences with anything to report (all with ``all_sequences``) and a total."""
         headers = ["Sequence", "Frames", "Annos", "Mismatch", "NaN", "Zero", "w/h<=0", "x/y<=0", "Missing",
                    "Unreadable"]  # fmt: skip
+        facts = self.facts_of is not None
+        if facts:
+            headers += ["Published", "Init box"]
         rows = []
         for s in self.sequences:
             if all_sequences or not s.clean:
-                rows.append([s.name, str(s.frames), str(s.annotations), str(s.mismatch),
-                             *(str(getattr(s, c)) for c in COUNTERS)])  # fmt: skip
+                row = [s.name, str(s.frames), str(s.annotations), str(s.mismatch),
+                       *(str(getattr(s, c)) for c in COUNTERS)]  # fmt: skip
+                if facts:
+                    same = {None: "-", True: "same", False: "differs"}[s.init_box_matches]
+                    row += ["-" if s.known_frames is None else str(s.known_frames), same]
+                rows.append(row)
         t = self.totals()
-        rows.append([f"TOTAL ({t['sequences']} seq.)", str(t["frames"]), str(t["annotations"]),
-                     f"{t['mismatched_sequences']} seq.", *(str(t[c]) for c in COUNTERS)])  # fmt: skip
-        return text_table(headers, rows, title=f"Audit of {self.benchmark}")
+        total = [f"TOTAL ({t['sequences']} seq.)", str(t["frames"]), str(t["annotations"]),
+                 f"{t['mismatched_sequences']} seq.", *(str(t[c]) for c in COUNTERS)]  # fmt: skip
+        if facts:
+            total += [f"{t['differ_from_facts']} differ", ""]
+        rows.append(total)
+        text = text_table(headers, rows, title=f"Audit of {self.benchmark}")
+        if facts and self.missing_sequences:
+            text += f"\nnot on disk ({len(self.missing_sequences)} of {self.facts_of}): " + ", ".join(
+                self.missing_sequences
+            )
+        if facts and self.unknown_sequences:
+            text += f"\nnot in {self.facts_of}: " + ", ".join(self.unknown_sequences)
+        return text
 
     def to_dict(self) -> dict:
         """JSON-ready: ``benchmark``, ``totals``, ``sequences`` (per sequence counts and ``mismatch``)."""
         return {
             "benchmark": self.benchmark,
+            "facts_of": self.facts_of,
+            "missing_sequences": list(self.missing_sequences),
+            "unknown_sequences": list(self.unknown_sequences),
             "totals": self.totals(),
             "sequences": {s.name: {**asdict(s), "mismatch": s.mismatch} for s in self.sequences},
         }
@@ -137,6 +194,11 @@ def audit_benchmark(benchmark: Benchmark, check_images: bool = True, decode: boo
         decode: decode every frame with OpenCV instead (slow on large benchmarks).
     """
     audit = AuditReport(benchmark.name)
+    facts = sequence_facts().get(benchmark.kind or "")
+    if facts:
+        audit.facts_of = benchmark.kind
+        audit.missing_sequences = sorted(set(facts) - set(benchmark.names()))
+        audit.unknown_sequences = sorted(set(benchmark.names()) - set(facts))
     for seq in benchmark.sequences:
         gt = np.asarray(seq.groundtruth, dtype=np.float64)
         nan = np.isnan(gt).any(axis=1)
@@ -150,6 +212,9 @@ def audit_benchmark(benchmark: Benchmark, check_images: bool = True, decode: boo
             nonpositive_size=int(((finite[:, 2] <= 0) | (finite[:, 3] <= 0)).sum()),
             nonpositive_origin=int(((finite[:, 0] <= 0) | (finite[:, 1] <= 0)).sum()),
         )
+        if facts and seq.name in facts:
+            a.known_frames, box = facts[seq.name]
+            a.init_box_matches = bool(len(gt)) and bool(np.array_equal(gt[0], box))
         a.missing_images = _numbering_gaps(seq.frames)
         if check_images or decode:
             for p in seq.frames:

@@ -94,3 +94,21 @@ def test_report_command_bad_input_is_one_line(tmp_path, dirty, capsys):
     assert "ground truth: 9 rows, 1 NaN, 1 all-zero, 2 with w or h <= 0, 3 with x or y <= 0" in printed
     assert main(["report", "--results", str(res), "--benchmark", str(tmp_path / "nope")]) == 2
     assert "benchmark not found" in capsys.readouterr().err
+
+
+def test_audit_compares_with_published_facts(tmp_path):
+    root = tmp_path / "DarkTrack2021"
+    make_data_seq(root, {"person_9": 298, "zzz_extra": 2}, digits=6)
+    gt = np.tile([1295.0, 255.0, 15.0, 43.0], (298, 1))  # the published first box of person_9
+    write_boxes(root / "anno" / "person_9.txt", gt)
+    audit = audit_benchmark(load_benchmark(root), check_images=False)
+    p9 = audit.sequences[0]
+    assert (p9.name, p9.known_frames, p9.init_box_matches, p9.matches_facts) == ("person_9", 342, True, False)
+    assert audit.unknown_sequences == ["zzz_extra"] and len(audit.missing_sequences) == 109
+    text = audit.table()
+    assert "Published" in text and "not in DarkTrack2021: zzz_extra" in text
+    assert audit.totals()["differ_from_facts"] == 1
+    # a benchmark of an unknown kind has no facts columns
+    other = tmp_path / "mine"
+    make_data_seq(other, {"s": 2})
+    assert "Published" not in audit_benchmark(load_benchmark(other)).table()
