@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 7
+GENERATOR_VERSION = 8
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 

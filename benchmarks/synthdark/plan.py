@@ -128,7 +128,8 @@ def plan_sequence(
     envelope = None
     if attempt["FM"]:
         bursts = int(rng.integers(preset.fast_bursts[0], preset.fast_bursts[1] + 1))
-        envelope = tr.burst_envelope(rng, n, bursts, rng.uniform(*preset.fast_factor), preset.burst_frames)
+        peak = max(rng.uniform(*preset.fast_speed) * h / speed, 1.0)
+        envelope = tr.burst_envelope(rng, n, bursts, peak, preset.burst_frames)
     pos = tr.target_path(rng, n, start, speed, bounds, envelope)
     scale = side_px / side * tr.log_curve(rng, n, preset.scale_change, 40)
     if attempt["VC"]:

@@ -39,7 +39,7 @@ class Preset:
     target_side: Range
     target_side_small: Range
     speed: Range
-    fast_factor: Range
+    fast_speed: Range
     fast_bursts: tuple[int, int]
     burst_frames: float
     scale_change: float

@@ -12,9 +12,9 @@ defaults:
   jpeg_quality: 90              # of the frames on disk (night and day)
   world_scale: 2.5              # background size / frame size
   target_side: [0.09, 0.2]      # longest target side / h (normal)
-  target_side_small: [0.04, 0.07]  # ... when low resolution is attempted
+  target_side_small: [0.03, 0.045]  # ... when low resolution is attempted
   speed: [0.002, 0.008]         # target speed / h, per frame
-  fast_factor: [6.0, 12.0]      # peak speed multiplier of a fast-motion burst
+  fast_speed: [0.035, 0.07]     # peak speed / h of a fast-motion burst (the FM threshold is 0.028 h at 16:9)
   fast_bursts: [1, 3]           # bursts per fast-motion sequence
   burst_frames: 12              # duration of a burst (frames)
   scale_change: 0.25            # log-amplitude of the target's scale curve
