@@ -146,6 +146,22 @@ class Report:
     def __str__(self) -> str:
         return self.text
 
+    def sequence_table(self) -> str:
+        """Per-sequence scores (pysot's video-level view, but with P@20): one row per sequence, AUC and
+        P@20 for each tracker, 3 decimals; ``-`` where a tracker has no score for that sequence."""
+        names = list(self.evals)
+        headers = ["Sequence"] + [h for n in names for h in (f"{n} AUC", f"{n} P@20")]
+        scores = {n: ev.sequence_scores() for n, ev in self.evals.items()}
+        seqs = list(dict.fromkeys(s for ev in self.evals.values() for s in ev.sequences))
+        rows = []
+        for seq in seqs:
+            row = [seq]
+            for n in names:
+                sc = scores[n].get(seq)
+                row += ["-", "-"] if sc is None else [_f(sc["success_auc"]), _f(sc["precision_20"])]
+            rows.append(row)
+        return text_table(headers, rows, title=f"Per-sequence OPE on {self.benchmark} (rule {self.rule})")
+
     def to_dict(self) -> dict:
         """The JSON object: tracker name -> scores (key names in the module docstring)."""
         out = {}

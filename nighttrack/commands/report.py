@@ -46,6 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="what to print and write (default table)",
     )
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
+    parser.add_argument("--per-sequence", action="store_true", help="also print per-sequence AUC and P@20")
     parser.add_argument(
         "--pad", action="store_true", help="pad results shorter than the ground truth with NaN"
     )
@@ -78,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
     )
     for fmt in args.formats:
         print(rep.render(fmt).rstrip("\n"))
+    if args.per_sequence:
+        print()
+        print(rep.sequence_table())
     if args.base is not None:
         comp = compare(rep, args.base, args.stage, out=out, plots=not args.no_plots)
         print()

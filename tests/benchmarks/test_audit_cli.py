@@ -65,9 +65,13 @@ def test_report_command(tmp_path, dirty, capsys):
         write_results(res, bench.name, "trk+cgd", s.name, np.nan_to_num(s.groundtruth))
     out = tmp_path / "rep"
     rc = main(["report", "--results", str(res), "--benchmark", str(dirty), "--out", str(out),
-               "--format", "table", "json", "--base", "trk", "--stage", "trk+cgd"])  # fmt: skip
+               "--format", "table", "json", "--base", "trk", "--stage", "trk+cgd",
+               "--per-sequence"])  # fmt: skip
     assert rc == 0
     printed = capsys.readouterr().out
+    assert (
+        "Per-sequence OPE on DarkTrack2021" in printed and "| car_2" in printed and "trk+cgd P@20" in printed
+    )
     assert "OPE on DarkTrack2021" in printed and "| trk+cgd" in printed and "%)" in printed
     data = json.loads((out / "report.json").read_text())
     assert set(data) == {"trk", "trk+cgd"} and (out / "plots" / "success_ALL.pdf").is_file()
