@@ -134,7 +134,8 @@ def plot_curves(
 def plot_report(report: Report, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
     """Success, precision and normalised precision plots for ``ALL`` and each reported attribute.
 
-    Files: ``<out_dir>/{success,precision,norm_precision}_<ALL|attribute>.{png,pdf}``.
+    Files: ``<out_dir>/{success,precision,norm_precision}_<ALL|attribute>.{png,pdf}`` and
+    ``<out_dir>/scatter_ALL.{png,pdf}`` (success against precision).
     """
     from .report import ALL
 
@@ -147,7 +148,29 @@ def plot_report(report: Report, out_dir: Path, formats: Iterable[str] = PLOT_FOR
         title = f"on {report.benchmark}" if attr == ALL else f"- {attr}"
         for kind in _KINDS:
             written += plot_curves(view, kind, Path(out_dir) / f"{kind}_{attr}", title, formats)
+        if attr == ALL:
+            written += plot_scatter(view, Path(out_dir) / "scatter_ALL", title, formats)
     return written
+
+
+def plot_scatter(evals: Mapping[str, TrackerEval], out_stem: Path, title: str,
+                 formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:  # fmt: skip
+    """Success (AUC) against precision (P@20), one labelled point per tracker (the vision4robotics view)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=FIGSIZE)
+    ax = fig.add_subplot(1, 1, 1)
+    for i, (name, ev) in enumerate(sorted(evals.items(), key=lambda kv: (-kv[1].success_auc, kv[0]))):
+        colour, _ = _style(i)
+        ax.scatter([ev.precision_20], [ev.success_auc], color=colour, s=40, zorder=3)
+        ax.annotate(name, (ev.precision_20, ev.success_auc), textcoords="offset points", xytext=(4, 4),
+                    fontsize="small")  # fmt: skip
+    ax.set_xlabel("Precision (P@20)")
+    ax.set_ylabel("Success (AUC)")
+    ax.set_title(f"Success vs precision {title}")
+    ax.grid(visible=True, alpha=0.4)
+    ax.margins(0.15)
+    return _save(fig, out_stem, formats)
 
 
 def plot_comparison(comp: Comparison, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:

@@ -149,6 +149,7 @@ def test_report_table_json_csv_latex_and_plots(tmp_path, bench):
             for ext in ("png", "pdf"):
                 assert (out / "plots" / f"{kind}_{attr}.{ext}").stat().st_size > 0
     assert not (out / "plots" / "success_OCC.png").exists()
+    assert (out / "plots" / "scatter_ALL.png").is_file() and (out / "plots" / "scatter_ALL.pdf").is_file()
     assert not list(out.rglob(".*.tmp"))
 
 
