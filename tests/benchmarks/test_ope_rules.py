@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from nighttrack.benchmarks import (
+    NORM_PRECISION_THRESHOLDS,
     SUCCESS_THRESHOLDS,
     get_rule,
     iou_xywh,
@@ -232,3 +233,15 @@ def test_spec_worked_example_numbers(rule, auc, p20):
     c = score_sequence(SPEC_GT, SPEC_PRED, rule)
     assert c.success[0].mean() == pytest.approx(auc, abs=5e-7)
     assert c.precision[0, 20] == pytest.approx(p20, abs=5e-7)
+
+
+@pytest.mark.parametrize(
+    "thresholds, scale", [(SUCCESS_THRESHOLDS, 20.0), (NORM_PRECISION_THRESHOLDS, 100.0)], ids=["iou", "norm"]
+)
+def test_threshold_index_is_exact_at_ties(thresholds, scale):
+    from nighttrack.benchmarks.ope import _threshold_index
+
+    t = np.asarray(thresholds)
+    x = np.concatenate([t, np.nextafter(t, -np.inf), np.nextafter(t, np.inf), [-1.0, 7.0, np.inf, 0.0]])
+    x = np.concatenate([x, np.random.default_rng(0).uniform(-0.1, 1.2, 1000)])
+    np.testing.assert_array_equal(_threshold_index(x, t, scale), np.searchsorted(t, x, side="left"))
