@@ -4,7 +4,7 @@ The JSON is one object keyed by tracker name; each value holds ``success_auc``, 
 ``norm_precision_20``, ``success_curve`` (21), ``precision_curve`` (51), ``norm_precision_curve`` (51),
 ``frames``, ``fps``, ``rule``, ``benchmark``, ``sequences`` (per sequence ``success_auc``,
 ``precision_20``, ``norm_precision_20``, ``frames``) and, with attributes, ``attributes`` (per attribute
-the same scores and curves plus ``sequences``, the count). Other tools read these names: keep them.
+the same scores and curves plus ``n_sequences``, the count). Other tools read these names: keep them.
 Tables print 3 decimals (pysot's ``{:.3f}``); JSON and CSV keep full precision.
 """
 
@@ -172,7 +172,7 @@ class Report:
                 entry["attributes"] = {}
                 for attr in self.attribute_names:
                     sub = ev.attribute(attr)
-                    entry["attributes"][attr] = {**_eval_dict(sub), "sequences": len(sub.sequences)}
+                    entry["attributes"][attr] = {**_eval_dict(sub), "n_sequences": len(sub.sequences)}
             if ev.warnings:
                 entry["warnings"] = list(ev.warnings)
             out[name] = entry

@@ -134,7 +134,7 @@ def test_report_table_json_csv_latex_and_plots(tmp_path, bench):
     assert set(entry["sequences"]) == {"a", "b", "c"}
     assert set(entry["sequences"]["a"]) >= {"success_auc", "precision_20"}
     assert entry["success_auc"] == pytest.approx(np.mean(entry["success_curve"]))
-    assert entry["attributes"]["IV"]["sequences"] == 2 and entry["attributes"]["OCC"]["sequences"] == 0
+    assert entry["attributes"]["IV"]["n_sequences"] == 2 and entry["attributes"]["OCC"]["n_sequences"] == 0
     assert entry["fps"] == pytest.approx(50.0) and data["bad_one"]["fps"] is None
     csv_lines = (out / "report.csv").read_text().splitlines()
     assert csv_lines[0].startswith("tracker,attribute,sequences,frames,success_auc")
