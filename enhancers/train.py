@@ -256,7 +256,7 @@ def train(
             csv.write(
                 step=done,
                 loss=float(total.detach()),
-                **{k: float(v) for k, v in parts.items()},
+                **{k: float(v.detach()) for k, v in parts.items()},
                 lr=cfg.lr,
                 seconds=round(time.perf_counter() - t0, 3),
             )

@@ -15,10 +15,11 @@ WEIGHTS: dict[str, WeightsSpec] = {
         WeightsSpec(
             name="dce/nighttrack",
             file="dce_nighttrack.safetensors",
+            sha256="3cbc73f0cb8c00525fc9dda32f5781eafd73ddbc22c746c2e5fca64419732fd0",
             license="Apache-2.0 (trained by nighttrack; see docs/enhancers.md)",
             bundled="weights/dce_nighttrack.safetensors",
             package="nighttrack.enhancers",
-            notes="our zero-reference DCE++ weights, preset dce-cpu; command and log in enhancers/weights/",
+            notes="our zero-reference DCE++ (preset dce-cpu, SynthDark); see weights/dce_nighttrack.md",
         ),
         WeightsSpec(
             name="dce/official",

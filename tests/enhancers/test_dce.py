@@ -135,3 +135,11 @@ def test_containers_prefixes_and_safetensors(tmp_path, wrap):
     stage = build_enhancer("dce", weights=path)
     for k, v in stage.net.state_dict().items():
         assert torch.equal(v, ref[k])
+
+
+def test_bundled_weights_match_their_registered_sha256():
+    from nighttrack.weights import sha256_file
+
+    stage = build_enhancer("dce")
+    assert sha256_file(stage.weights_path) == WEIGHTS["dce/nighttrack"].sha256
+    assert (stage.weights_path.parent / "dce_nighttrack.md").is_file()
