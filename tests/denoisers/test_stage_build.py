@@ -174,3 +174,27 @@ def test_restormer_full_size_parameter_count():
     with torch.device("meta"):
         net = Restormer()
     assert sum(p.numel() for p in net.parameters()) == 26_111_668
+
+
+@pytest.mark.parametrize("name,variant", [("cgd", "full"), ("cgd-mkcr", "mkcr"), ("cgd-nrtc", "nrtc")])
+def test_bundled_weights(name, variant):
+    from nighttrack.denoisers.build import bundled_weights_present
+    from nighttrack.denoisers.zoo import DEFAULT_WEIGHTS, WEIGHTS
+
+    if not bundled_weights_present().get(DEFAULT_WEIGHTS[variant]):
+        pytest.skip("bundled weights not built yet")
+    stage = build_denoiser(name)
+    assert stage.net.config.name == "small" and stage.net.config.variant == variant
+    assert stage.resolution == "native" and stage.weights_source.endswith(
+        WEIGHTS[DEFAULT_WEIGHTS[variant]].file
+    )
+    torch.manual_seed(0)
+    clean = torch.linspace(0.2, 0.8, 64).view(1, 1, 1, 64).expand(1, 3, 64, 64).contiguous()
+    noisy = (clean + 0.1 * torch.randn_like(clean)).clamp(0, 1)
+    with torch.no_grad():
+        out = stage(noisy)
+    assert ((out - clean) ** 2).mean() < ((noisy - clean) ** 2).mean()  # trained: it removes noise
+    from pathlib import Path
+
+    total = sum(p.stat().st_size for p in (Path(stage.weights_source).parent).glob("*.safetensors"))
+    assert total < 10e6
