@@ -59,8 +59,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"preset '{preset}' trains {cfg.model}, not {args.model}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    command = "nighttrack " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
-    if command:
+    if Path(sys.argv[0]).name in ("nighttrack", "__main__.py"):  # the command line, not a test calling main()
+        command = "nighttrack " + " ".join(shlex.quote(a) for a in sys.argv[1:])
         atomic_write_text(out / "command.txt", command + "\n")
     result = train(
         cfg,
