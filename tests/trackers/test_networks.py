@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 from nighttrack.trackers.models import build_model
@@ -10,7 +12,7 @@ from nighttrack.trackers.pretrained import load_tracker_weights
 from nighttrack.trackers.xcorr import xcorr_depthwise, xcorr_depthwise_loops
 
 from nighttrack.errors import CheckpointMismatchError, MissingWeightsError
-from nighttrack.weights import save_state_dict
+from nighttrack.weights import load_state_dict_file, save_state_dict
 
 # (family, variant): (entries, of which num_batches_tracked, parameters)  -- trackers.md §2.9
 COUNTS = {
@@ -203,3 +205,21 @@ def test_siamcar_snapshot_round_trip(tmp_path):
     fresh = build_model(load_variant("siamcar", "r50").model)
     load_tracker_weights(fresh, tmp_path / "checkpoint_e20.pth", "siamcar")
     assert torch.equal(fresh.state_dict()["down.weight"], state["down.weight"])
+
+
+def test_bundled_weights_are_the_default_of_siamrpnpp():
+    from nighttrack.trackers import build_tracker
+    from nighttrack.trackers.pretrained import WEIGHTS
+
+    spec = WEIGHTS["siamrpnpp/alex-narrow-synthdark"]
+    path = Path(__file__).resolve().parents[2] / "trackers" / spec.bundled
+    if not path.is_file():
+        pytest.skip("bundled tracker weights not in this checkout")
+    t = build_tracker("siamrpnpp")
+    assert t.variant == "alex-narrow"
+    state = load_state_dict_file(path)
+    own = t.net.state_dict()
+    assert set(state) == set(own)
+    key = "rpn_head.cls.head.3.weight"
+    torch.testing.assert_close(own[key], state[key].float())
+    assert path.stat().st_size < 15 * 2**20

@@ -1,7 +1,7 @@
 # SiamRPN++ configurations (pysot experiments/<config>/config.yaml; trackers.md §2.4-2.6, §3.2, §3.4).
 # `model` is the architecture; `track` the test-time hyperparameters; `presets` named overrides of
 # `track` per paper or benchmark ({} = the configuration's own values).
-default_variant: alex
+default_variant: alex-narrow
 variants:
   alex:
     help: siamrpn_alex_dwxcorr (AlexNet legacy, one DepthwiseRPN), search 287, 21x21 map (SCT, SNOT)
