@@ -26,6 +26,7 @@ def main() -> None:
     parser.add_argument("--enhancer", default="dce")
     parser.add_argument("--denoiser", default="cgd")
     parser.add_argument("--sequence", default=None, help="sequence of the strip (default: the first)")
+    parser.add_argument("--sequences", nargs="+", default=None, help="score only these sequences")
     parser.add_argument("--frame", type=int, default=30, help="frame index of the strip (default 30)")
     parser.add_argument("--rule", default="pysot")
     parser.add_argument("--out", type=Path, default=Path("docs/figures/nighttrack.png"))
@@ -44,6 +45,10 @@ def main() -> None:
     from nighttrack.pipeline import ChainSpec
 
     benchmark = load_benchmark(args.benchmark or default_benchmark())
+    if args.sequences:
+        from dataclasses import replace
+
+        benchmark = replace(benchmark, sequences=[benchmark[name] for name in args.sequences])
     rep = report(args.results, benchmark, trackers=args.trackers, rule=args.rule)
     spec = ChainSpec(tracker=args.tracker, enhancer=args.enhancer, denoiser=args.denoiser)
     chain = spec.build_chain()
