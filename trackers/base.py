@@ -117,7 +117,7 @@ class SiameseTracker:
         if self._shape is None:
             raise InputContractError("track() called before init()")
         frame = self._frame(frame)
-        with torch.inference_mode(), self._autocast(), np.errstate(over="ignore", invalid="ignore"):
+        with torch.inference_mode(), self._autocast(), np.errstate(all="ignore"):
             result = self._track(frame)
         if not (np.all(np.isfinite(result.box)) and np.isfinite(result.score)):
             if "nan" not in self._warned:
