@@ -49,7 +49,8 @@ def build_tracker(
         variant: configuration (``list_variants(name)``); default: the family's default
             (``siamrpnpp``: ``alex-narrow`` with our bundled SynthDark weights; ``siamcar``: ``r50``).
         weights: checkpoint path or registered name (``WEIGHTS``); ``None``: the variant's default
-            (bundled for ``alex-narrow``; random init, logged, for the official variants).
+            (bundled for ``alex-narrow``; random init, logged, for the official variants);
+            ``"random"``: random initialisation in every case.
         preprocess: a :class:`nighttrack.chain.StageChain` for the template / search crops.
         device: ``"cpu"`` or a CUDA device.
         precision: ``"fp32"`` (exact) or ``"bf16"`` (autocast).

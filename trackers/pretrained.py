@@ -68,6 +68,9 @@ WEIGHTS: dict[str, WeightsSpec] = {
     ),
 }
 
+#: ``weights=RANDOM`` asks for the random initialisation even where a default file exists.
+RANDOM = "random"
+
 #: (tracker, variant) -> the weights used when ``weights=None`` (None: random init, logged).
 DEFAULT_WEIGHTS: dict[tuple[str, str], str] = {
     ("siamrpnpp", "alex-narrow"): "siamrpnpp/alex-narrow-synthdark",
@@ -79,9 +82,13 @@ def load_tracker_weights(
 ) -> Path | None:
     """Resolve ``weights`` (path, registered name, or None for ``default``) and load strictly.
 
-    Returns the file loaded, or ``None`` (random init). A bundled default that is absent from this
-    build is logged and skipped; an explicit ``weights`` that is missing raises MissingWeightsError.
+    Returns the file loaded, or ``None`` (random init; also for ``weights="random"``). A bundled
+    default that is absent from this build is logged and skipped; an explicit ``weights`` that is
+    missing raises MissingWeightsError.
     """
+    if isinstance(weights, str) and weights == RANDOM:
+        log.info("%s: random initialisation (weights=%r)", kind, RANDOM)
+        return None
     if weights is None and default is not None:
         spec = WEIGHTS[default]
         bundled = Path(__file__).resolve().parent / spec.bundled

@@ -14,7 +14,7 @@ from .helpers import randomise, synthetic_sequence
 @pytest.mark.parametrize("variant", ["alex-narrow", "mobilev2"])
 def test_fast_network_equals_exact_network(variant):
     torch.manual_seed(0)
-    t = build_tracker("siamrpnpp", variant=variant)
+    t = build_tracker("siamrpnpp", variant=variant, weights="random")
     net = randomise(t.net, seed=2)
     fast = optimize_for_inference(net)
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
@@ -31,7 +31,7 @@ def test_fast_network_equals_exact_network(variant):
 def test_fast_tracker_fp32_boxes_and_bf16_runs():
     frames, boxes = synthetic_sequence(5)
     torch.manual_seed(0)
-    exact = build_tracker("siamrpnpp", variant="alex-narrow")
+    exact = build_tracker("siamrpnpp", variant="alex-narrow", weights="random")
     randomise(exact.net, seed=3)
     torch.manual_seed(0)
     fast = build_tracker("siamrpnpp", variant="alex-narrow", fast=True)

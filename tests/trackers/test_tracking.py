@@ -51,7 +51,7 @@ def test_default_pad_colour_rounds_official_truncates():
 @pytest.mark.parametrize("variant,preset", [("alex-narrow", None), ("alex", "search255")])
 def test_boxes_equal_the_pysot_reference(variant, preset):
     torch.manual_seed(0)
-    tracker = build_tracker("siamrpnpp", variant=variant, preset=preset, official=True)
+    tracker = build_tracker("siamrpnpp", variant=variant, preset=preset, official=True, weights="random")
     randomise(tracker.net, seed=1)
     ref = RefSiamRPN(tracker.net, tracker.params)
     frames, boxes = synthetic_sequence(6)
