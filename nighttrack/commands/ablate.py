@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
     stages = [r[3] for r in rows[1:]]
     comp = compare(
         args.results, rows[0][3], stages, benchmark=benchmark, rule=args.rule, labels=labels, out=out,
-        plots=not args.no_plots,
+        plots=not args.no_plots, skip_bad=bool(args.skip_bad or args.sequences),
     )  # fmt: skip
     table_rows = ablation_rows(comp)
     title = f"Ablation on {benchmark.name} ({len(benchmark)} seq., rule {args.rule}), base {rows[0][3]}"

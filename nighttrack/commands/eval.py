@@ -124,16 +124,17 @@ def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> No
 
     reports = args.results / "reports" / benchmark.name
     plots = not args.no_plots
-    rep = report(
-        args.results, benchmark, trackers=[run_name], rule=args.rule, out=reports / run_name, plots=plots
-    )
+    # a --sequences subset: the results folders hold other sequences too; skip them with a warning
+    skip = bool(args.skip_bad or args.sequences)
+    rep = report(args.results, benchmark, trackers=[run_name], rule=args.rule, out=reports / run_name,
+                 plots=plots, skip_bad=skip)  # fmt: skip
     print(rep.table())
     for path in rep.files:
         print(f"wrote {path}")
     for label, other in companions(spec, args.results, benchmark.name):
         try:
             comp = compare(args.results, other, run_name, benchmark=benchmark, rule=args.rule,
-                           out=reports / f"{run_name}_vs_{other}", plots=plots)  # fmt: skip
+                           out=reports / f"{run_name}_vs_{other}", plots=plots, skip_bad=skip)  # fmt: skip
         except NightTrackError as exc:  # the other run is incomplete or stale: say so, keep this report
             log.warning("no comparison with %s: %s", other, exc)
             continue
