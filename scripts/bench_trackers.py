@@ -113,15 +113,15 @@ def main() -> None:
     print(f"{'variant':<12}{'mode':<11}{'ms/step':>9}{'ratio':>8}{'max |dbox| px':>15}{'mean IoU':>10}")
     for variant in args.variants.split(","):
         torch.manual_seed(0)
-        exact = build_tracker("siamrpnpp", variant=variant, weights=args.weights)
+        exact = build_tracker("siamrpnpp", variant=variant, weights=args.weights or "random")
         if args.weights is None:
             randomise(exact.net, seed=1)
-        ref = build_tracker("siamrpnpp", variant=variant, weights=args.weights)
+        ref = build_tracker("siamrpnpp", variant=variant, weights=args.weights or "random")
         ref.net = PysotEager(exact.net).eval()
-        fast32 = build_tracker("siamrpnpp", variant=variant, weights=args.weights)
+        fast32 = build_tracker("siamrpnpp", variant=variant, weights=args.weights or "random")
         fast32.net = optimize_for_inference(exact.net)
         fast32.channels_last = True
-        fastbf = build_tracker("siamrpnpp", variant=variant, weights=args.weights, precision="bf16")
+        fastbf = build_tracker("siamrpnpp", variant=variant, weights=args.weights or "random", precision="bf16")
         fastbf.net = fast32.net
         fastbf.channels_last = True
         modes = {"reference": ref, "exact": exact, "fast-fp32": fast32, "fast-bf16": fastbf}
