@@ -121,7 +121,9 @@ def main() -> None:
         fast32 = build_tracker("siamrpnpp", variant=variant, weights=args.weights or "random")
         fast32.net = optimize_for_inference(exact.net)
         fast32.channels_last = True
-        fastbf = build_tracker("siamrpnpp", variant=variant, weights=args.weights or "random", precision="bf16")
+        fastbf = build_tracker(
+            "siamrpnpp", variant=variant, weights=args.weights or "random", precision="bf16"
+        )
         fastbf.net = fast32.net
         fastbf.channels_last = True
         modes = {"reference": ref, "exact": exact, "fast-fp32": fast32, "fast-bf16": fastbf}
