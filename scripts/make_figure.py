@@ -49,7 +49,9 @@ def main() -> None:
         from dataclasses import replace
 
         benchmark = replace(benchmark, sequences=[benchmark[name] for name in args.sequences])
-    rep = report(args.results, benchmark, trackers=args.trackers, rule=args.rule)
+    rep = report(
+        args.results, benchmark, trackers=args.trackers, rule=args.rule, skip_bad=bool(args.sequences)
+    )
     spec = ChainSpec(tracker=args.tracker, enhancer=args.enhancer, denoiser=args.denoiser)
     chain = spec.build_chain()
     seq = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]

@@ -82,7 +82,8 @@ def stage_strip(frame, box, chain, side: int = STRIP_SIDE):
             for stage in chain.search_stages:
                 x = stage(x).float().clamp(0, 1)
                 out = x.flip(1) if rgb else x
-                tiles.append((out[0].permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8))
+                tile = (out[0].permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
+                tiles.append(np.ascontiguousarray(tile))  # OpenCV draws on C-contiguous arrays only
                 labels.append(getattr(stage, "name", "stage"))
     for tile, label in zip(tiles, labels):
         cv2.putText(tile, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 255, 255), 1, cv2.LINE_AA)

@@ -147,3 +147,22 @@ def test_unopenable_camera_and_stream_are_one_line_errors(capsys):
     assert "7: OpenCV cannot open this camera" in capsys.readouterr().err
     assert main(["track", "rtsp://127.0.0.1:9/none", "--init", "1,2,3,4", "--tracker", "identity"]) == 2
     assert "cannot open this stream" in capsys.readouterr().err
+
+
+def test_stage_strip_handles_nchw_contiguous_stage_outputs():
+
+    from nighttrack.chain import StageChain
+    from nighttrack.commands.track import stage_strip
+    from nighttrack.stage import Stage
+
+    class Half(Stage):
+        name = "half"
+
+        def process(self, x):
+            return (x * 0.5).contiguous()  # standard NCHW layout, as most networks return
+
+    frame = render(3, 1.0)
+    strip = stage_strip(frame, square_box(3, 1.0), StageChain([Half()]), side=32)
+    assert strip.shape == (32, 64, 3) and strip.dtype == np.uint8
+    raw, half = strip[16:, :32].astype(float), strip[16:, 32:].astype(float)  # below the labels
+    assert abs(half.mean() - raw.mean() / 2) < 3
