@@ -42,11 +42,11 @@ class OpenCVStage(Stage):
         self.name = name
         self.params = params
 
-    def _apply(self, bgr):  # pragma: no cover - overridden
+    def _denoise_bgr(self, bgr):  # pragma: no cover - overridden
         raise NotImplementedError
 
     def process(self, x: torch.Tensor) -> torch.Tensor:
-        out = [to_tensor(self._apply(to_bgr_uint8(img))) for img in x]
+        out = [to_tensor(self._denoise_bgr(to_bgr_uint8(img))) for img in x]
         return torch.stack(out).to(device=x.device, dtype=x.dtype)
 
     def extra_repr(self) -> str:
@@ -56,7 +56,7 @@ class OpenCVStage(Stage):
 class NLMStage(OpenCVStage):
     """``cv2.fastNlMeansDenoisingColored`` (h, h_color, template_window, search_window)."""
 
-    def _apply(self, bgr):
+    def _denoise_bgr(self, bgr):
         import cv2
 
         p = self.params
@@ -68,7 +68,7 @@ class NLMStage(OpenCVStage):
 class BilateralStage(OpenCVStage):
     """``cv2.bilateralFilter`` (diameter, sigma_color, sigma_space)."""
 
-    def _apply(self, bgr):
+    def _denoise_bgr(self, bgr):
         import cv2
 
         p = self.params

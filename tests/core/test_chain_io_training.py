@@ -113,3 +113,16 @@ def test_cosine_schedule_covers_the_run():
     lrs = [cosine_with_warmup(s, 100, 1.0, 1e-3, warmup=10, flat=20) for s in range(100)]
     assert lrs[0] == pytest.approx(0.1) and lrs[15] == 1.0
     assert lrs[-1] == pytest.approx(1e-3, abs=1e-3) and all(a >= b for a, b in zip(lrs[20:], lrs[21:]))
+
+
+def test_atomic_files_get_normal_permissions(tmp_path):
+    import os
+
+    from nighttrack.io import atomic_write_text
+
+    umask = os.umask(0o022)
+    try:
+        path = atomic_write_text(tmp_path / "r.txt", "x")
+    finally:
+        os.umask(umask)
+    assert (path.stat().st_mode & 0o777) == 0o644
