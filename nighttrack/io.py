@@ -28,9 +28,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     # mkstemp makes owner-only files; give the final file the permissions open() would (0666 & ~umask).
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
+    os.chmod(tmp, 0o666 & ~_umask())
     try:
         with os.fdopen(fd, mode, **kwargs) as f:
             yield f
@@ -113,3 +111,21 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
     if image is None:
         raise DataFormatError(f"{path}: unreadable image (not a format OpenCV can decode)")
     return to_bgr_uint8(image, path)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def make_temp_dir(parent: str | os.PathLike, prefix: str) -> Path:
+    """A temporary folder inside ``parent`` (to be renamed into place when complete).
+
+    Unlike :func:`tempfile.mkdtemp` (owner-only, 0700), it gets the permissions a normal ``mkdir``
+    would (0777 & ~umask), so the renamed result is readable by others as any other output.
+    """
+    Path(parent).mkdir(parents=True, exist_ok=True)
+    path = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
+    os.chmod(path, 0o777 & ~_umask())
+    return path

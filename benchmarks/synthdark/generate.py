@@ -21,7 +21,6 @@ import logging
 import math
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,7 @@ import cv2
 import numpy as np
 
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
-from nighttrack.io import atomic_write_json
+from nighttrack.io import atomic_write_json, make_temp_dir
 
 from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
 from .camera import CameraModel, add_noise
@@ -199,7 +198,7 @@ def generate_benchmark(
     if out.exists() and any(out.iterdir()) and not overwrite:
         raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    tmp = make_temp_dir(out.parent, prefix=f".{out.name}.")
     try:
         jobs = [(tmp, seed, k, cfg, frames, light) for k in range(n_seq)]
         if workers > 1 and n_seq > 1:
@@ -271,7 +270,7 @@ def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
         if path.exists():
             log.info("%s: cached SynthDark benchmark is outdated or damaged; regenerating", path)
         log.info("generating the SynthDark mini benchmark into %s (first use)", path)
-        tmp = Path(tempfile.mkdtemp(prefix=".synthdark-mini.", dir=base))
+        tmp = make_temp_dir(base, prefix=".synthdark-mini.")
         try:
             generate_benchmark(tmp / "synthdark-mini", "mini", seed=0, workers=min(2, os.cpu_count() or 1))
             if path.exists():

@@ -20,7 +20,6 @@ import logging
 import math
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass, fields
 from functools import lru_cache
 from importlib import resources
@@ -38,7 +37,7 @@ from nighttrack.errors import (
     MissingDataError,
     UnknownNameError,
 )
-from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json
+from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json, make_temp_dir
 
 from .camera import CameraModel, add_noise, jpeg_roundtrip
 from .noise_params import default_camera_config, sample_camera_params
@@ -198,7 +197,7 @@ def generate_pairs(
         raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
     n_val = int(round(count * val_fraction))
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    tmp = make_temp_dir(out.parent, prefix=f".{out.name}.")
     try:
         for split in ("train", "val"):
             for sub in (INPUT_DIR, TARGET_DIR):

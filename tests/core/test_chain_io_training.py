@@ -126,3 +126,16 @@ def test_atomic_files_get_normal_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert (path.stat().st_mode & 0o777) == 0o644
+
+
+def test_temp_dirs_get_normal_permissions(tmp_path):
+    import os
+
+    from nighttrack.io import make_temp_dir
+
+    umask = os.umask(0o022)
+    try:
+        path = make_temp_dir(tmp_path / "sub", ".x.")
+    finally:
+        os.umask(umask)
+    assert path.parent == tmp_path / "sub" and (path.stat().st_mode & 0o777) == 0o755
