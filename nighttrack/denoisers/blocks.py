@@ -7,9 +7,9 @@ Attribute names follow the official code so that checkpoints load strictly: ``no
 The forward is written for speed and keeps the official numerics (fp32 differences ~1e-6):
 
 * the channel LayerNorm runs as ``F.layer_norm`` on an NHWC view (no copy for channels-last inputs);
-* the channel ("transposed") attention is one fp32 Gram matrix of [q, k] over the pixels (giving q.k^T
-  and both L2 norms), a masked block-diagonal softmax for the heads, and one GEMM applying
-  ``project_out`` folded into the attention map; channels-last tensors are never copied;
+* the channel ("transposed") attention computes in fp32 only the heads' diagonal blocks of q^T k (one
+  batched GEMM over the pixels, 1/heads of the full product) and the L2 norms as one reduction, then
+  one GEMM applies ``project_out`` folded into the block-diagonal attention map;
 * the GDFN halves run as separate (sliced-weight) convolutions, so the gate is contiguous;
 * the 1x1 convolutions are plain convolutions, which the channels-last CPU kernels run as GEMMs.
 """
@@ -80,32 +80,28 @@ class Attention(nn.Module):
         self.qkv_dwconv = nn.Conv2d(dim * 3, dim * 3, kernel_size=3, padding=1, groups=dim * 3, bias=bias)
         self.project_out = nn.Conv2d(dim, dim, kernel_size=1, bias=bias)
 
-    def _block_mask(self, c: int, device: torch.device) -> torch.Tensor | None:
-        if self.num_heads == 1:
-            return None
-        head = torch.arange(c, device=device) // (c // self.num_heads)
-        return head[:, None] != head[None, :]
-
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, c, h, w = x.shape
+        heads, ch = self.num_heads, c // self.num_heads
         qkv = self.qkv_dwconv(self.qkv(x))
         # Pixels x channels view (no copy for channels-last tensors).
         t = qkv.permute(0, 2, 3, 1).reshape(n, h * w, 3 * c)
         with torch.autocast(device_type=x.device.type, enabled=False):
-            # One Gram matrix gives q.k^T and both norms: softmax(T * q.k / (|q| |k|)) per head,
-            # exactly the attention of L2-normalised q and k (F.normalize clamps the norm at QK_EPS).
+            # softmax(T * q.k / (|q| |k|)) per head is exactly the attention of L2-normalised q and k
+            # (F.normalize clamps the norm at QK_EPS). Only the heads' diagonal blocks of q^T k are
+            # computed: one batched GEMM over the pixels, (N, heads, C/heads, C/heads).
             qk = t[:, :, : 2 * c].float()
-            gram = torch.bmm(qk.transpose(1, 2), qk)
-            norm = torch.diagonal(gram, dim1=1, dim2=2).clamp_min(0).sqrt().clamp_min(QK_EPS)
-            logits = gram[:, :c, c:] / (norm[:, :c, None] * norm[:, None, c:])
-            temp = self.temperature.float().reshape(-1).repeat_interleave(c // self.num_heads)
-            logits = logits * temp[None, :, None]
-            mask = self._block_mask(c, x.device)
-            if mask is not None:  # heads attend within their own channels: a block-diagonal map
-                logits = logits.masked_fill(mask, float("-inf"))
-            attn = logits.softmax(dim=-1)
-            # project_out folded into the attention map: out = v (W_p A)^T, one GEMM over the pixels.
-            mix = torch.matmul(self.project_out.weight.float().reshape(c, c), attn)
+            norm = torch.linalg.vector_norm(qk, dim=1).clamp_min(QK_EPS)  # (N, 2C)
+            q = qk[:, :, :c].unflatten(2, (heads, ch)).permute(0, 2, 3, 1)  # (N, heads, ch, HW)
+            k = qk[:, :, c:].unflatten(2, (heads, ch)).transpose(1, 2)  # (N, heads, HW, ch)
+            gram = torch.matmul(q, k)
+            nq, nk = norm[:, :c].view(n, heads, ch), norm[:, c:].view(n, heads, ch)
+            logits = gram / (nq[:, :, :, None] * nk[:, :, None, :])
+            attn = (logits * self.temperature.float()[None]).softmax(dim=-1)  # (N, heads, ch, ch)
+            # project_out folded into the block-diagonal attention map: out = v (W_p A)^T, one GEMM
+            # over the pixels; W_p A restricted to head h's columns is W_p[:, head h] A_h.
+            wp = self.project_out.weight.float().reshape(c, heads, ch).transpose(0, 1)  # (heads, C, ch)
+            mix = torch.matmul(wp[None], attn).transpose(1, 2).reshape(n, c, c)
         v = t[:, :, 2 * c :]
         out = torch.matmul(v, mix.transpose(1, 2).to(v.dtype))
         if self.project_out.bias is not None:
