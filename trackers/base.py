@@ -22,7 +22,7 @@ from nighttrack.errors import InputContractError
 from nighttrack.io import to_bgr_uint8
 from nighttrack.types import Box, TrackResult
 
-from .crop import get_subwindow, pad_colour
+from .crop import context_size, get_subwindow, pad_colour
 
 log = logging.getLogger(__name__)
 
@@ -127,15 +127,28 @@ class SiameseTracker:
             return TrackResult(self.last_box(), 0.0)
         return result
 
-    # -- subclass hooks ---------------------------------------------------------------------------
-    def _init(self, frame: np.ndarray, box: Box) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+    # -- state shared by pysot-style trackers: centre/size, template features -------------------------
+    def _init(self, frame: np.ndarray, box: Box) -> None:
+        """pysot's init: centre x+(w-1)/2, the template crop of context size, its features, kept once."""
+        x, y, w, h = box
+        p = self.params
+        self.center = np.array([x + (w - 1) / 2, y + (h - 1) / 2])
+        self.size = np.array([w, h], dtype=np.float64)
+        s_z = round(context_size(w, h, p.context_amount))
+        z = self.crop(frame, self.center, p.exemplar_size, s_z, "template")
+        self.template_features = self.net.template(z)  # per-sequence state lives here, not in the net
+        self._last = (self.center.copy(), self.size.copy())
 
     def _track(self, frame: np.ndarray) -> TrackResult:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _restore_last(self) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+    def _restore_last(self) -> None:
+        self.center, self.size = self._last
 
-    def last_box(self) -> Box:  # pragma: no cover - abstract
-        raise NotImplementedError
+    def last_box(self) -> Box:
+        """The current box (x, y, w, h px); official mode keeps pysot's cx - w/2 output (half-pixel quirk)."""
+        cx, cy = self.center
+        w, h = self.size
+        if self.official:
+            return (float(cx - w / 2), float(cy - h / 2), float(w), float(h))
+        return (float(cx - (w - 1) / 2), float(cy - (h - 1) / 2), float(w), float(h))

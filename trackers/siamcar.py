@@ -13,7 +13,7 @@ import numpy as np
 import torch.nn.functional as F
 
 from nighttrack.errors import ConfigError
-from nighttrack.types import Box, TrackResult
+from nighttrack.types import TrackResult
 
 from .base import SiameseTracker
 from .crop import context_size
@@ -50,16 +50,6 @@ class SiamCARTracker(SiameseTracker):
         self.window = np.outer(h, h)
         self.upsize = (self.score_size - 1) * params.stride + 1
 
-    def _init(self, frame: np.ndarray, box: Box) -> None:
-        x, y, w, h = box
-        p = self.params
-        self.center = np.array([x + (w - 1) / 2, y + (h - 1) / 2])
-        self.size = np.array([w, h], dtype=np.float64)
-        s_z = round(context_size(w, h, p.context_amount))
-        z = self.crop(frame, self.center, p.exemplar_size, s_z, "template")
-        self.zf = self.net.template(z)
-        self._last = (self.center.copy(), self.size.copy())
-
     def _penalty(self, w, h, scale_z: float) -> np.ndarray:
         s_c = change(padded_size(w, h) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z))
         r_c = change((self.size[0] / self.size[1]) / (w / h))
@@ -72,7 +62,7 @@ class SiamCARTracker(SiameseTracker):
         scale_z = p.exemplar_size / s_z
         s_x = s_z * (p.instance_size / p.exemplar_size)
         x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
-        out = self.net.track(x, self.zf)
+        out = self.net.track(x, self.template_features)
         s = self.score_size
         if out["cls"].shape[-1] != s:
             raise ConfigError(
@@ -136,13 +126,3 @@ class SiamCARTracker(SiameseTracker):
         if not self.official:  # a zero-size box would make the next crop (and scale_z) degenerate
             self.size = np.maximum(self.size, 1.0)
         return TrackResult(self.last_box(), float(np.clip(cls_up[r_up, c_up], 0.0, 1.0)))
-
-    def last_box(self) -> Box:
-        cx, cy = self.center
-        w, h = self.size
-        if self.official:
-            return (float(cx - w / 2), float(cy - h / 2), float(w), float(h))
-        return (float(cx - (w - 1) / 2), float(cy - (h - 1) / 2), float(w), float(h))
-
-    def _restore_last(self) -> None:
-        self.center, self.size = self._last

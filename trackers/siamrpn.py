@@ -12,7 +12,7 @@ import torch
 import torch.nn.functional as F
 
 from nighttrack.errors import ConfigError
-from nighttrack.types import Box, TrackResult
+from nighttrack.types import TrackResult
 
 from .anchors import grid_anchors, hann_window
 from .base import SiameseTracker
@@ -78,16 +78,6 @@ class SiamRPNTracker(SiameseTracker):
         self.anchor_num = len(params.ratios) * len(params.scales)
         self.window = hann_window(self.score_size, self.anchor_num)
 
-    def _init(self, frame: np.ndarray, box: Box) -> None:
-        x, y, w, h = box
-        p = self.params
-        self.center = np.array([x + (w - 1) / 2, y + (h - 1) / 2])
-        self.size = np.array([w, h], dtype=np.float64)
-        s_z = round(context_size(w, h, p.context_amount))
-        z = self.crop(frame, self.center, p.exemplar_size, s_z, "template")
-        self.kernels = self.net.template(z)
-        self._last = (self.center.copy(), self.size.copy())
-
     def _track(self, frame: np.ndarray) -> TrackResult:
         p = self.params
         self._last = (self.center.copy(), self.size.copy())
@@ -95,7 +85,7 @@ class SiamRPNTracker(SiameseTracker):
         scale_z = p.exemplar_size / s_z
         s_x = s_z * (p.instance_size / p.exemplar_size)
         x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
-        out = self.net.track(x, self.kernels)
+        out = self.net.track(x, self.template_features)
         if out["cls"].shape[-1] != self.score_size:
             raise ConfigError(
                 f"{self.name}: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
@@ -131,13 +121,3 @@ class SiamRPNTracker(SiameseTracker):
         self.center = np.array([cx, cy])
         self.size = np.array([width, height])
         return TrackResult(self.last_box(), float(score[best]))
-
-    def last_box(self) -> Box:
-        cx, cy = self.center
-        w, h = self.size
-        if self.official:
-            return (float(cx - w / 2), float(cy - h / 2), float(w), float(h))
-        return (float(cx - (w - 1) / 2), float(cy - (h - 1) / 2), float(w), float(h))
-
-    def _restore_last(self) -> None:
-        self.center, self.size = self._last
