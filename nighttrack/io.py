@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -129,3 +130,22 @@ def make_temp_dir(parent: str | os.PathLike, prefix: str) -> Path:
     path = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
     os.chmod(path, 0o777 & ~_umask())
     return path
+
+
+@contextmanager
+def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
+    """Build a folder in a temporary sibling; when the block succeeds it replaces ``path``.
+
+    An exception (or Ctrl-C) removes the temporary folder and leaves ``path`` as it was, so a
+    generated benchmark or dataset is either complete or absent.
+    """
+    path = Path(path)
+    tmp = make_temp_dir(path.parent, prefix=f".{path.name}.")
+    try:
+        yield tmp
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

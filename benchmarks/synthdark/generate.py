@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
-from nighttrack.io import atomic_write_json, make_temp_dir
+from nighttrack.io import atomic_dir, atomic_write_json, make_temp_dir
 
 from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
 from .camera import CameraModel, add_noise
@@ -198,8 +198,7 @@ def generate_benchmark(
     if out.exists() and any(out.iterdir()) and not overwrite:
         raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = make_temp_dir(out.parent, prefix=f".{out.name}.")
-    try:
+    with atomic_dir(out) as tmp:
         jobs = [(tmp, seed, k, cfg, frames, light) for k in range(n_seq)]
         if workers > 1 and n_seq > 1:
             import multiprocessing as mp
@@ -225,12 +224,6 @@ def generate_benchmark(
         for base in (tmp, tmp / "day"):  # flag names for readers of the night and the day folder alike
             (base / "attribute_names.txt").write_text(",".join(ATTRIBUTES) + "\n")
         atomic_write_json(tmp / MANIFEST, manifest)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     log.info("SynthDark %s: %d sequences written to %s", preset, n_seq, out)
     return out
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 import logging
 import math
 import os
-import shutil
 from dataclasses import dataclass, fields
 from functools import lru_cache
 from importlib import resources
@@ -37,7 +36,7 @@ from nighttrack.errors import (
     MissingDataError,
     UnknownNameError,
 )
-from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json, make_temp_dir
+from nighttrack.io import IMAGE_EXTENSIONS, atomic_dir, atomic_write_json
 
 from .camera import CameraModel, add_noise, jpeg_roundtrip
 from .noise_params import default_camera_config, sample_camera_params
@@ -197,8 +196,7 @@ def generate_pairs(
         raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
     n_val = int(round(count * val_fraction))
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = make_temp_dir(out.parent, prefix=f".{out.name}.")
-    try:
+    with atomic_dir(out) as tmp:
         for split in ("train", "val"):
             for sub in (INPUT_DIR, TARGET_DIR):
                 (tmp / split / sub).mkdir(parents=True)
@@ -223,12 +221,6 @@ def generate_pairs(
             "pairs": records,
         }
         atomic_write_json(tmp / MANIFEST, manifest)
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     log.info("wrote %d %s pairs (%d train, %d val) to %s", count, mode, count - n_val, n_val, out)
     return out
 

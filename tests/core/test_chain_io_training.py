@@ -139,3 +139,17 @@ def test_temp_dirs_get_normal_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert path.parent == tmp_path / "sub" and (path.stat().st_mode & 0o777) == 0o755
+
+
+def test_atomic_dir_is_complete_or_absent(tmp_path):
+    from nighttrack.io import atomic_dir
+
+    out = tmp_path / "bench"
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_dir(out) as tmp:
+            (tmp / "half.txt").write_text("x")
+            raise KeyboardInterrupt
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    with atomic_dir(out) as tmp:
+        (tmp / "done.txt").write_text("y")
+    assert (out / "done.txt").read_text() == "y" and len(list(tmp_path.iterdir())) == 1
