@@ -91,7 +91,7 @@ class Attention(nn.Module):
             # (F.normalize clamps the norm at QK_EPS). Only the heads' diagonal blocks of q^T k are
             # computed: one batched GEMM over the pixels, (N, heads, C/heads, C/heads).
             qk = t[:, :, : 2 * c].float()
-            norm = torch.linalg.vector_norm(qk, dim=1).clamp_min(QK_EPS)  # (N, 2C)
+            norm = qk.square().sum(dim=1).sqrt().clamp_min(QK_EPS)  # (N, 2C); vector_norm is slow here
             q = qk[:, :, :c].unflatten(2, (heads, ch)).permute(0, 2, 3, 1)  # (N, heads, ch, HW)
             k = qk[:, :, c:].unflatten(2, (heads, ch)).transpose(1, 2)  # (N, heads, HW, ch)
             gram = torch.matmul(q, k)
