@@ -10,7 +10,8 @@ The forward is written for speed and keeps the official numerics (fp32 differenc
 * the channel ("transposed") attention computes in fp32 only the heads' diagonal blocks of q^T k (one
   batched GEMM over the pixels, 1/heads of the full product) and the L2 norms as one reduction, then
   one GEMM applies ``project_out`` folded into the block-diagonal attention map;
-* the GDFN halves run as separate (sliced-weight) convolutions, so the gate is contiguous;
+* the GDFN halves run as separate (sliced-weight) convolutions, so the gate is contiguous, and the
+  gate runs on NHWC views (:func:`gelu_gate`);
 * the 1x1 convolutions are plain convolutions, which the channels-last CPU kernels run as GEMMs.
 """
 
@@ -133,7 +134,23 @@ class FeedForward(nn.Module):
             halves.append(
                 F.conv2d(y, w_dw[part], None if b_dw is None else b_dw[part], padding=1, groups=hid)
             )
-        return self.project_out(F.gelu(halves[0]) * halves[1])
+        return self.project_out(gelu_gate(halves[0], halves[1]))
+
+
+def gelu_gate(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """GELU(a) * b (exact erf GELU) for N x C x H x W tensors of the same shape and memory format.
+
+    Channels-last tensors are processed through their NHWC views: torch's GELU on a channels-last
+    NCHW tensor takes a slow non-vectorised path (3-5x slower on CPU) while the NHWC view is plain
+    contiguous. Without autograd the product is taken in place.
+    """
+    if a.is_contiguous(memory_format=torch.channels_last) and not a.is_contiguous():
+        a, b, nhwc = a.permute(0, 2, 3, 1), b.permute(0, 2, 3, 1), True
+    else:
+        nhwc = False
+    g = F.gelu(a)
+    g = g * b if torch.is_grad_enabled() and (g.requires_grad or b.requires_grad) else g.mul_(b)
+    return g.permute(0, 3, 1, 2) if nhwc else g
 
 
 class TransformerBlock(nn.Module):
