@@ -92,10 +92,15 @@ class Attention(nn.Module):
             # (F.normalize clamps the norm at QK_EPS). Only the heads' diagonal blocks of q^T k are
             # computed: one batched GEMM over the pixels, (N, heads, C/heads, C/heads).
             qk = t[:, :, : 2 * c].float()
-            norm = qk.square().sum(dim=1).sqrt().clamp_min(QK_EPS)  # (N, 2C); vector_norm is slow here
-            q = qk[:, :, :c].unflatten(2, (heads, ch)).permute(0, 2, 3, 1)  # (N, heads, ch, HW)
-            k = qk[:, :, c:].unflatten(2, (heads, ch)).transpose(1, 2)  # (N, heads, HW, ch)
-            gram = torch.matmul(q, k)
+            blocks = qk.unflatten(2, (2 * heads, ch))  # (N, HW, 2 heads, ch): the q heads, then the k heads
+            rows, cols = (
+                blocks.permute(0, 2, 3, 1),
+                blocks.transpose(1, 2),
+            )  # (N, 2h, ch, HW), (N, 2h, HW, ch)
+            gram = torch.matmul(rows[:, :heads], cols[:, heads:])  # (N, heads, ch, ch)
+            # Squared norms: the diagonals of the blocks' self-Gram matrices (a GEMM beats a strided sum).
+            sq = torch.diagonal(torch.matmul(rows, cols), dim1=2, dim2=3).reshape(n, 2 * c)
+            norm = sq.clamp_min(0).sqrt().clamp_min(QK_EPS)  # (N, 2C)
             nq, nk = norm[:, :c].view(n, heads, ch), norm[:, c:].view(n, heads, ch)
             logits = gram / (nq[:, :, :, None] * nk[:, :, None, :])
             attn = (logits * self.temperature.float()[None]).softmax(dim=-1)  # (N, heads, ch, ch)
