@@ -1,7 +1,7 @@
 """Speed of the CGDenoiser stage against a faithful eager fp32 reference, in the same process.
 
 For each crop size (127, 255, 287, 256 by default) it times, as medians over ``--runs`` calls after a
-warm-up, one 1 x 3 x S x S frame through:
+warm-up (the calls of all pipelines interleaved, round by round), one 1 x 3 x S x S frame through:
 
 * ``reference``: the official pipeline done the plain way: pad to a multiple of 8, resize to 256,
   ``nighttrack.denoisers.eager.reference_forward`` (NCHW fp32, unfused attention, MKCR as 20 convs),
@@ -27,14 +27,20 @@ import time
 import torch
 
 
-def _median_ms(fn, x: torch.Tensor, runs: int) -> float:
-    fn(x)  # warm-up (also triggers compilation)
-    times = []
+def _median_ms(fns: dict, x: torch.Tensor, runs: int) -> dict[str, float]:
+    """Median ms per call of each function, the calls interleaved (one round = every function once).
+
+    Interleaving makes the ratios robust to load that drifts during the run on a shared machine.
+    """
+    for fn in fns.values():
+        fn(x)  # warm-up (also triggers compilation)
+    times: dict[str, list[float]] = {name: [] for name in fns}
     for _ in range(runs):
-        t = time.perf_counter()
-        fn(x)
-        times.append(time.perf_counter() - t)
-    return 1000.0 * statistics.median(times)
+        for name, fn in fns.items():
+            t = time.perf_counter()
+            fn(x)
+            times[name].append(time.perf_counter() - t)
+    return {name: 1000.0 * statistics.median(ts) for name, ts in times.items()}
 
 
 def _psnr(a: torch.Tensor, b: torch.Tensor) -> float:
@@ -113,12 +119,13 @@ def main() -> int:
     with torch.inference_mode():
         for size in (int(s) for s in args.sizes.split(",")):
             x = torch.rand(1, 3, size, size, generator=torch.Generator().manual_seed(size))
-            ref_ms = _median_ms(reference, x, args.runs)
+            ms_all = _median_ms({"reference": reference, **stages}, x, args.runs)
+            ref_ms = ms_all["reference"]
             ref_out = reference(x)
             print(f"{size:>5}  {'reference (eager fp32, official)':<32} {ref_ms:10.3f} {1.0:7.3f}")
             fp32_out = {}
             for name, stage in stages.items():
-                ms = _median_ms(stage, x, args.runs)
+                ms = ms_all[name]
                 out = stage(x)
                 config, resolution, precision = name.split("/")
                 key = f"{config}/{resolution}"
