@@ -139,6 +139,19 @@ class SiameseTracker:
         self.template_features = self.net.template(z)  # per-sequence state lives here, not in the net
         self._last = (self.center.copy(), self.size.copy())
 
+    def _search(self, frame: np.ndarray) -> tuple[dict, float]:
+        """pysot's search step: keep the state, crop the search region, run the network once.
+
+        Returns the network outputs and ``scale_z`` (crop pixels per frame pixel).
+        """
+        p = self.params
+        self._last = (self.center.copy(), self.size.copy())
+        s_z = context_size(self.size[0], self.size[1], p.context_amount)
+        scale_z = p.exemplar_size / s_z
+        s_x = s_z * (p.instance_size / p.exemplar_size)
+        x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
+        return self.net.track(x, self.template_features), scale_z
+
     def _track(self, frame: np.ndarray) -> TrackResult:  # pragma: no cover - abstract
         raise NotImplementedError
 

@@ -16,7 +16,6 @@ from nighttrack.errors import ConfigError
 from nighttrack.types import TrackResult
 
 from .base import SiameseTracker
-from .crop import context_size
 from .presets import CARParams
 from .siamrpn import DEGENERATE, change, padded_size
 
@@ -57,12 +56,7 @@ class SiamCARTracker(SiameseTracker):
 
     def _track(self, frame: np.ndarray) -> TrackResult:
         p = self.params
-        self._last = (self.center.copy(), self.size.copy())
-        s_z = context_size(self.size[0], self.size[1], p.context_amount)
-        scale_z = p.exemplar_size / s_z
-        s_x = s_z * (p.instance_size / p.exemplar_size)
-        x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
-        out = self.net.track(x, self.template_features)
+        out, scale_z = self._search(frame)
         s = self.score_size
         if out["cls"].shape[-1] != s:
             raise ConfigError(

@@ -16,7 +16,6 @@ from nighttrack.types import TrackResult
 
 from .anchors import grid_anchors, hann_window
 from .base import SiameseTracker
-from .crop import context_size
 from .presets import RPNParams
 
 #: Minimum box side (px) after clipping, as in pysot.
@@ -80,12 +79,7 @@ class SiamRPNTracker(SiameseTracker):
 
     def _track(self, frame: np.ndarray) -> TrackResult:
         p = self.params
-        self._last = (self.center.copy(), self.size.copy())
-        s_z = context_size(self.size[0], self.size[1], p.context_amount)
-        scale_z = p.exemplar_size / s_z
-        s_x = s_z * (p.instance_size / p.exemplar_size)
-        x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
-        out = self.net.track(x, self.template_features)
+        out, scale_z = self._search(frame)
         if out["cls"].shape[-1] != self.score_size:
             raise ConfigError(
                 f"{self.name}: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
