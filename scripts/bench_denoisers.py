@@ -60,13 +60,19 @@ def main() -> int:
     parser.add_argument(
         "--data", default=None, help="pairs folder for the bf16-vs-fp32 PSNR check (val split)"
     )
-    parser.add_argument("--compile", action="store_true", help="also time torch.compile'd networks")
+    parser.add_argument(
+        "--compile", action="store_true", help="also time the stages with compiled block kernels"
+    )
+    parser.add_argument(
+        "--compile-net", action="store_true", help="also time torch.compile'd whole networks (slow to build)"
+    )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
     from nighttrack.denoisers import build_denoiser
+    from nighttrack.denoisers.blocks import set_kernels
     from nighttrack.denoisers.eager import reference_forward
     from nighttrack.denoisers.stage import official_pad_size, pad_reflect, resize
 
@@ -109,6 +115,9 @@ def main() -> int:
         for precision in args.precisions.split(","):
             stages[f"{config}/{resolution}/{precision}"] = make(config, resolution, precision)
             if args.compile:
+                stages[f"{config}/{resolution}/{precision}+kernels"] = make(config, resolution, precision)
+                set_kernels(stages[f"{config}/{resolution}/{precision}+kernels"].net, "compiled")
+            if args.compile_net:
                 compiled = make(config, resolution, precision)
                 compiled.net = torch.compile(compiled.net, dynamic=False)
                 stages[f"{config}/{resolution}/{precision}+compile"] = compiled

@@ -17,9 +17,14 @@ The forward is written for speed and keeps the official numerics (fp32 differenc
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Callable
+
 import torch
 import torch.nn.functional as F
 from torch import nn
+
+log = logging.getLogger(__name__)
 
 #: Epsilon of the official LayerNorm variance (biased variance, added inside the square root).
 LN_EPS = 1e-5
@@ -36,8 +41,12 @@ class WithBiasLayerNorm(nn.Module):
         self.bias = nn.Parameter(torch.zeros(channels))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = F.layer_norm(x.permute(0, 2, 3, 1), (x.shape[1],), self.weight, self.bias, LN_EPS)
-        return y.permute(0, 3, 1, 2)
+        return kernel(self, "layer_norm")(x.permute(0, 2, 3, 1), self.weight, self.bias).permute(0, 3, 1, 2)
+
+
+def layer_norm_nhwc(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """LayerNorm over the last axis of an N x H x W x C tensor (biased variance, LN_EPS)."""
+    return F.layer_norm(x, (x.shape[-1],), weight, bias, LN_EPS)
 
 
 class BiasFreeLayerNorm(nn.Module):
@@ -83,36 +92,46 @@ class Attention(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, c, h, w = x.shape
-        heads, ch = self.num_heads, c // self.num_heads
         qkv = self.qkv_dwconv(self.qkv(x))
         # Pixels x channels view (no copy for channels-last tensors).
         t = qkv.permute(0, 2, 3, 1).reshape(n, h * w, 3 * c)
         with torch.autocast(device_type=x.device.type, enabled=False):
-            # softmax(T * q.k / (|q| |k|)) per head is exactly the attention of L2-normalised q and k
-            # (F.normalize clamps the norm at QK_EPS). Only the heads' diagonal blocks of q^T k are
-            # computed: one batched GEMM over the pixels, (N, heads, C/heads, C/heads).
-            qk = t[:, :, : 2 * c].float()
-            blocks = qk.unflatten(2, (2 * heads, ch))  # (N, HW, 2 heads, ch): the q heads, then the k heads
-            rows, cols = (
-                blocks.permute(0, 2, 3, 1),
-                blocks.transpose(1, 2),
-            )  # (N, 2h, ch, HW), (N, 2h, HW, ch)
-            gram = torch.matmul(rows[:, :heads], cols[:, heads:])  # (N, heads, ch, ch)
-            # Squared norms: the diagonals of the blocks' self-Gram matrices (a GEMM beats a strided sum).
-            sq = torch.diagonal(torch.matmul(rows, cols), dim1=2, dim2=3).reshape(n, 2 * c)
-            norm = sq.clamp_min(0).sqrt().clamp_min(QK_EPS)  # (N, 2C)
-            nq, nk = norm[:, :c].view(n, heads, ch), norm[:, c:].view(n, heads, ch)
-            logits = gram / (nq[:, :, :, None] * nk[:, :, None, :])
-            attn = (logits * self.temperature.float()[None]).softmax(dim=-1)  # (N, heads, ch, ch)
-            # project_out folded into the block-diagonal attention map: out = v (W_p A)^T, one GEMM
-            # over the pixels; W_p A restricted to head h's columns is W_p[:, head h] A_h.
-            wp = self.project_out.weight.float().reshape(c, heads, ch).transpose(0, 1)  # (heads, C, ch)
-            mix = torch.matmul(wp[None], attn).transpose(1, 2).reshape(n, c, c)
+            mix = kernel(self, "attention_mix")(
+                t, self.temperature.float(), self.project_out.weight.float(), self.num_heads
+            )
         v = t[:, :, 2 * c :]
         out = torch.matmul(v, mix.transpose(1, 2).to(v.dtype))
         if self.project_out.bias is not None:
             out = out + self.project_out.bias.to(out.dtype)
         return out.reshape(n, h, w, c).permute(0, 3, 1, 2)
+
+
+def attention_mix(
+    t: torch.Tensor, temperature: torch.Tensor, w_proj: torch.Tensor, heads: int
+) -> torch.Tensor:
+    """The MDTA map with ``project_out`` folded in: out = v @ mix^T (fp32, N x C x C).
+
+    Args:
+        t: N x HW x 3C, the [q, k, v] channels of each pixel (any float dtype; q, k are used).
+        temperature: heads x 1 x 1 (fp32). w_proj: C x C x 1 x 1, the ``project_out`` weight (fp32).
+
+    softmax(T * q.k / (|q| |k|)) per head is exactly the attention of L2-normalised q and k (F.normalize
+    clamps the norm at QK_EPS). In fp32, only the heads' diagonal blocks of q^T k are computed (one
+    batched GEMM over the pixels, (N, heads, C/heads, C/heads)); the squared norms are a column sum of
+    the contiguous fp32 copy. The folded map W_p A restricted to head h's columns is W_p[:, head h] A_h.
+    """
+    n, _, c3 = t.shape
+    c = c3 // 3
+    ch = c // heads
+    qk = t[:, :, : 2 * c].float()  # (N, HW, 2C) contiguous
+    blocks = qk.unflatten(2, (2 * heads, ch))  # (N, HW, 2 heads, ch): the q heads, then the k heads
+    gram = torch.matmul(blocks[:, :, :heads].permute(0, 2, 3, 1), blocks[:, :, heads:].transpose(1, 2))
+    norm = qk.square().sum(dim=1).sqrt().clamp_min(QK_EPS)  # (N, 2C)
+    nq, nk = norm[:, :c].view(n, heads, ch), norm[:, c:].view(n, heads, ch)
+    logits = gram / (nq[:, :, :, None] * nk[:, :, None, :])
+    attn = (logits * temperature[None]).softmax(dim=-1)  # (N, heads, ch, ch)
+    wp = w_proj.reshape(c, heads, ch).transpose(0, 1)  # (heads, C, ch)
+    return torch.matmul(wp[None], attn).transpose(1, 2).reshape(n, c, c)
 
 
 class FeedForward(nn.Module):
@@ -191,3 +210,94 @@ class ResidualBlocks(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return x + self.extract(x)
+
+
+class PixelUnshuffle(nn.PixelUnshuffle):
+    """``nn.PixelUnshuffle`` (C x H x W -> C r^2 x H/r x W/r) run as a one-hot strided convolution on CPU.
+
+    torch's pixel_unshuffle on a channels-last CPU tensor is a slow gather (about 4 ms for 16 x 256 x 256
+    bf16); the same permutation as a convolution with 0/1 weights runs on the oneDNN kernels and is
+    exact (every output is one input times 1 plus zeros). Same output, same memory format; no
+    parameters, so checkpoints are unaffected. Dense weights for bf16 with r = 2 (fastest); grouped
+    weights otherwise, because oneDNN's bf16 dense convolution with 16 input channels, kernel 4 and
+    stride 4 returns wrong values in torch 2.13 (a test checks exactness for every case used).
+    """
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.device.type != "cpu" or x.dtype not in (torch.float32, torch.bfloat16) or x.ndim != 4:
+            return super().forward(x)
+        if not x.is_contiguous(memory_format=torch.channels_last):
+            return super().forward(x)
+        r, c = self.downscale_factor, x.shape[1]
+        dense = x.dtype == torch.bfloat16 and r == 2
+        weight = _one_hot_unshuffle(c, r, dense, x.dtype)
+        with torch.autocast(device_type="cpu", enabled=False):  # keep the input's dtype: a pure permutation
+            return F.conv2d(x, weight, stride=r, groups=1 if dense else c)
+
+
+_ONE_HOT: dict[tuple[int, int, bool, torch.dtype], torch.Tensor] = {}
+
+
+def _one_hot_unshuffle(c: int, r: int, dense: bool, dtype: torch.dtype) -> torch.Tensor:
+    """0/1 weights mapping input channel i, offset (u, v) to output channel i r^2 + u r + v (cached)."""
+    key = (c, r, dense, dtype)
+    if key not in _ONE_HOT:
+        out = torch.arange(c * r * r)
+        w = torch.zeros(c * r * r, c if dense else 1, r, r)
+        w[out, out // (r * r) if dense else 0, (out % (r * r)) // r, out % r] = 1.0
+        _ONE_HOT[key] = w.to(dtype)
+    return _ONE_HOT[key]
+
+
+#: Kernel sets of the blocks: ``eager`` (plain torch ops) or ``compiled`` (``torch.compile``d pure
+#: functions, inference only; falls back to eager where compilation is unavailable).
+KERNEL_MODES = ("eager", "compiled")
+
+
+class _CompiledKernel:
+    """A pure function compiled on first use (``dynamic=False``); eager for good if compiling fails."""
+
+    def __init__(self, fn: Callable[..., torch.Tensor]):
+        self.fn = fn
+        self.compiled: Callable[..., torch.Tensor] | None = None
+        self.failed = False
+
+    def __call__(self, *args):
+        if self.failed:
+            return self.fn(*args)
+        if self.compiled is None:
+            self.compiled = torch.compile(self.fn, dynamic=False)
+        try:
+            return self.compiled(*args)
+        except Exception as exc:  # no C++ compiler, unsupported backend...: same maths, eagerly
+            log.warning("torch.compile of %s failed (%s); using the eager kernel", self.fn.__name__, exc)
+            self.failed = True
+            return self.fn(*args)
+
+
+_EAGER: dict[str, Callable[..., torch.Tensor]] = {
+    "layer_norm": layer_norm_nhwc,
+    "attention_mix": attention_mix,
+}
+_COMPILED = {name: _CompiledKernel(fn) for name, fn in _EAGER.items()}
+
+
+def kernel(module: nn.Module, name: str) -> Callable[..., torch.Tensor]:
+    """The implementation of pure function ``name`` that ``module`` uses now.
+
+    The compiled one only when the module was switched to ``compiled`` (:func:`set_kernels`) and
+    autograd is off: training always runs the eager functions.
+    """
+    if getattr(module, "kernels", "eager") == "compiled" and not torch.is_grad_enabled():
+        return _COMPILED[name]
+    return _EAGER[name]
+
+
+def set_kernels(model: nn.Module, mode: str) -> nn.Module:
+    """Switch every LayerNorm and attention of ``model`` to ``eager`` or ``compiled`` kernels (in place)."""
+    if mode not in KERNEL_MODES:
+        raise ValueError(f"kernels: expected one of {KERNEL_MODES}, got {mode!r}")
+    for m in model.modules():
+        if isinstance(m, (WithBiasLayerNorm, Attention)):
+            m.kernels = mode
+    return model

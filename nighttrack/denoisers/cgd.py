@@ -40,7 +40,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from ..errors import InputContractError
-from .blocks import ResidualBlocks
+from .blocks import PixelUnshuffle, ResidualBlocks
 from .config import CGDConfig
 
 #: Channels of z_x: the 3-channel noise-map posterior after pixel-unshuffle by 4.
@@ -61,13 +61,20 @@ def _resize(x: torch.Tensor, size: int) -> torch.Tensor:
     return F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False)
 
 
+def _memory_format(x: torch.Tensor) -> torch.memory_format:
+    """channels_last for a channels-last 4-d tensor (that is not also NCHW-contiguous), else contiguous."""
+    if x.ndim == 4 and x.is_contiguous(memory_format=torch.channels_last) and not x.is_contiguous():
+        return torch.channels_last
+    return torch.contiguous_format
+
+
 class Downsample(nn.Module):
     """CGD downsampling: conv d->d, unshuffle 2, conv 4d->4d (3x3, bias); (d, H, W) -> (4d, H/2, W/2)."""
 
     def __init__(self, dim: int):
         super().__init__()
         self.body = nn.Sequential(
-            nn.Conv2d(dim, dim, 3, padding=1), nn.PixelUnshuffle(2), nn.Conv2d(4 * dim, 4 * dim, 3, padding=1)
+            nn.Conv2d(dim, dim, 3, padding=1), PixelUnshuffle(2), nn.Conv2d(4 * dim, 4 * dim, 3, padding=1)
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -101,8 +108,8 @@ class NRTC(nn.Module):
         self.down1 = Downsample(d)
         self.ce2 = ResidualBlocks(4 * d, cfg.ce_blocks[1], cfg.num_heads, cfg.ffn_expansion_factor)
         self.down2 = Downsample(4 * d)
-        self.inputdown1 = nn.PixelUnshuffle(2)
-        self.inputdown2 = nn.PixelUnshuffle(4)
+        self.inputdown1 = PixelUnshuffle(2)
+        self.inputdown2 = PixelUnshuffle(4)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         c0 = self.expand(x)
@@ -144,7 +151,9 @@ class ResidualDecoder(nn.Module):
         self.shuffle4 = nn.PixelShuffle(4)
 
     def forward(self, cond: torch.Tensor, z_x: torch.Tensor) -> torch.Tensor:
-        r0 = self.align(torch.cat([cond, z_x.to(cond.dtype)], dim=1))
+        # z_x in the condition's dtype and memory format, so the concatenation stays channels-last.
+        z_x = z_x.to(dtype=cond.dtype, memory_format=_memory_format(cond))
+        r0 = self.align(torch.cat([cond, z_x], dim=1))
         r1 = self.up1(self.rd1(r0)) + self.shuffle2(r0)
         r2 = self.up2(self.rd2(r1)) + self.shuffle2(r1)
         return self.compress(r2 + self.shuffle4(r0))
@@ -255,7 +264,7 @@ class PosteriorEstimator(nn.Module):
             )
         self.map_extract_miu = _conv_relu([3, m1, m2, m1, 3])
         self.map_extract_std = _conv_relu([3, m1, m2, m1, 3])
-        self.map_down = nn.PixelUnshuffle(4)
+        self.map_down = PixelUnshuffle(4)
 
     @staticmethod
     def _kl(mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
