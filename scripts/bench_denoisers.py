@@ -7,15 +7,17 @@ warm-up (the calls of all pipelines interleaved, round by round), one 1 x 3 x S 
   ``nighttrack.denoisers.eager.reference_forward`` (NCHW fp32, unfused attention, MKCR as 20 convs),
   resize back, clamp, crop; official configuration, no DPE (as the official inference);
 * our stage (``build_denoiser('cgd', ...)``) for each configuration x resolution x precision asked for,
-  with the same weights;
+  with the same weights; with ``--compile`` / ``--compile-net`` also each with ``compile="kernels"``
+  (``+kernels`` rows: LayerNorm and the attention map compiled) / ``compile="network"`` (``+network``
+  rows: the whole network compiled with frozen weights); compilation happens in the warm-up;
 
 and prints ms per frame and the ratio reference / ours. It also checks the outputs: max |ours fp32 -
 reference| and the PSNR of the bf16 output against the fp32 output (dB). With ``--data`` (a pairs folder)
 it reports the PSNR against the clean images of fp32 and bf16 for the bundled small weights, whose
-difference is the bf16 quality cost.
+difference is the bf16 quality cost (and, with ``--compile``, of bf16 with compiled kernels).
 
 Usage: ``.venv/bin/python scripts/bench_denoisers.py [--runs 5] [--sizes 127,255,287,256]
-[--weights OFFICIAL.pth] [--data PAIRS] [--compile]``
+[--weights OFFICIAL.pth] [--data PAIRS] [--compile] [--compile-net]``
 """
 
 from __future__ import annotations
@@ -64,7 +66,9 @@ def main() -> int:
         "--compile", action="store_true", help="also time the stages with compiled block kernels"
     )
     parser.add_argument(
-        "--compile-net", action="store_true", help="also time torch.compile'd whole networks (slow to build)"
+        "--compile-net",
+        action="store_true",
+        help="also time the stages with compile='network' (frozen whole network; ~45 s to build)",
     )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
@@ -72,7 +76,6 @@ def main() -> int:
     torch.set_num_threads(args.threads)
 
     from nighttrack.denoisers import build_denoiser
-    from nighttrack.denoisers.blocks import set_kernels
     from nighttrack.denoisers.eager import reference_forward
     from nighttrack.denoisers.stage import official_pad_size, pad_reflect, resize
 
@@ -92,16 +95,26 @@ def main() -> int:
     stages = {}
     shared: dict[str, dict[str, torch.Tensor]] = {"official": state}  # one set of weights per configuration
 
-    def make(config: str, resolution: str, precision: str):
+    def make(config: str, resolution: str, precision: str, compile: str = "none"):
         weights = args.weights if config == "official" else None
         try:
             stage = build_denoiser(
-                "cgd", weights=weights, config=config, resolution=resolution, precision=precision
+                "cgd",
+                weights=weights,
+                config=config,
+                resolution=resolution,
+                precision=precision,
+                compile=compile,
             )
         except Exception as exc:  # bundled weights missing: random init of the same configuration
             print(f"note: {config}: {type(exc).__name__}; using random weights")
             stage = build_denoiser(
-                "cgd", weights="random", config=config, resolution=resolution, precision=precision
+                "cgd",
+                weights="random",
+                config=config,
+                resolution=resolution,
+                precision=precision,
+                compile=compile,
             )
         if config in shared:  # the same weights in every stage of a configuration
             stage.net.load_state_dict(shared[config])
@@ -114,13 +127,9 @@ def main() -> int:
         config, resolution = spec.split(":")
         for precision in args.precisions.split(","):
             stages[f"{config}/{resolution}/{precision}"] = make(config, resolution, precision)
-            if args.compile:
-                stages[f"{config}/{resolution}/{precision}+kernels"] = make(config, resolution, precision)
-                set_kernels(stages[f"{config}/{resolution}/{precision}+kernels"].net, "compiled")
-            if args.compile_net:
-                compiled = make(config, resolution, precision)
-                compiled.net = torch.compile(compiled.net, dynamic=False)
-                stages[f"{config}/{resolution}/{precision}+compile"] = compiled
+            for mode in (["kernels"] if args.compile else []) + (["network"] if args.compile_net else []):
+                name = f"{config}/{resolution}/{precision}+{mode}"
+                stages[name] = make(config, resolution, precision, mode)
 
     header = f"{'size':>5}  {'stage':<32} {'ms/frame':>10} {'x ref':>7}  check"
     print(header)
@@ -150,9 +159,11 @@ def main() -> int:
         from nighttrack.denoisers.evaluate import load_split, score
 
         images = load_split(args.data, "val")
-        for precision in ("fp32", "bf16"):
-            stage = build_denoiser("cgd", precision=precision).eval()
-            row = score(f"cgd small bundled {precision}", stage, images)
+        runs = [("fp32", "none"), ("bf16", "none")]
+        runs += [("bf16", m) for m, on in (("kernels", args.compile), ("network", args.compile_net)) if on]
+        for precision, mode in runs:
+            stage = build_denoiser("cgd", precision=precision, compile=mode).eval()
+            row = score(f"cgd small bundled {precision} compile={mode}", stage, images)
             print(f"{row.name}: PSNR {row.psnr:.3f} dB, SSIM {row.ssim:.3f} on {row.images} val pairs")
     return 0
 

@@ -17,14 +17,13 @@ The forward is written for speed and keeps the official numerics (fp32 differenc
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-log = logging.getLogger(__name__)
+from ..compiling import LazyCompiled
 
 #: Epsilon of the official LayerNorm variance (biased variance, added inside the square root).
 LN_EPS = 1e-5
@@ -254,35 +253,14 @@ def _one_hot_unshuffle(c: int, r: int, dense: bool, dtype: torch.dtype) -> torch
 KERNEL_MODES = ("eager", "compiled")
 
 
-class _CompiledKernel:
-    """A pure function compiled on first use (``dynamic=False``); eager for good if compiling fails."""
-
-    def __init__(self, fn: Callable[..., torch.Tensor]):
-        self.fn = fn
-        self.compiled: Callable[..., torch.Tensor] | None = None
-        self.failed = False
-
-    def __call__(self, *args):
-        if self.failed:
-            return self.fn(*args)
-        if self.compiled is None:
-            self.compiled = torch.compile(self.fn, dynamic=False)
-        try:
-            return self.compiled(*args)
-        except Exception as exc:  # no C++ compiler, unsupported backend...: same maths, eagerly
-            log.warning("torch.compile of %s failed (%s); using the eager kernel", self.fn.__name__, exc)
-            self.failed = True
-            return self.fn(*args)
-
-
-_EAGER: dict[str, Callable[..., torch.Tensor]] = {
+_EAGER: dict[str, Callable] = {
     "layer_norm": layer_norm_nhwc,
     "attention_mix": attention_mix,
 }
-_COMPILED = {name: _CompiledKernel(fn) for name, fn in _EAGER.items()}
+_COMPILED = {name: LazyCompiled(fn, detach=True) for name, fn in _EAGER.items()}
 
 
-def kernel(module: nn.Module, name: str) -> Callable[..., torch.Tensor]:
+def kernel(module: nn.Module, name: str) -> Callable:
     """The implementation of pure function ``name`` that ``module`` uses now.
 
     The compiled one only when the module was switched to ``compiled`` (:func:`set_kernels`) and

@@ -70,6 +70,7 @@ def build_cgd(
     train: bool = False,
     channels_last: bool = True,
     check_inputs: bool = True,
+    compile: str = "none",
 ) -> CGDStage:
     """Build the ``cgd`` stage.
 
@@ -89,7 +90,7 @@ def build_cgd(
             resize check) and the official resolution handling.
         quirks: a subset of the official quirks (:data:`~nighttrack.denoisers.stage.QUIRKS`).
         train: keep the training-only posterior estimator (DPE) in the network.
-        channels_last, check_inputs: see :class:`~nighttrack.denoisers.stage.CGDStage`.
+        channels_last, check_inputs, compile: see :class:`~nighttrack.denoisers.stage.CGDStage`.
     """
     parse_latent(latent)
     mkcr, nrtc = _variant_flags(variant, mkcr, nrtc)
@@ -146,6 +147,7 @@ def build_cgd(
         quirks=quirks,
         channels_last=channels_last,
         check_inputs=check_inputs,
+        compile=compile,
     )
     stage.weights_source = source
     return stage

@@ -22,9 +22,11 @@ from collections.abc import Iterable
 import torch
 import torch.nn.functional as F
 
+from ..compiling import LazyCompiled, WeightsWatch
 from ..errors import InputContractError
 from ..stage import Stage
 from ..training import autocast
+from .blocks import set_kernels
 from .cgd import CGD
 
 #: The only input size of the official network.
@@ -32,6 +34,8 @@ OFFICIAL_SIZE = 256
 #: The named official quirks a stage can reproduce (spec §9 numbering).
 QUIRKS = ("stochastic-latents", "height-only-resize")
 PRECISIONS = ("fp32", "bf16", "fp16")
+#: ``compile`` options of the stage (see :class:`CGDStage`).
+COMPILE_MODES = ("none", "kernels", "network")
 
 
 def pad_reflect(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
@@ -65,6 +69,12 @@ class CGDStage(Stage):
         quirks: official quirks to reproduce (see :data:`QUIRKS`).
         channels_last: run the network in channels-last memory format (faster convolutions on CPU).
         check_inputs: validate shape and range of every input.
+        compile: inference speed-ups with ``torch.compile`` (CPU needs a C++ compiler; without one, or if
+            compiling fails, the stage logs a warning and runs eagerly; the maths is the same):
+            ``none`` (default); ``kernels``: LayerNorm and the attention map as compiled kernels (a few
+            seconds per input size); ``network``: the whole network compiled with frozen weights
+            (inductor ``freezing``: weight casts folded, weights prepacked, convolutions fused with their
+            pointwise ops; about 45 s per input size on this CPU, recompiled after the weights change).
     """
 
     name = "cgd"
@@ -77,12 +87,15 @@ class CGDStage(Stage):
         quirks: Iterable[str] = (),
         channels_last: bool = True,
         check_inputs: bool = True,
+        compile: str = "none",
     ):
         super().__init__(check_inputs=check_inputs)
         if resolution not in ("official", "native"):
             raise InputContractError(f"cgd resolution: expected 'official' or 'native', got {resolution!r}")
         if precision not in PRECISIONS:
             raise InputContractError(f"cgd precision: expected one of {PRECISIONS}, got {precision!r}")
+        if compile not in COMPILE_MODES:
+            raise InputContractError(f"cgd compile: expected one of {COMPILE_MODES}, got {compile!r}")
         quirks = tuple(quirks)
         unknown = [q for q in quirks if q not in QUIRKS]
         if unknown:
@@ -96,6 +109,11 @@ class CGDStage(Stage):
             net.latent, net.generator = "sample", None
         if channels_last:
             self.net.to(memory_format=torch.channels_last)
+        self.compile = compile
+        set_kernels(self.net, "compiled" if compile == "kernels" else "eager")
+        network = compile == "network"
+        self._compiled = LazyCompiled(net, {"freezing": True}, "cgd network") if network else None
+        self._watch = WeightsWatch(net) if network else None
 
     def extra_repr(self) -> str:
         return (
@@ -106,8 +124,13 @@ class CGDStage(Stage):
     def _run(self, x: torch.Tensor) -> torch.Tensor:
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
+        net = self.net
+        if self._compiled is not None and not torch.is_grad_enabled() and not self.net.training:
+            if self._watch.changed():  # frozen weights are stale
+                self._compiled.reset()
+            net = self._compiled
         with autocast(x.device, self.precision):
-            return self.net(x).float()
+            return net(x).float()
 
     def process(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[2], x.shape[3]
