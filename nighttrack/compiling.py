@@ -13,17 +13,21 @@ from collections.abc import Callable
 from typing import Any
 
 import torch
+import torch._inductor.config
 
 log = logging.getLogger(__name__)
 
 
 class LazyCompiled:
-    """``fn`` compiled with ``torch.compile(fn, dynamic=False, options=options)`` at its first call.
+    """``fn`` compiled with ``torch.compile(fn, dynamic=False)`` at its first call.
 
     Args:
         fn: a function or an ``nn.Module`` (inference only when ``options`` freeze the weights).
-        options: inductor options, e.g. ``{"freezing": True}`` (weights become constants of the compiled
-            graph: call :meth:`reset` after changing them; :class:`WeightsWatch` does it for modules).
+        options: inductor configuration patched in around every call (so around every compilation),
+            e.g. ``{"freezing": True}``: weights become constants of the compiled graph (call
+            :meth:`reset` after changing them; :class:`WeightsWatch` tells). Patched in rather than
+            passed as ``torch.compile(options=...)``: with torch 2.13 on CPU, ``options={"freezing":
+            True}`` compiles a bf16 network into NaNs, the patched configuration does not.
         name: for the log message.
         detach: pass tensor arguments detached (for functions used without autograd): the compiled code
             then guards on their shapes, not on the identities of the Parameters it is given.
@@ -58,9 +62,10 @@ class LazyCompiled:
         if self.failed:
             return self.fn(*args)
         if self.compiled is None:
-            self.compiled = torch.compile(self.fn, dynamic=False, options=self.options or None)
+            self.compiled = torch.compile(self.fn, dynamic=False)
         try:
-            return self.compiled(*args)
+            with torch._inductor.config.patch(self.options):
+                return self.compiled(*args)
         except Exception as exc:  # no C++ compiler, unsupported backend...: same maths, eagerly
             log.warning("torch.compile of %s failed (%s); running it eagerly", self.name, exc)
             self.failed = True

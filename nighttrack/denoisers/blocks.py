@@ -229,7 +229,10 @@ class PixelUnshuffle(nn.PixelUnshuffle):
             return super().forward(x)
         r, c = self.downscale_factor, x.shape[1]
         dense = x.dtype == torch.bfloat16 and r == 2
-        weight = _one_hot_unshuffle(c, r, dense, x.dtype)
+        if torch.compiler.is_compiling():  # built in the graph (a constant once weights are frozen)
+            weight = _one_hot_weight(c, r, dense).to(x.dtype)
+        else:
+            weight = _one_hot_unshuffle(c, r, dense, x.dtype)
         with torch.autocast(device_type="cpu", enabled=False):  # keep the input's dtype: a pure permutation
             return F.conv2d(x, weight, stride=r, groups=1 if dense else c)
 
@@ -237,14 +240,19 @@ class PixelUnshuffle(nn.PixelUnshuffle):
 _ONE_HOT: dict[tuple[int, int, bool, torch.dtype], torch.Tensor] = {}
 
 
+def _one_hot_weight(c: int, r: int, dense: bool) -> torch.Tensor:
+    """0/1 weights mapping input channel i, offset (u, v) to output channel i r^2 + u r + v (fp32)."""
+    out = torch.arange(c * r * r)
+    w = torch.zeros(c * r * r, c if dense else 1, r, r)
+    w[out, out // (r * r) if dense else 0, (out % (r * r)) // r, out % r] = 1.0
+    return w
+
+
 def _one_hot_unshuffle(c: int, r: int, dense: bool, dtype: torch.dtype) -> torch.Tensor:
-    """0/1 weights mapping input channel i, offset (u, v) to output channel i r^2 + u r + v (cached)."""
+    """:func:`_one_hot_weight` in ``dtype``, cached."""
     key = (c, r, dense, dtype)
     if key not in _ONE_HOT:
-        out = torch.arange(c * r * r)
-        w = torch.zeros(c * r * r, c if dense else 1, r, r)
-        w[out, out // (r * r) if dense else 0, (out % (r * r)) // r, out % r] = 1.0
-        _ONE_HOT[key] = w.to(dtype)
+        _ONE_HOT[key] = _one_hot_weight(c, r, dense).to(dtype)
     return _ONE_HOT[key]
 
 

@@ -112,6 +112,21 @@ def test_compiled_network_matches_eager_and_follows_new_weights():
         assert torch.allclose(frozen(x), eager(x), atol=1e-5)
 
 
+@needs_compiler
+def test_compiled_network_in_bf16_is_finite_and_close():
+    # torch.compile(options={"freezing": True}) once turned a bf16 network into NaNs (see compiling.py).
+    torch.manual_seed(0)
+    opts = {"weights": "random", "config": "tiny", "resolution": "native", "precision": "bf16"}
+    eager = build_denoiser("cgd", **opts)
+    frozen = build_denoiser("cgd", **opts, compile="network")
+    frozen.net.load_state_dict(eager.net.state_dict())
+    x = torch.rand(1, 3, 32, 32)
+    with torch.no_grad():
+        ours, ref = frozen(x), eager(x)
+    assert torch.isfinite(ours).all()
+    assert (ours - ref).abs().max() < 0.05
+
+
 def test_unknown_modes_are_rejected():
     stage = build_denoiser("cgd", weights="random", config="tiny")
     with pytest.raises(ValueError, match="kernels"):
