@@ -252,7 +252,9 @@ def _one_hot_unshuffle(c: int, r: int, dense: bool, dtype: torch.dtype) -> torch
     """:func:`_one_hot_weight` in ``dtype``, cached."""
     key = (c, r, dense, dtype)
     if key not in _ONE_HOT:
-        _ONE_HOT[key] = _one_hot_weight(c, r, dense).to(dtype)
+        # A normal tensor even when first built under inference_mode, so that training can use it later.
+        with torch.inference_mode(False):
+            _ONE_HOT[key] = _one_hot_weight(c, r, dense).to(dtype)
     return _ONE_HOT[key]
 
 

@@ -35,6 +35,9 @@ def test_pixel_unshuffle_is_exact(dtype, channels, size, factor, channels_last):
 
 
 def test_pixel_unshuffle_passes_gradients():
+    with torch.inference_mode():  # the cached one-hot weights first built in inference mode...
+        PixelUnshuffle(2)(torch.randn(1, 4, 8, 8).contiguous(memory_format=torch.channels_last))
+    # ...must still serve training.
     x = torch.randn(1, 4, 8, 8).contiguous(memory_format=torch.channels_last).requires_grad_()
     (PixelUnshuffle(2)(x) * torch.arange(256.0).view(1, 16, 4, 4)).sum().backward()
     ref = torch.randn(1, 4, 8, 8).requires_grad_()
