@@ -78,12 +78,19 @@ needs_compiler = pytest.mark.skipif(
 )
 
 
+def _twins(compile: str, **options):
+    """An eager tiny cgd stage and a compiled one with the same random weights."""
+    torch.manual_seed(0)
+    options = {"weights": "random", "config": "tiny", "resolution": "native", **options}
+    eager = build_denoiser("cgd", **options)
+    compiled = build_denoiser("cgd", **options, compile=compile)
+    compiled.net.load_state_dict(eager.net.state_dict())
+    return eager, compiled
+
+
 @needs_compiler
 def test_compiled_kernels_match_eager():
-    torch.manual_seed(0)
-    eager = build_denoiser("cgd", weights="random", config="tiny", resolution="native")
-    compiled = build_denoiser("cgd", weights="random", config="tiny", resolution="native", compile="kernels")
-    compiled.net.load_state_dict(eager.net.state_dict())
+    eager, compiled = _twins("kernels")
     x = torch.rand(1, 3, 48, 48)
     with torch.no_grad():
         ours, ref = compiled(x), eager(x)
@@ -100,10 +107,7 @@ def test_compiled_kernels_match_eager():
 
 @needs_compiler
 def test_compiled_network_matches_eager_and_follows_new_weights():
-    torch.manual_seed(0)
-    eager = build_denoiser("cgd", weights="random", config="tiny", resolution="native")
-    frozen = build_denoiser("cgd", weights="random", config="tiny", resolution="native", compile="network")
-    frozen.net.load_state_dict(eager.net.state_dict())
+    eager, frozen = _twins("network")
     x = torch.rand(1, 3, 32, 32)
     with torch.no_grad():
         assert torch.allclose(frozen(x), eager(x), atol=1e-5)
@@ -118,11 +122,7 @@ def test_compiled_network_matches_eager_and_follows_new_weights():
 @needs_compiler
 def test_compiled_network_in_bf16_is_finite_and_close():
     # torch.compile(options={"freezing": True}) once turned a bf16 network into NaNs (see compiling.py).
-    torch.manual_seed(0)
-    opts = {"weights": "random", "config": "tiny", "resolution": "native", "precision": "bf16"}
-    eager = build_denoiser("cgd", **opts)
-    frozen = build_denoiser("cgd", **opts, compile="network")
-    frozen.net.load_state_dict(eager.net.state_dict())
+    eager, frozen = _twins("network", precision="bf16")
     x = torch.rand(1, 3, 32, 32)
     with torch.no_grad():
         ours, ref = frozen(x), eager(x)
