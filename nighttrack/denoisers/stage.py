@@ -113,7 +113,7 @@ class CGDStage(Stage):
         set_kernels(self.net, "compiled" if compile == "kernels" else "eager")
         network = compile == "network"
         self._compiled = LazyCompiled(net, {"freezing": True}, "cgd network") if network else None
-        self._watch = WeightsWatch(net) if network else None
+        self._watch: WeightsWatch | None = None  # the weights as compiled (set at the first compiled call)
 
     def extra_repr(self) -> str:
         return (
@@ -126,7 +126,9 @@ class CGDStage(Stage):
             x = x.contiguous(memory_format=torch.channels_last)
         net = self.net
         if self._compiled is not None and not torch.is_grad_enabled() and not self.net.training:
-            if self._watch.changed():  # frozen weights are stale
+            if self._watch is None:
+                self._watch = WeightsWatch(self.net)
+            elif self._watch.changed():  # frozen weights are stale (the reset clears every compiled cache)
                 self._compiled.reset()
             net = self._compiled
         with autocast(x.device, self.precision):
