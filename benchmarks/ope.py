@@ -174,6 +174,13 @@ def _repair_carry_previous(gt: np.ndarray, pred: np.ndarray, starts: np.ndarray)
     bad = (pred[2] <= 0) | (pred[3] <= 0) | (nan_p[0] & nan_p[1] & nan_p[2] & nan_p[3])
     nan_g = np.isnan(gt)
     replace = bad & ~(nan_g[0] | nan_g[1] | nan_g[2] | nan_g[3])
+    return _carry_previous(pred, replace, starts)
+
+
+def _carry_previous(pred: np.ndarray, replace: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Each frame flagged in ``replace`` (never a sequence start) takes the last unflagged box before it.
+
+    ``replace`` (bool, N) is the callers' own temporary and is cleared at ``starts`` in place."""
     replace[starts] = False
     if not replace.any():
         return pred
@@ -186,12 +193,7 @@ def _repair_carry_zero_size(pred: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """pytracking repair on 4 x N column arrays: frame i >= 1 whose prediction has w == 0 or h == 0 takes
     the (already repaired) box of frame i - 1."""
     replace = (pred[2] == 0) | (pred[3] == 0)
-    replace[starts] = False
-    if not replace.any():
-        return pred
-    source = np.where(replace, 0, np.arange(pred.shape[1]))
-    np.maximum.accumulate(source, out=source)
-    return pred[:, source]
+    return _carry_previous(pred, replace, starts)
 
 
 def rule_violation(gt: np.ndarray, pred: np.ndarray, rule: str | Rule) -> str | None:

@@ -115,29 +115,27 @@ def test_cosine_schedule_covers_the_run():
     assert lrs[-1] == pytest.approx(1e-3, abs=1e-3) and all(a >= b for a, b in zip(lrs[20:], lrs[21:]))
 
 
-def test_atomic_files_get_normal_permissions(tmp_path):
+def _with_umask_022(make):
     import os
-
-    from nighttrack.io import atomic_write_text
 
     umask = os.umask(0o022)
     try:
-        path = atomic_write_text(tmp_path / "r.txt", "x")
+        return make()
     finally:
         os.umask(umask)
+
+
+def test_atomic_files_get_normal_permissions(tmp_path):
+    from nighttrack.io import atomic_write_text
+
+    path = _with_umask_022(lambda: atomic_write_text(tmp_path / "r.txt", "x"))
     assert (path.stat().st_mode & 0o777) == 0o644
 
 
 def test_temp_dirs_get_normal_permissions(tmp_path):
-    import os
-
     from nighttrack.io import make_temp_dir
 
-    umask = os.umask(0o022)
-    try:
-        path = make_temp_dir(tmp_path / "sub", ".x.")
-    finally:
-        os.umask(umask)
+    path = _with_umask_022(lambda: make_temp_dir(tmp_path / "sub", ".x."))
     assert path.parent == tmp_path / "sub" and (path.stat().st_mode & 0o777) == 0o755
 
 
