@@ -233,8 +233,15 @@ class CameraModel:
         return np.clip(mosaic(cam), 0.0, 1.0)
 
     def expose(self, raw: np.ndarray, illumination: np.ndarray | float = 1.0) -> np.ndarray:
-        """Scale a daylight raw to the night exposure; ``illumination`` (scalar or H x W) multiplies light."""
-        return raw * (np.float32(self.exposure) * np.asarray(illumination, dtype=np.float32))
+        """Scale a daylight raw to the night exposure; ``illumination`` multiplies the light.
+
+        ``illumination`` is a scalar, an H x W map (white light) or an H x W x 3 **RGB** map (coloured
+        lamps: each Bayer site takes its own channel).
+        """
+        light = np.asarray(illumination, dtype=np.float32)
+        if light.ndim == 3:
+            light = mosaic(light)
+        return raw * (np.float32(self.exposure) * light)
 
     def process(self, raw: np.ndarray) -> np.ndarray:
         """H x W RGGB raw (white level 1) -> H x W x 3 uint8 BGR: gains, demosaic, colour, gamma, tone."""
@@ -260,18 +267,105 @@ class CameraModel:
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """Night version of ``image_bgr``: (noisy BGR uint8, noise-free BGR uint8 or None)."""
         raw = self.expose(self.unprocess(image_bgr), illumination)
-        noisy = self.process(add_noise(raw, self.params, rng))
+        noisy = self.finish(self.process(add_noise(raw, self.params, rng)))
         if self.params.jpeg_quality:
             noisy = jpeg_roundtrip(noisy, self.params.jpeg_quality)
-        return noisy, (self.process(raw) if clean else None)
+        return noisy, (self.finish(self.process(raw), noisy=False) if clean else None)
+
+    def finish(self, image_bgr: np.ndarray, noisy: bool = True) -> np.ndarray:
+        """The camera's processing after the sensor (:func:`camera_pipeline`) with this camera's settings."""
+        return camera_pipeline(image_bgr, self.params, noisy)
 
 
 def jpeg_roundtrip(image_bgr: np.ndarray, quality: int) -> np.ndarray:
-    """Encode and decode ``image_bgr`` as JPEG at ``quality`` (1..100)."""
+    """Encode and decode ``image_bgr`` as JPEG at ``quality`` (1..100), 4:2:0 chroma as cameras write it."""
     if not 1 <= int(quality) <= 100:
         raise InputContractError(f"jpeg_quality: expected 1..100 (0 = off), got {quality}")
-    ok, buf = cv2.imencode(".jpg", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    return cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return cv2.imdecode(encode_jpeg(image_bgr, quality), cv2.IMREAD_COLOR)
+
+
+def encode_jpeg(image_bgr: np.ndarray, quality: int) -> np.ndarray:
+    """JPEG bytes of ``image_bgr`` at ``quality`` with 4:2:0 chroma subsampling (set explicitly)."""
+    flags = [
+        cv2.IMWRITE_JPEG_QUALITY,
+        int(quality),
+        cv2.IMWRITE_JPEG_SAMPLING_FACTOR,
+        cv2.IMWRITE_JPEG_SAMPLING_FACTOR_420,
+    ]
+    ok, buf = cv2.imencode(".jpg", image_bgr, flags)
+    if not ok:  # pragma: no cover - OpenCV encodes any uint8 BGR image
+        raise InputContractError(f"JPEG encoding failed for an image of shape {image_bgr.shape}")
+    return buf
+
+
+def noise_level(plane: np.ndarray) -> float:
+    """Robust noise sigma (same units as ``plane``) from the finest Haar diagonal detail (Donoho's MAD).
+
+    ``plane`` is H x W; values are taken as float. A camera's noise reduction knows its gain; this is how
+    the simulated one learns the noise it must remove, from the frame itself.
+    """
+    p = plane[: plane.shape[0] // 2 * 2, : plane.shape[1] // 2 * 2].astype(np.float32)
+    hh = (p[0::2, 0::2] - p[0::2, 1::2] - p[1::2, 0::2] + p[1::2, 1::2]) * 0.5
+    return float(np.median(np.abs(hh)) / _MAD_TO_SIGMA)
+
+
+#: median |N(0, 1)|: converts a median absolute deviation into a Gaussian sigma.
+_MAD_TO_SIGMA = 0.6745
+
+
+def camera_pipeline(image_bgr: np.ndarray, params: CameraParams, noisy: bool = True) -> np.ndarray:
+    """The camera's processing after the sensor: noise reduction, sharpening, 4:2:0 video block coding.
+
+    On YCrCb of the processed 8-bit frame (what a camera's ISP and encoder work on):
+
+    1. luma noise reduction: a bilateral filter whose range sigma is ``params.nr_luma`` times the noise
+       sigma measured on the frame (fine grain goes, edges stay);
+    2. chroma noise reduction: chroma at half resolution (4:2:0), blurred with sigma ``params.nr_chroma``
+       pixels of that grid (what leaves the blotchy colour noise of real night video);
+    3. unsharp masking of luma by ``params.sharpen`` (sigma 1 px);
+    4. block coding: a JPEG round trip at ``params.video_quality`` with 4:2:0 chroma, the intra coding of
+       the video the frames were cut from (0 = off).
+
+    ``noisy=False`` is the same camera on a noise-free exposure (the clean target): the same filters,
+    which adapt to the (near zero) noise they measure, and no block coding (its artefacts are not part
+    of the clean target). Input and output H x W x 3 uint8 BGR.
+    """
+    p = params
+    if not (p.nr_luma or p.nr_chroma or p.sharpen or p.video_quality):
+        return image_bgr
+    ycc = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2YCrCb)
+    y = ycc[..., 0]
+    if p.nr_luma > 0:
+        sigma = max(noise_level(y), 0.5)
+        y = cv2.bilateralFilter(y, _NR_DIAMETER, p.nr_luma * sigma, _NR_SPACE_SIGMA)
+    if p.sharpen > 0:
+        blur = cv2.GaussianBlur(y, (0, 0), 1.0)
+        y = cv2.addWeighted(y, 1.0 + p.sharpen, blur, -p.sharpen, 0.0)
+    h, w = y.shape
+    chroma = ycc[..., 1:]
+    if p.nr_chroma > 0:
+        half = cv2.resize(chroma, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+        # stronger where the colour noise is stronger (a camera's chroma filter follows its gain)
+        noise = max(noise_level(half[..., 0]), noise_level(half[..., 1]))
+        half = cv2.GaussianBlur(half, (0, 0), p.nr_chroma * (1.0 + noise / _CHROMA_NOISE_UNIT))
+        chroma = cv2.resize(half, (w, h), interpolation=cv2.INTER_LINEAR)
+        # shadows lose their colour (chroma suppression near black): dark noise turns grey, not magenta
+        keep = np.minimum(ycc[..., 0].astype(np.float32) / _CHROMA_KNEE, 1.0)[:, :, None]
+        chroma = (_CHROMA_ZERO + (chroma.astype(np.float32) - _CHROMA_ZERO) * keep + 0.5).astype(np.uint8)
+    out = cv2.cvtColor(np.dstack([y, chroma]), cv2.COLOR_YCrCb2BGR)
+    if noisy and p.video_quality:
+        out = jpeg_roundtrip(out, p.video_quality)
+    return out
+
+
+#: Neighbourhood (pixels) and spatial sigma of the luma noise reduction's bilateral filter.
+_NR_DIAMETER = 7
+_NR_SPACE_SIGMA = 2.0
+#: Chroma noise (DN) per unit of extra chroma blur; luma (DN) below which chroma fades to grey; the
+#: chroma value of grey in 8-bit YCrCb.
+_CHROMA_NOISE_UNIT = 2.0
+_CHROMA_KNEE = 12.0
+_CHROMA_ZERO = 128.0
 
 
 def simulate_night(

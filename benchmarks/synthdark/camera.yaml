@@ -29,7 +29,7 @@ gamma: 2.2
 # shot_base * gain, with shot_base (base ISO) log-uniform in shot_base_range and the analogue gain
 # set by the exposure (see exposure_target, gain_max), then clipped to shot_range.
 shot_range: [1.0e-4, 1.2e-2]
-shot_base_range: [3.0e-4, 7.5e-4]
+shot_base_range: [1.5e-4, 4.0e-4]
 # Read noise variance from the log-linear relation Brooks et al. fit to real sensors:
 # log(read) = slope * log(shot) + intercept + N(0, std).
 read_log_slope: 2.18
@@ -48,4 +48,13 @@ bit_depths: [10, 12, 14]
 # Exposure: a scene at `light` times daylight is amplified by gain = clip(exposure_target / light, 1,
 # gain_max) (the camera's auto exposure at high ISO). Below exposure_target / gain_max the frame darkens.
 exposure_target: 0.1
-gain_max: 16.0
+gain_max: 24.0
+
+# The camera's processing after the sensor (camera.camera_pipeline), one setting drawn per camera:
+# luma noise reduction (bilateral range sigma / measured noise sigma), chroma noise reduction (Gaussian
+# sigma in pixels of the 4:2:0 chroma grid), unsharp-mask amount, and the JPEG quality of the video-like
+# 4:2:0 block coding that night footage carries (the frames on disk are then JPEG again, presets.yaml).
+nr_luma_range: [1.4, 2.4]
+nr_chroma_range: [1.5, 2.5]
+sharpen_range: [0.3, 0.7]
+video_quality_range: [55, 80]

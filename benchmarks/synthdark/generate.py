@@ -24,14 +24,14 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
 from nighttrack.io import atomic_dir, atomic_write_json, make_temp_dir
+from nighttrack.logs import PERSON
 
 from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
-from .camera import CameraModel, add_noise
+from .camera import CameraModel, add_noise, encode_jpeg
 from .noise_params import sample_camera_params
 from .plan import SequencePlan, plan_sequence
 from .presets import Preset, attribute_rules, brightness_range, load_preset, preset_names
@@ -51,7 +51,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
 #: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 8
+GENERATOR_VERSION = 9
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
@@ -70,8 +70,7 @@ def _plan(rng: np.random.Generator, k: int, preset: Preset, frames: int, light: 
 
 
 def _encode(image: np.ndarray, quality: int) -> bytes:
-    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    return buf.tobytes()
+    return encode_jpeg(image, quality).tobytes()
 
 
 def _format_gt(gt: np.ndarray) -> str:
@@ -120,7 +119,7 @@ def _write_sequence(job: tuple[Path, int, int, Preset, int | None, float | None]
     for t in range(plan.frames):
         frame = renderer.render(t)
         raw = camera.expose(camera.unprocess(frame.day), frame.light)
-        night = camera.process(add_noise(raw, params, noise_rng))
+        night = camera.finish(camera.process(add_noise(raw, params, noise_rng)))
         means.append(float(night.mean()))
         (night_dir / f"{t + 1:05d}.jpg").write_bytes(_encode(night, quality))
         (day_dir / f"{t + 1:05d}.jpg").write_bytes(_encode(frame.day, quality))
@@ -228,13 +227,14 @@ def generate_benchmark(
     return out
 
 
-def _cache_valid(path: Path) -> bool:
-    import json
+def _cache_problems(path: Path) -> list[str]:
+    from .cache import verify_benchmark_cache  # manifest, generator version, every file, leftovers
 
-    try:
-        return json.loads((path / MANIFEST).read_text()).get("version") == GENERATOR_VERSION
-    except (OSError, ValueError):
-        return False
+    return verify_benchmark_cache(path, preset="mini", seed=0)
+
+
+def _cache_valid(path: Path) -> bool:
+    return not _cache_problems(path)
 
 
 def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
@@ -258,11 +258,18 @@ def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
             fcntl.flock(lock, fcntl.LOCK_EX)  # held by a process generating it: wait for that one
         except ImportError:  # pragma: no cover - not POSIX: no lock, the rename below still protects
             pass
-        if _cache_valid(path):
+        from .cache import remove_leftovers, summarise
+
+        remove_leftovers(path)  # we hold the lock: no generation of it is running
+        problems = _cache_problems(path)
+        if not problems:
             return path
+        first = "" if path.exists() else " (first use)"
         if path.exists():
-            log.info("%s: cached SynthDark benchmark is outdated or damaged; regenerating", path)
-        log.info("generating the SynthDark mini benchmark into %s (first use)", path)
+            log.warning(
+                "cached SynthDark benchmark outdated or damaged (%s); regenerating", summarise(problems)
+            )
+        log.info("generating the SynthDark mini benchmark into %s%s", path, first, extra=PERSON)
         tmp = make_temp_dir(base, prefix=".synthdark-mini.")
         try:
             generate_benchmark(tmp / "synthdark-mini", "mini", seed=0, workers=min(2, os.cpu_count() or 1))
@@ -271,4 +278,10 @@ def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
             os.replace(tmp / "synthdark-mini", path)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+        problems = _cache_problems(path)
+        if problems:
+            raise DataFormatError(
+                f"{path}: regenerated SynthDark benchmark still has problems ({summarise(problems)}); "
+                "delete the folder and rerun"
+            )
     return path

@@ -8,7 +8,7 @@ from a :class:`numpy.random.Generator`, so the same seed gives the same camera.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from functools import lru_cache
 from importlib import resources
 from typing import Any
@@ -41,6 +41,10 @@ class CameraConfig:
     bit_depths: tuple[int, ...]
     exposure_target: float
     gain_max: float
+    nr_luma_range: tuple[float, float] = (0.0, 0.0)
+    nr_chroma_range: tuple[float, float] = (0.0, 0.0)
+    sharpen_range: tuple[float, float] = (0.0, 0.0)
+    video_quality_range: tuple[int, int] = (0, 0)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "camera config") -> CameraConfig:
@@ -51,7 +55,8 @@ class CameraConfig:
             raise ConfigError(
                 f"{source}: unknown key(s) {', '.join(unknown)}; valid: {', '.join(sorted(names))}"
             )
-        missing = sorted(names - set(data))
+        optional = {f.name for f in fields(cls) if f.default is not MISSING}
+        missing = sorted(names - set(data) - optional)
         if missing:
             raise ConfigError(f"{source}: missing key(s) {', '.join(missing)}")
 
@@ -92,6 +97,10 @@ class CameraParams:
         shot_model: ``"poisson"`` (exact scaled Poisson) or ``"gaussian"`` (heteroscedastic Gaussian).
         jpeg_quality: JPEG quality of the noisy output (0 = no JPEG), 1..100.
         read_lambda: Tukey-lambda shape of the read noise (same variance ``read``); None = Gaussian.
+        nr_luma: luma noise reduction, bilateral range sigma in units of the measured noise sigma (0 = off).
+        nr_chroma: chroma noise reduction, Gaussian sigma in pixels of the 4:2:0 chroma grid (0 = off).
+        sharpen: unsharp-mask amount on luma (0 = off).
+        video_quality: JPEG quality of the video-like 4:2:0 block coding, 1..100 (0 = off).
     """
 
     rgb2cam: tuple[tuple[float, ...], ...]
@@ -107,6 +116,10 @@ class CameraParams:
     shot_model: str = "poisson"
     jpeg_quality: int = 0
     read_lambda: float | None = None
+    nr_luma: float = 0.0
+    nr_chroma: float = 0.0
+    sharpen: float = 0.0
+    video_quality: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready values (for manifests)."""
@@ -175,8 +188,14 @@ def sample_camera_params(
     read = read_variance(shot, rng, cfg)
     row = rng.uniform(*cfg.row_ratio_range) * math.sqrt(read)
     bits = int(cfg.bit_depths[int(rng.integers(len(cfg.bit_depths)))])
+    # the camera's processing after the sensor
+    nr_luma = float(rng.uniform(*cfg.nr_luma_range))
+    nr_chroma = float(rng.uniform(*cfg.nr_chroma_range))
+    sharpen = float(rng.uniform(*cfg.sharpen_range))
+    lo_q, hi_q = cfg.video_quality_range
+    video_quality = int(rng.integers(lo_q, hi_q + 1)) if hi_q > 0 else 0
     read_lambda = None
-    if cfg.read_tukey_lambda_range is not None:  # drawn only when enabled: other draws stay the same
+    if cfg.read_tukey_lambda_range is not None:  # drawn last, only when enabled: other draws stay the same
         read_lambda = float(rng.uniform(*cfg.read_tukey_lambda_range))
     return CameraParams(
         rgb2cam=tuple(tuple(float(x) for x in r) for r in rgb2cam),
@@ -192,4 +211,8 @@ def sample_camera_params(
         shot_model=shot_model,
         jpeg_quality=int(jpeg_quality),
         read_lambda=read_lambda,
+        nr_luma=nr_luma,
+        nr_chroma=nr_chroma,
+        sharpen=sharpen,
+        video_quality=video_quality,
     )

@@ -8,10 +8,12 @@ Layout written by :func:`generate_pairs`::
     OUT/val/target_crops/...
     OUT/pairs.json                     manifest: mode, seed, and every pair's camera and brightening
 
-Modes: ``sidd`` (normally exposed noisy/clean pairs, like SIDD) and ``enhanced`` (a dark noisy frame
+Modes: ``sidd`` (normally exposed noisy/clean pairs, like SIDD), ``enhanced`` (a dark noisy frame
 brightened by a known gain or curve, its clean night version brightened the same way: the noise a
-denoiser meets after an enhancer). Pair ``i`` depends only on ``(seed, i)``, so any number of workers
-gives byte-identical files.
+denoiser meets after an enhancer) and ``scene`` (the tracker's search region around the target of a
+rendered SynthDark night scene, as the benchmark stores it (camera pipeline, JPEG), and the same crop of
+the noise-free exposure: apply an enhancer to both to get the pairs the chain's denoiser sees). Pair
+``i`` depends only on ``(seed, i)``, so any number of workers gives byte-identical files.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from .scenes import random_crop
 
 log = logging.getLogger(__name__)
 
-MODES = ("sidd", "enhanced")
+MODES = ("sidd", "enhanced", "scene")
 MANIFEST = "pairs.json"
 INPUT_DIR, TARGET_DIR = "input_crops", "target_crops"
 
@@ -68,12 +70,38 @@ class EnhancedPairsConfig:
     jpeg_quality: int
 
 
+@dataclass(frozen=True)
+class ScenePairsConfig:
+    """``scene`` mode: crops of rendered night scenes at the tracker's crop geometry.
+
+    ``preset``: the benchmark preset whose scenes, lights and cameras are drawn; ``frames``: frames per
+    planned sequence; ``crops_per_sequence``: consecutive pairs that share one sequence (planning a scene
+    costs more than rendering a frame); ``context``: pysot's context amount; ``search_ratio``: search
+    region side / template context side (255 / 127); ``scale_range``: the crop's side as a multiple of the
+    search region (below 1 the crop is nearer the template's view); ``shift``: the crop centre's random
+    offset as a fraction of its side; ``jpeg_quality``: the storage JPEG of the noisy frame (as on disk).
+    """
+
+    preset: str
+    frames: int
+    crops_per_sequence: int
+    context: float
+    search_ratio: float
+    scale_range: tuple[float, float]
+    shift: float
+    jpeg_quality: int
+
+
 @lru_cache(maxsize=1)
-def pair_presets() -> dict[str, SiddPairsConfig | EnhancedPairsConfig]:
+def pair_presets() -> dict[str, SiddPairsConfig | EnhancedPairsConfig | ScenePairsConfig]:
     """The packaged ``pairs.yaml``, one typed config per mode; unknown keys raise :class:`ConfigError`."""
     raw = yaml.safe_load(resources.files(__package__).joinpath("pairs.yaml").read_text(encoding="utf-8"))
-    out: dict[str, SiddPairsConfig | EnhancedPairsConfig] = {}
-    for mode, cls in (("sidd", SiddPairsConfig), ("enhanced", EnhancedPairsConfig)):
+    out: dict[str, SiddPairsConfig | EnhancedPairsConfig | ScenePairsConfig] = {}
+    for mode, cls in (
+        ("sidd", SiddPairsConfig),
+        ("enhanced", EnhancedPairsConfig),
+        ("scene", ScenePairsConfig),
+    ):
         data = raw.get(mode) or {}
         names = {f.name for f in fields(cls)}
         if set(data) != names:
@@ -119,10 +147,56 @@ def _solve_strength(mean_in: float, target: float, curve: str, iterations: int) 
     return 0.5 * (lo + hi)
 
 
+@lru_cache(maxsize=2)
+def _scene(seed: int, k: int, preset: str, frames: int):
+    """Sequence ``k`` of a benchmark with ``seed`` (plan, camera, renderer); cached for consecutive pairs."""
+    from .generate import render_sequence
+    from .presets import load_preset
+
+    return render_sequence(seed, k, load_preset(preset), frames, None)
+
+
+def search_crop(image: np.ndarray, centre: tuple[float, float], side: float, size: int) -> np.ndarray:
+    """The square region of ``side`` pixels around ``centre`` (x, y) resized to ``size`` (bilinear).
+
+    Outside the frame the border is replicated (pysot pads with the mean colour; for a denoiser's
+    training crop a flat pad would teach nothing). H x W x 3 uint8 in, size x size x 3 uint8 out.
+    """
+    scale = size / side
+    m = np.array([[scale, 0.0, size / 2 - scale * centre[0]], [0.0, scale, size / 2 - scale * centre[1]]])
+    return cv2.warpAffine(image, m, (size, size), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def _scene_pair(index: int, size: int, seed: int, cfg: ScenePairsConfig):
+    rng = np.random.default_rng([int(seed), int(index)])
+    k = index // cfg.crops_per_sequence
+    plan, params, renderer = _scene(int(seed), k, cfg.preset, cfg.frames)
+    t = int(rng.integers(plan.frames))
+    frame = renderer.render(t)
+    cam = CameraModel(params)
+    raw = cam.expose(cam.unprocess(frame.day), frame.light)
+    noisy = cam.finish(cam.process(add_noise(raw, params, np.random.default_rng([int(seed), int(index), 1]))))
+    noisy = jpeg_roundtrip(noisy, cfg.jpeg_quality)
+    clean = cam.finish(cam.process(raw), noisy=False)
+    w, h = plan.size
+    if frame.target.box is not None:
+        x, y, bw, bh = frame.target.box
+    else:  # target hidden in this frame: a crop of the target's usual size at the frame centre
+        x, y, bw, bh = w / 2 - 0.05 * h, h / 2 - 0.05 * h, 0.1 * h, 0.1 * h
+    pad = cfg.context * (bw + bh)
+    side = math.sqrt((bw + pad) * (bh + pad)) * cfg.search_ratio * rng.uniform(*cfg.scale_range)
+    centre = (x + bw / 2, y + bh / 2) + rng.uniform(-cfg.shift, cfg.shift, 2) * side
+    crops = [search_crop(img, (float(centre[0]), float(centre[1])), side, size) for img in (noisy, clean)]
+    info = {"camera": params.to_dict(), "sequence": k, "frame": t, "light": plan.light, "side": side}
+    return crops[0], crops[1], info
+
+
 def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Pair ``index``: (noisy BGR uint8, clean BGR uint8, its parameters), from ``(seed, index)`` only."""
-    rng = np.random.default_rng([int(seed), int(index)])
     cfg = pair_presets()[mode]
+    if isinstance(cfg, ScenePairsConfig):
+        return _scene_pair(index, size, seed, cfg)
+    rng = np.random.default_rng([int(seed), int(index)])
     day = random_crop(rng, size)
     if isinstance(cfg, SiddPairsConfig):
         lo, hi = cfg.gain_range
@@ -131,8 +205,8 @@ def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, 
         params = sample_camera_params(rng, min(light, 1.0), jpeg_quality=cfg.jpeg_quality)
         cam = CameraModel(params)
         raw = cam.unprocess(day)  # normal exposure: the analogue gain makes up for less light
-        noisy = cam.process(add_noise(raw, params, rng))
-        clean = cam.process(raw)
+        noisy = cam.finish(cam.process(add_noise(raw, params, rng)))
+        clean = cam.finish(cam.process(raw), noisy=False)
         info: dict[str, Any] = {"camera": params.to_dict()}
     else:
         lo, hi = cfg.light_range
@@ -140,8 +214,8 @@ def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, 
         params = sample_camera_params(rng, light, jpeg_quality=cfg.jpeg_quality)
         cam = CameraModel(params)
         raw = cam.expose(cam.unprocess(day))
-        noisy_night = cam.process(add_noise(raw, params, rng)).astype(np.float32) / 255.0
-        clean_night = cam.process(raw).astype(np.float32) / 255.0
+        noisy_night = cam.finish(cam.process(add_noise(raw, params, rng))).astype(np.float32) / 255.0
+        clean_night = cam.finish(cam.process(raw), noisy=False).astype(np.float32) / 255.0
         curve = str(cfg.curves[int(rng.integers(len(cfg.curves)))])
         target = rng.uniform(*cfg.target_mean_range)
         strength = _solve_strength(float(clean_night.mean()), target, curve, cfg.le_iterations)

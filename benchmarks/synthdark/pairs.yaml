@@ -12,3 +12,15 @@ enhanced:
   curves: [gain, gamma, le-curve]
   le_iterations: 8
   jpeg_quality: 0
+scene:
+  # The search region around the target of rendered SynthDark night scenes (lamps, camera pipeline,
+  # storage JPEG) and the same crop without sensor noise. Sequence k of the pairs' seed gives
+  # crops_per_sequence consecutive pairs at random frames.
+  preset: mini
+  frames: 60
+  crops_per_sequence: 8
+  context: 0.5          # pysot's context amount
+  search_ratio: 2.008   # 255 / 127: the search region's side over the template context's
+  scale_range: [0.5, 1.3]
+  shift: 0.15
+  jpeg_quality: 75

@@ -40,15 +40,19 @@ class Layer:
 
 @dataclass
 class Lights:
-    """Illumination relative to the sequence's light level (1 = the base level).
+    """Illumination relative to the sequence's light level (1 = the level the camera exposes for).
 
-    ``ambient`` n per-frame global factor (exposure ramps); ``pools`` k x 3 (world x, y, sigma);
-    ``amplitude`` n x k per-frame pool strength (flicker).
+    ``ambient`` n per-frame factor of the ambient light (sky glow; exposure ramps); ``pools`` k x 3 (world
+    x, y, sigma in world pixels); ``amplitude`` n x k per-frame pool strength (flicker); ``colour`` k x 3
+    linear **RGB** colour of each lamp; ``ambient_colour`` 3 linear RGB of the ambient light (its level
+    included). A pool is a lamp's light on the ground (wide) or the lamp head itself (narrow, saturating).
     """
 
     ambient: np.ndarray
     pools: np.ndarray
     amplitude: np.ndarray
+    colour: np.ndarray = field(default_factory=lambda: np.ones((0, 3)))
+    ambient_colour: np.ndarray = field(default_factory=lambda: np.ones(3))
 
 
 @dataclass
@@ -101,6 +105,71 @@ def _occluder_patch(rng: np.random.Generator, side: int) -> tuple[np.ndarray, np
         max(1, side // 20),
     )
     return np.clip(image, 0, 255).astype(np.uint8), alpha
+
+
+def _lamp_colours(rng: np.random.Generator, preset: Preset, k: int) -> np.ndarray:
+    """k x 3 linear RGB lamp colours: one dominant kind per sequence (often), else each lamp its own."""
+    kinds = list(preset.lamp_palette)
+    p = np.array([preset.lamp_palette[c] for c in kinds], dtype=np.float64)
+    p /= p.sum()
+    if rng.random() < preset.dominant_lamp:
+        picks = np.full(k, int(rng.choice(len(kinds), p=p)))
+    else:
+        picks = rng.choice(len(kinds), size=k, p=p)
+    return np.array([preset.lamp_colours[kinds[i]] for i in picks], dtype=np.float64).reshape(k, 3)
+
+
+def _plan_lights(
+    rng: np.random.Generator,
+    preset: Preset,
+    iv: bool,
+    pos: np.ndarray,
+    world: tuple[int, int],
+    n: int,
+    h: int,
+) -> Lights:
+    """Night lighting: dim ambient, coloured street lamps with steep fall-off and their bright heads.
+
+    Every sequence gets scenery lamps anywhere in the world, some of them near the target's path; an
+    illumination-change sequence adds stronger lamps along the path, exposure ramps and flicker.
+    """
+    ambient = np.ones(n)
+    k_s = int(rng.integers(preset.scenery_lamps[0], preset.scenery_lamps[1] + 1))
+    near = rng.random(k_s) < preset.lamp_near_path
+    spots = pos[(rng.uniform(0, 1, k_s) * (n - 1)).astype(int)] + rng.normal(0, 0.25 * h, (k_s, 2))
+    anywhere = np.column_stack([rng.uniform(0, world[0], k_s), rng.uniform(0, world[1], k_s)])
+    centres = np.where(near[:, None], spots, anywhere)
+    sigma = rng.uniform(*preset.lamp_sigma, k_s) * h
+    gains = rng.uniform(*preset.scenery_lamp_gain, k_s)
+    amplitude = np.tile(gains, (n, 1))
+    pools = np.column_stack([centres, sigma])
+    if iv:
+        k = int(rng.integers(preset.lamps[0], preset.lamps[1] + 1))
+        when = (rng.uniform(0.1, 1.0, k) * (n - 1)).astype(int)
+        path_centres = pos[when] + rng.normal(0, 0.05 * h, (k, 2))
+        path_pools = np.column_stack([path_centres, rng.uniform(*preset.lamp_sigma, k) * h])
+        path_amp = np.tile(rng.uniform(*preset.pool_gain, k), (n, 1))
+        if rng.random() < preset.ramp:
+            t0, t1 = sorted(rng.uniform(0.2, 1.0, 2) * n)
+            ratio = rng.uniform(*(preset.ramp_dim if rng.random() < 0.5 else preset.ramp_bright))
+            ambient = np.interp(np.arange(n), [t0, max(t1, t0 + 10)], [1.0, ratio])
+        if rng.random() < preset.flicker:
+            j = int(rng.integers(k))
+            period = rng.uniform(*preset.flicker_period)
+            path_amp[:, j] *= 0.5 + 0.5 * (np.sin(2 * np.pi * np.arange(n) / period) > 0)
+        pools = np.vstack([pools, path_pools])
+        amplitude = np.hstack([amplitude, path_amp])
+    colour = _lamp_colours(rng, preset, len(pools))
+    # the lamp heads: narrow, very bright spots at some pool centres (they saturate, as in real footage)
+    heads = rng.random(len(pools)) < preset.lamp_heads
+    head_pools = np.column_stack([pools[heads, :2], np.full(int(heads.sum()), preset.lamp_head_sigma * h)])
+    head_amp = amplitude[:, heads] * rng.uniform(*preset.lamp_head_gain, int(heads.sum()))
+    pools = np.vstack([pools, head_pools])
+    amplitude = np.hstack([amplitude, head_amp])
+    colour = np.vstack([colour, colour[heads]])
+    level = rng.uniform(*preset.ambient_level)
+    ambient_colour = level * np.asarray(preset.ambient_colour, dtype=np.float64)
+    return Lights(ambient, pools, amplitude, colour, ambient_colour)
 
 
 def _layer(target: Target, pos, scale, aspect, angle) -> Layer:
@@ -170,29 +239,7 @@ def plan_sequence(
                 Layer(img, alpha, where, np.full(n, size / OCCLUDER_PATCH_SIDE), np.ones(n), np.zeros(n))
             )
 
-    # lights: ambient ramps, street-light pools along the path, flicker
-    ambient = np.ones(n)
-    if attempt["IV"]:
-        k = int(rng.integers(preset.lamps[0], preset.lamps[1] + 1))
-        when = (rng.uniform(0.1, 1.0, k) * (n - 1)).astype(int)
-        centres = pos[when] + rng.normal(0, 0.05 * h, (k, 2))
-        pools = np.column_stack([centres, rng.uniform(*preset.lamp_sigma, k) * h])
-        amplitude = np.tile(rng.uniform(*preset.pool_gain, k), (n, 1))
-        if rng.random() < preset.ramp:
-            t0, t1 = sorted(rng.uniform(0.2, 1.0, 2) * n)
-            ratio = rng.uniform(*(preset.ramp_dim if rng.random() < 0.5 else preset.ramp_bright))
-            ambient = np.interp(np.arange(n), [t0, max(t1, t0 + 10)], [1.0, ratio])
-        if rng.random() < preset.flicker:
-            j = int(rng.integers(k))
-            period = rng.uniform(*preset.flicker_period)
-            amplitude[:, j] *= 0.5 + 0.5 * (np.sin(2 * np.pi * np.arange(n) / period) > 0)
-    else:  # a few faint lamps anywhere (scenery, not a challenge)
-        k = int(rng.integers(preset.scenery_lamps[0], preset.scenery_lamps[1] + 1))
-        pools = np.column_stack(
-            [rng.uniform(0, world[0], k), rng.uniform(0, world[1], k), np.full(k, preset.lamp_sigma[0] * h)]
-        )
-        amplitude = np.full((n, k), preset.scenery_lamp_gain)
-    lights = Lights(ambient, pools, amplitude)
+    lights = _plan_lights(rng, preset, attempt["IV"], pos, world, n, h)
     tilt = None
     if rng.random() < preset.oblique:  # an oblique view: the near (bottom) side magnified
         import cv2

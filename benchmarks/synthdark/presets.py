@@ -67,7 +67,16 @@ class Preset:
     flicker: float
     flicker_period: Range
     scenery_lamps: tuple[int, int]
-    scenery_lamp_gain: float
+    scenery_lamp_gain: Range
+    lamp_near_path: float
+    ambient_level: Range
+    ambient_colour: tuple[float, float, float]
+    lamp_colours: dict[str, list[float]]
+    lamp_palette: dict[str, float]
+    dominant_lamp: float
+    lamp_heads: float
+    lamp_head_sigma: float
+    lamp_head_gain: Range
     oblique: float
     oblique_squeeze: Range
     challenges: dict[str, float]
@@ -89,6 +98,11 @@ class Preset:
         if set(preset.challenges) != {"VC", "FM", "LR", "OCC", "IV"}:
             raise ConfigError(
                 f"{source}: challenges must give VC, FM, LR, OCC and IV, got {preset.challenges}"
+            )
+        if set(preset.lamp_palette) - set(preset.lamp_colours) or not preset.lamp_palette:
+            raise ConfigError(
+                f"{source}: lamp_palette names {sorted(preset.lamp_palette)} must be among lamp_colours "
+                f"{sorted(preset.lamp_colours)}"
             )
         w, h = preset.size
         if w < 16 or h < 16 or w % 2 or h % 2:

@@ -9,7 +9,7 @@ defaults:
   size: [640, 360]              # frame width, height
   light_range: [0.005, 0.1]     # fraction of daylight, log-uniform per sequence (--light fixes it)
   shot_model: poisson           # poisson: exact (slower); gaussian: same variance, one draw
-  jpeg_quality: 90              # of the frames on disk (night and day)
+  jpeg_quality: 75              # of the frames on disk (night and day; real night benchmarks: about 75)
   world_scale: 2.5              # background size / frame size
   target_side: [0.09, 0.2]      # longest target side / h (normal)
   target_side_small: [0.03, 0.045]  # ... when low resolution is attempted
@@ -41,8 +41,22 @@ defaults:
   ramp_bright: [2.0, 3.0]       # ... or brightening (either with probability 1/2)
   flicker: 0.5                  # probability of one flickering lamp
   flicker_period: [6, 20]       # frames
-  scenery_lamps: [0, 2]         # faint lamps anywhere in sequences without illumination change
-  scenery_lamp_gain: 0.3
+  scenery_lamps: [5, 10]        # street lamps in every sequence (the world is 2.5 x the frame)
+  scenery_lamp_gain: [1.2, 3.5] # their strength relative to the level the camera exposes for
+  lamp_near_path: 0.7           # probability that a scenery lamp stands near the target's path
+  ambient_level: [0.3, 0.6]    # sky glow away from lamps, relative to the exposed level (dark areas)
+  ambient_colour: [0.8, 0.9, 1.0]    # its linear RGB colour (bluish moonlight / sky glow)
+  # linear RGB of lamp kinds (white balance set for daylight, so the cast stays, as in real footage)
+  lamp_colours:
+    sodium: [1.0, 0.42, 0.08]   # high-pressure sodium street lights: deep orange
+    warm: [1.0, 0.72, 0.42]     # warm-white LED / halogen
+    white: [1.0, 1.0, 1.0]
+    cool: [0.75, 0.9, 1.2]      # cool-white LED
+  lamp_palette: {sodium: 0.4, warm: 0.25, white: 0.2, cool: 0.15}  # probability of each kind
+  dominant_lamp: 0.6            # probability that all lamps of a sequence are of one kind
+  lamp_heads: 0.6               # probability that a lamp's head is in view (a small saturated spot)
+  lamp_head_sigma: 0.006        # its radius (Gaussian sigma) / h
+  lamp_head_gain: [15.0, 40.0]  # its strength relative to its pool
   oblique: 0.3                  # probability of an oblique view instead of straight from above
   oblique_squeeze: [0.3, 0.5]   # oblique: how much narrower the near edge is on the ground
   # probability that each challenge is attempted (flags are computed from what was rendered)

@@ -45,7 +45,7 @@ class TargetStats:
 
 @dataclass
 class RenderedFrame:
-    """One rendered frame: ``day`` H x W x 3 BGR uint8, ``light`` H x W float32, the target's stats.
+    """One rendered frame: ``day`` H x W x 3 BGR uint8, ``light`` H x W x 3 float32 linear RGB, target stats.
 
     ``mask`` (H x W bool, the visible target) is kept only when asked for.
     """
@@ -101,18 +101,39 @@ class Renderer:
         self._background = cv2.copyMakeBorder(plan.background, h, h, w, w, cv2.BORDER_REFLECT)
 
     def light_map(self, t: int, camera: np.ndarray) -> np.ndarray:
-        """H x W float32 light factor at frame t: ambient(t) + lamps (Gaussian pools in world space)."""
+        """H x W x 3 float32 linear **RGB** light at frame t: ambient(t) + coloured lamps (Gaussian pools).
+
+        Pools narrower than the coarse grid (lamp heads) are drawn at full resolution around their centre.
+        """
         plan, lights = self.plan, self.plan.lights
         w, h = plan.size
-        coarse = np.full(self._grid_shape, lights.ambient[t], dtype=np.float64)
-        if len(lights.pools):
-            inv = cv2.invertAffineTransform(camera)
-            world = self._grid @ inv[:, :2].T + inv[:, 2]
-            d2 = ((world[:, :, None, :] - lights.pools[None, None, :, :2]) ** 2).sum(-1)
-            coarse += (lights.amplitude[t] * np.exp(-0.5 * d2 / lights.pools[:, 2] ** 2)).sum(-1)
         s = LIGHT_GRID_STRIDE
+        coarse = np.empty(self._grid_shape + (3,), dtype=np.float64)
+        coarse[:] = lights.ambient[t] * lights.ambient_colour
+        inv = cv2.invertAffineTransform(camera)
+        zoom = float(np.sqrt(abs(np.linalg.det(camera[:, :2]))))
+        wide = lights.pools[:, 2] * zoom >= s
+        if wide.any():
+            pools = lights.pools[wide]
+            world = self._grid @ inv[:, :2].T + inv[:, 2]
+            d2 = ((world[:, :, None, :] - pools[None, None, :, :2]) ** 2).sum(-1)
+            weight = lights.amplitude[t, wide] * np.exp(-0.5 * d2 / pools[:, 2] ** 2)
+            coarse += weight @ lights.colour[wide]
         big = cv2.resize(coarse.astype(np.float32), (self._grid_shape[1] * s, self._grid_shape[0] * s))
-        return np.ascontiguousarray(big[:h, :w])
+        big = np.ascontiguousarray(big[:h, :w])
+        for j in np.flatnonzero(~wide):  # lamp heads: a few pixels, drawn where they are
+            cx, cy = camera[:, :2] @ lights.pools[j, :2] + camera[:, 2]
+            r = lights.pools[j, 2] * zoom
+            x0, x1 = int(max(cx - 4 * r, 0)), int(min(cx + 4 * r + 2, w))
+            y0, y1 = int(max(cy - 4 * r, 0)), int(min(cy + 4 * r + 2, h))
+            if x1 <= x0 or y1 <= y0:
+                continue
+            yy, xx = np.mgrid[y0:y1, x0:x1]
+            spot = lights.amplitude[t, j] * np.exp(
+                -0.5 * ((xx - cx) ** 2 + (yy - cy) ** 2) / max(r, 0.5) ** 2
+            )
+            big[y0:y1, x0:x1] += (spot[:, :, None] * lights.colour[j]).astype(np.float32)
+        return big
 
     def render(self, t: int, keep_mask: bool = False, with_target: bool = True) -> RenderedFrame:
         """Frame ``t``: daylight image, light map, target stats (``with_target=False``: scene only)."""
@@ -163,13 +184,14 @@ class Renderer:
         visible = target & ~hidden
         n_target, n_visible = int(target.sum()), int(visible.sum())
         box = None
-        lit = float(light[h // 2, w // 2])
+        level = light.mean(axis=2) if light.ndim == 3 else light  # the light's strength, colour aside
+        lit = float(level[h // 2, w // 2])
         if n_visible:
             ys, xs = np.nonzero(visible)
             box = (int(xs.min()), int(ys.min()), int(xs.max() - xs.min()) + 1, int(ys.max() - ys.min()) + 1)
-            lit = float(light[visible].mean())
+            lit = float(level[visible].mean())
         elif n_target:
-            lit = float(light[target].mean())
+            lit = float(level[target].mean())
         stats = TargetStats(
             box,
             n_visible,

@@ -1,10 +1,11 @@
-"""``nighttrack data synth-benchmark|synth-pairs``: generate SynthDark night sequences or training pairs."""
+"""``nighttrack data synth-benchmark|synth-pairs|realism``: generate SynthDark night sequences or training
+pairs, or measure how much folders of frames look like real night footage."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "generate SynthDark data: a night tracking benchmark or noisy/clean training pairs"
+HELP = "SynthDark data: generate a night benchmark or noisy/clean training pairs, or measure realism"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,14 +49,51 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--mode",
         default="sidd",
-        choices=["sidd", "enhanced"],
-        help="sidd: normally exposed noisy/clean; enhanced: dark frames brightened by a known curve",
+        choices=["sidd", "enhanced", "scene"],
+        help="sidd: normally exposed noisy/clean; enhanced: dark frames brightened by a known curve; "
+        "scene: search regions of rendered night scenes (as stored) and their noise-free exposure",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--val-fraction", type=float, default=0.1, help="fraction of pairs in val/ (default 0.1)")
     p.add_argument("--workers", type=int, default=1, help="parallel processes")
     p.add_argument("--force", action="store_true", help="replace an existing --out folder")
     p.set_defaults(_data_run=_run_pairs)
+    r = sub.add_parser(
+        "realism",
+        help="realism statistics of folders of frames (luminance, noise, blockiness, colour cast)",
+        description=(
+            "Measure per frame luminance, noise sigma and its signal dependence, JPEG blockiness, "
+            "chroma/luma noise and colour cast, and print median [p10, p90] over frames per folder. "
+            "A folder holds frames directly or is a benchmark root with data_seq/<sequence>/."
+        ),
+    )
+    r.add_argument("dirs", nargs="+", metavar="DIR", help="folders of frames or benchmark roots")
+    r.add_argument(
+        "--max-frames", type=int, default=None, help="frames per folder, spread evenly (default: all)"
+    )
+    r.add_argument("--stride", type=int, default=1, help="every N-th frame of each sequence (default 1)")
+    r.add_argument(
+        "--resize", default=None, help="also measure at WIDTHxHEIGHT, e.g. 640x360 (INTER_AREA resize)"
+    )
+    r.add_argument(
+        "--reference",
+        default=None,
+        metavar="DIR",
+        help="real frames: mark each statistic inside/outside their p10-p90 range",
+    )
+    r.add_argument("--json", default=None, metavar="FILE", help="also write the report as JSON")
+    r.set_defaults(_data_run=_run_realism)
+
+
+def _parse_size(text: str, option: str) -> tuple[int, int]:
+    """``"WIDTHxHEIGHT"`` as (width, height); InputContractError naming ``option`` otherwise."""
+    from nighttrack.errors import InputContractError
+
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise InputContractError(f"{option}: expected WIDTHxHEIGHT such as 640x360, got {text!r}") from None
+    return width, height
 
 
 def _run_benchmark(args: argparse.Namespace) -> int:
@@ -67,12 +105,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
 
     size = None
     if args.size:
-        try:
-            width, height = (int(v) for v in args.size.lower().split("x"))
-        except ValueError:
-            raise InputContractError(
-                f"--size: expected WIDTHxHEIGHT such as 640x360, got {args.size!r}"
-            ) from None
+        width, height = _parse_size(args.size, "--size")
         if width < 16 or height < 16 or width % 2 or height % 2:
             raise InputContractError(f"--size: expected even sides of at least 16 pixels, got {args.size!r}")
         size = (width, height)
@@ -111,6 +144,40 @@ def _run_pairs(args: argparse.Namespace) -> int:
         overwrite=args.force,
     )
     print(f"{args.count} {args.mode} pairs written to {out} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _run_realism(args: argparse.Namespace) -> int:
+    import time
+
+    from nighttrack.benchmarks.realism import NOISE_TILE, folder_stats, realism_json, realism_table
+    from nighttrack.errors import InputContractError
+    from nighttrack.io import atomic_write_json
+
+    size = None
+    if args.resize:
+        size = _parse_size(args.resize, "--resize")
+        if min(size) < NOISE_TILE:
+            raise InputContractError(
+                f"--resize: expected sides of at least {NOISE_TILE} pixels, got {args.resize!r}"
+            )
+    if args.max_frames is not None and args.max_frames < 1:
+        raise InputContractError(f"--max-frames: expected an integer >= 1, got {args.max_frames}")
+    if args.stride < 1:
+        raise InputContractError(f"--stride: expected an integer >= 1, got {args.stride}")
+    start = time.perf_counter()
+
+    def measure(folder: str):
+        return folder_stats(folder, max_frames=args.max_frames, stride=args.stride, resize=size)
+
+    summaries = [measure(d) for d in args.dirs]
+    reference = measure(args.reference) if args.reference else None
+    print(realism_table(summaries, reference))
+    if args.json:
+        atomic_write_json(args.json, realism_json(summaries, reference))
+        print(f"JSON written to {args.json}")
+    frames = sum(s.frames for s in summaries) + (reference.frames if reference else 0)
+    print(f"{frames} frames measured in {time.perf_counter() - start:.1f} s")
     return 0
 
 

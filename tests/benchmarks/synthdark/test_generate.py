@@ -133,9 +133,10 @@ def test_attribute_flags_follow_rendered_statistics(attempt):
             assert summary.max_occlusion == 0
         for a in ATTRIBUTES:
             seen[a].append(flags[a])
-    if attempt == 0.0:  # nothing attempted: no fast motion, no occlusion, no light change
-        # (VC can still follow from the box alone: a long target's box changes shape as it turns)
-        assert not any(seen["FM"] + seen["OCC"] + seen["IV"])
+    if attempt == 0.0:  # nothing attempted: no fast motion, no occlusion
+        # (VC can still follow from the box alone: a long target's box changes shape as it turns, and IV
+        # from the scenery lamps every night scene has: a target crossing a lamp's pool)
+        assert not any(seen["FM"] + seen["OCC"])
     else:  # everything attempted: most sequences show most challenges
         assert sum(sum(v) for v in seen.values()) >= 9
 
