@@ -49,6 +49,17 @@ COUNTERS = (
 )
 
 
+#: Counter -> (singular, plural) words of :meth:`SequenceAudit.problems`.
+_PROBLEM_WORDS = {
+    "nan_rows": ("NaN row", "NaN rows"),
+    "zero_rows": ("all-zero row", "all-zero rows"),
+    "nonpositive_size": ("row with w/h<=0", "rows with w/h<=0"),
+    "nonpositive_origin": ("row with x/y<=0", "rows with x/y<=0"),
+    "missing_images": ("missing image", "missing images"),
+    "unreadable_images": ("unreadable image", "unreadable images"),
+}
+
+
 @lru_cache(maxsize=1)
 def sequence_facts() -> dict[str, dict[str, tuple[int, tuple[float, float, float, float]]]]:
     """Dataset -> sequence -> (frames in the published results, first-frame GT box), from the CSV."""
@@ -92,6 +103,22 @@ class SequenceAudit:
     def clean(self) -> bool:
         return self.mismatch == 0 and self.matches_facts and not any(getattr(self, c) for c in COUNTERS)
 
+    def problems(self) -> list[str]:
+        """What is wrong, in words (``[]`` when :attr:`clean`), e.g. ``["2 NaN rows", "1 missing image"]``."""
+        out = []
+        if self.mismatch:
+            more, fewer = ("frames", "annotations") if self.mismatch > 0 else ("annotations", "frames")
+            out.append(f"{abs(self.mismatch)} more {more} than {fewer}")
+        for counter, (one, many) in _PROBLEM_WORDS.items():
+            n = getattr(self, counter)
+            if n:
+                out.append(f"{n} {one if n == 1 else many}")
+        if self.known_frames is not None and self.known_frames != self.annotations:
+            out.append(f"published with {self.known_frames} frames")
+        if self.init_box_matches is False:
+            out.append("first box differs from the published one")
+        return out
+
 
 @dataclass
 class AuditReport:
@@ -117,12 +144,16 @@ class AuditReport:
         return out
 
     def table(self, all_sequences: bool = False) -> str:
-        """Text table: the sequences with anything to report (all with ``all_sequences``) and a total."""
+        """Text table: the sequences with anything to report (all with ``all_sequences``) and a total.
+
+        The last column says what is wrong with each sequence, or ``ok``.
+        """
         headers = ["Sequence", "Frames", "Annos", "Mismatch", "NaN", "Zero", "w/h<=0", "x/y<=0", "Missing",
                    "Unreadable"]  # fmt: skip
         facts = self.facts_of is not None
         if facts:
             headers += ["Published", "Init box"]
+        headers.append("Problems")
         rows = []
         for s in self.sequences:
             if all_sequences or not s.clean:
@@ -131,13 +162,18 @@ class AuditReport:
                 if facts:
                     same = {None: "-", True: "same", False: "differs"}[s.init_box_matches]
                     row += ["-" if s.known_frames is None else str(s.known_frames), same]
-                rows.append(row)
+                rows.append([*row, ", ".join(s.problems()) or "ok"])
         t = self.totals()
         total = [f"TOTAL ({t['sequences']} seq.)", str(t["frames"]), str(t["annotations"]),
                  f"{t['mismatched_sequences']} seq.", *(str(t[c]) for c in COUNTERS)]  # fmt: skip
         if facts:
             total += [f"{t['differ_from_facts']} differ", ""]
-        rows.append(total)
+        bad = sum(1 for s in self.sequences if not s.clean)
+        rows.append([*total, f"{bad} seq. with problems" if bad else "ok"])
+        width = max(len(r[-1]) for r in [headers, *rows])  # the words read best left-aligned
+        headers[-1] = headers[-1].ljust(width)
+        for r in rows:
+            r[-1] = r[-1].ljust(width)
         text = text_table(headers, rows, title=f"Audit of {self.benchmark}")
         if facts and self.missing_sequences:
             text += f"\nnot on disk ({len(self.missing_sequences)} of {self.facts_of}): " + ", ".join(
@@ -148,14 +184,18 @@ class AuditReport:
         return text
 
     def to_dict(self) -> dict:
-        """JSON-ready: ``benchmark``, ``totals``, ``sequences`` (per sequence counts and ``mismatch``)."""
+        """JSON-ready: ``benchmark``, ``totals``, ``sequences`` (every sequence: its counts, ``mismatch``,
+        ``problems`` in words and ``ok``)."""
         return {
             "benchmark": self.benchmark,
             "facts_of": self.facts_of,
             "missing_sequences": list(self.missing_sequences),
             "unknown_sequences": list(self.unknown_sequences),
             "totals": self.totals(),
-            "sequences": {s.name: {**asdict(s), "mismatch": s.mismatch} for s in self.sequences},
+            "sequences": {
+                s.name: {**asdict(s), "mismatch": s.mismatch, "problems": s.problems(), "ok": s.clean}
+                for s in self.sequences
+            },
         }
 
 

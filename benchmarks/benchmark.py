@@ -133,6 +133,10 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
         skip_bad: log a warning and skip a sequence that cannot be read (missing or malformed annotation,
             empty folder) instead of raising.
 
+    A SynthDark folder (``synthdark.json`` beside ``data_seq/``) is first checked against its manifest
+    (:func:`~nighttrack.benchmarks.synthdark.cache.check_synthdark_folder`): a deleted or miscounted file
+    is an error that says how to regenerate it, never a silently smaller benchmark.
+
     Raises:
         MissingDataError, DataFormatError: one line naming the file (and line) at fault.
         UnknownNameError: neither an existing path nor a registered name.
@@ -157,6 +161,10 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
     if layout == "pysot_json":
         sequences, attribute_names = layouts.read_pysot_json(where, attribute_names, skip_bad)
     elif layout == "data_seq":
+        if (root / "synthdark.json").is_file():  # a generated SynthDark folder: check it against its manifest
+            from .synthdark.cache import check_synthdark_folder
+
+            check_synthdark_folder(root)
         sequences = layouts.read_data_seq(root, attribute_names, skip_bad)
     elif layout == "sequences":
         sequences = layouts.read_sequences_layout(root, attribute_names, skip_bad)

@@ -7,6 +7,7 @@ import os
 from typing import Any
 
 from nighttrack.errors import InputContractError
+from nighttrack.logs import ONCE
 from nighttrack.stage import Identity, Stage
 from nighttrack.weights import load_weights
 
@@ -38,7 +39,7 @@ def _learned(
             stage.net, weights, WEIGHTS, f"enhancer {name}", default=DEFAULT_WEIGHTS.get(name)
         )
     if path is None:
-        log.warning("enhancer %s: no weights given, the network is randomly initialised", name)
+        log.warning("enhancer %s: no weights given, the network is randomly initialised", name, extra=ONCE)
     stage.weights_path = path
     return stage.eval()
 

@@ -1,7 +1,8 @@
 """One family of errors. Each message says what was expected, what came, and what to do.
 
 Every class also derives from the matching builtin, so ``except ValueError`` still catches a bad input.
-The CLI turns any :class:`NightTrackError` into a one-line message and exit code 2, never a traceback.
+The CLI turns any :class:`NightTrackError` into a one-line message and exit code 2, never a traceback;
+any other :class:`OSError` into the one line of :func:`os_error_message` (exit code 2 or 1).
 """
 
 from __future__ import annotations
@@ -54,3 +55,66 @@ class MissingDataError(NightTrackError, FileNotFoundError):
 
 class ConfigError(NightTrackError, ValueError):
     """A preset or configuration file with an unknown key or a value of the wrong type."""
+
+
+#: errno name -> (what to do, exit status): 2 for a path the user can change, 1 for a fault of the system.
+_OS_ERROR_ADVICE: dict[str, tuple[str, int]] = {
+    "EACCES": ("choose a folder you can write to (e.g. --results DIR) or change its permissions", 2),
+    "EPERM": ("choose a folder you can write to (e.g. --results DIR) or change its permissions", 2),
+    "EROFS": ("choose a folder on a writable file system (e.g. --results DIR)", 2),
+    "ENOTDIR": ("a part of this path is a file, not a folder: choose another path or move the file", 2),
+    "EISDIR": ("this path is a folder: give a file name", 2),
+    "EEXIST": ("choose another path or remove what is there", 2),
+    "ENAMETOOLONG": ("choose a shorter path", 2),
+    "ELOOP": ("fix the symbolic links of this path", 2),
+    "ENOENT": (
+        "check the path; if it was there when the run started, it was moved or deleted meanwhile: "
+        "rerun (finished work is kept)",
+        2,
+    ),
+    "ENOSPC": ("free some space (or choose a folder on another disk) and rerun; finished work is kept", 1),
+    "EDQUOT": ("free some space within your quota and rerun; finished work is kept", 1),
+    "EMFILE": ("raise the limit (ulimit -n 4096) or use fewer --workers, and rerun", 1),
+    "ENFILE": ("close other programs or use fewer --workers, and rerun", 1),
+    "EIO": ("check the disk (e.g. dmesg) and rerun; finished work is kept", 1),
+}
+
+
+def _blocking_file(path: str) -> str | None:
+    """The first part of ``path`` that exists and is not a folder (what ENOTDIR means), if any."""
+    import os
+
+    parts = os.path.normpath(path)
+    while parts and parts != os.path.dirname(parts):
+        parts = os.path.dirname(parts)
+        if os.path.lexists(parts):
+            return parts if not os.path.isdir(parts) else None
+    return None
+
+
+def os_error_message(exc: OSError) -> tuple[str, int]:
+    """One line for an :class:`OSError` (the path, the system's own words, what to do) and the exit status.
+
+    The status is 2 for a path the user can change (permission denied, read-only file system, not a
+    folder, not found) and 1 for a fault of the system (no space left, too many open files, I/O error).
+    """
+    import errno as errno_mod
+
+    name = errno_mod.errorcode.get(exc.errno, "") if isinstance(exc.errno, int) else ""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    if name:
+        what = f"{what} [{name}]"
+    path = ""
+    if exc.filename is not None:
+        path = str(exc.filename)
+        if getattr(exc, "filename2", None) is not None:
+            path += f" -> {exc.filename2}"
+    advice, status = _OS_ERROR_ADVICE.get(name, ("", 1))
+    if name == "ENOTDIR" and exc.filename is not None:
+        blocking = _blocking_file(str(exc.filename))
+        if blocking:
+            advice = f"{blocking} is a file, not a folder: choose another path or move that file"
+    if not name and not exc.strerror:
+        what = f"{type(exc).__name__}: {what}"
+    text = f"{path}: {what}" if path else what
+    return (f"{text}; {advice}" if advice else text), status

@@ -24,24 +24,37 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
     """Open a temporary file beside ``path``; on success it replaces ``path`` in one rename.
 
     An exception (or Ctrl-C) inside the block removes the temporary file and leaves ``path`` as it was.
+    An :class:`OSError` without a file name (a full disk raises ``ENOSPC`` from ``write``) gets ``path``
+    as its ``filename``, so the one-line error names the file.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    # mkstemp makes owner-only files; give the final file the permissions open() would (0666 & ~umask).
-    os.chmod(tmp, 0o666 & ~_umask())
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        _name_path(exc, path.parent)
+        raise
     try:
         with os.fdopen(fd, mode, **kwargs) as f:
+            # mkstemp makes owner-only files; give the final file the permissions open() would (0666 & ~umask)
+            os.chmod(tmp, 0o666 & ~_umask())
             yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError):
+            _name_path(exc, path)
         raise
+
+
+def _name_path(exc: OSError, path: Path) -> None:
+    if exc.filename is None and type(exc).__module__ == "builtins":
+        exc.filename = str(path)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -146,6 +159,8 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
         if path.exists():
             shutil.rmtree(path)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            _name_path(exc, path)  # e.g. ENOSPC from a write inside the block: name the folder
         raise

@@ -27,6 +27,7 @@ import torch
 
 from .errors import CheckpointError, CheckpointMismatchError, MissingWeightsError, UnknownNameError
 from .io import atomic_write_bytes
+from .logs import ONCE
 
 log = logging.getLogger(__name__)
 
@@ -310,7 +311,7 @@ def load_weights(
         return None
     state = unwrap_state_dict(load_state_dict_file(path), source=str(path))
     load_strict(module, state, source=str(path), drop=drop)
-    log.info("%s: loaded %s", kind, path)
+    log.info("%s: loaded %s", kind, path, extra=ONCE)
     return path
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from nighttrack.logs import ONCE
 from nighttrack.weights import (
     WeightsSpec,
     load_state_dict_file,
@@ -93,11 +94,13 @@ def load_tracker_weights(
         spec = WEIGHTS[default]
         bundled = Path(__file__).resolve().parent / spec.bundled
         if not bundled.is_file():
-            log.warning("%s: bundled weights %s are not in this build; random init", kind, spec.bundled)
+            log.warning(
+                "%s: bundled weights %s are not in this build; random init", kind, spec.bundled, extra=ONCE
+            )
             return None
     path = resolve_weights(weights, WEIGHTS, kind, default)
     if path is None:
-        log.warning("%s: no weights given; the network is randomly initialised", kind)
+        log.warning("%s: no weights given; the network is randomly initialised", kind, extra=ONCE)
         return None
     state = unwrap_state_dict(load_state_dict_file(path), source=str(path))
     own = net.state_dict()
@@ -108,5 +111,5 @@ def load_tracker_weights(
         for k in filled:
             state[k] = torch.zeros_like(own[k])
     load_strict(net, state, source=str(path), hint=f"expected a {kind} checkpoint")
-    log.info("%s: loaded %s", kind, path)
+    log.info("%s: loaded %s", kind, path, extra=ONCE)
     return path

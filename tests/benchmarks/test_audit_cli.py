@@ -116,3 +116,22 @@ def test_audit_compares_with_published_facts(tmp_path):
     other = tmp_path / "mine"
     make_data_seq(other, {"s": 2})
     assert "Published" not in audit_benchmark(load_benchmark(other)).table()
+
+
+def test_audit_lists_every_sequence_by_default(tmp_path, dirty, capsys):
+    make_data_seq(dirty, {"clean_1": 3}, digits=6)  # a sequence without problems
+    assert main(["audit", str(dirty), "--json", str(tmp_path / "a.json")]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[1]: line for line in out.splitlines() if line.startswith("| ")}
+    assert sorted(rows) == ["Sequence", "TOTAL", "car_1", "car_2", "clean_1"]
+    assert rows["clean_1"].split("|")[-2].strip() == "ok"
+    assert "1 NaN row" in rows["car_1"] and "1 missing image" in rows["car_2"]
+    assert "2 seq. with problems" in out
+    data = json.loads((tmp_path / "a.json").read_text())
+    assert sorted(data["sequences"]) == ["car_1", "car_2", "clean_1"]
+    assert data["sequences"]["clean_1"]["ok"] and data["sequences"]["clean_1"]["problems"] == []
+    assert "1 unreadable image" in data["sequences"]["car_2"]["problems"]
+    assert main(["audit", str(dirty), "--problems-only", "--json", str(tmp_path / "b.json")]) == 0
+    out = capsys.readouterr().out
+    assert "| car_1" in out and "| clean_1" not in out
+    assert sorted(json.loads((tmp_path / "b.json").read_text())["sequences"]) == ["car_1", "car_2", "clean_1"]
