@@ -13,7 +13,7 @@ import torch
 from nighttrack.checks import check_frame
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_bytes, read_image
-from nighttrack.training import autocast
+from nighttrack.precision import autocast
 
 log = logging.getLogger(__name__)
 
@@ -38,9 +38,13 @@ def tensor_to_bgr(x: torch.Tensor) -> np.ndarray:
     return np.ascontiguousarray(arr[:, :, ::-1])
 
 
-def enhance_frame(stage: torch.nn.Module, frame: np.ndarray, precision: str = "fp32") -> np.ndarray:
-    """Run ``stage`` on one H x W x 3 uint8 BGR frame; returns the enhanced frame, same shape and type."""
-    with torch.inference_mode(), autocast("cpu", precision):
+def enhance_frame(stage: torch.nn.Module, frame: np.ndarray, precision: str = "auto") -> np.ndarray:
+    """Run ``stage`` on one H x W x 3 uint8 BGR frame; returns the enhanced frame, same shape and type.
+
+    ``precision``: one of :data:`nighttrack.precision.PRECISIONS`; ``auto`` (default) is bf16 only on
+    CPUs with native bf16 units, fp32 elsewhere.
+    """
+    with torch.inference_mode(), autocast("cpu", precision, cpu_fp16=False):
         out = stage(bgr_to_tensor(frame))
     return tensor_to_bgr(out.float())
 
@@ -73,7 +77,7 @@ def iter_video(path: str | os.PathLike) -> Iterator[np.ndarray]:
         cap.release()
 
 
-def enhance_video(stage: torch.nn.Module, src: Path, dst: Path, precision: str = "fp32") -> int:
+def enhance_video(stage: torch.nn.Module, src: Path, dst: Path, precision: str = "auto") -> int:
     """Enhance every frame of ``src`` into ``dst`` (written beside it, then renamed); returns frame count."""
     import cv2
 
@@ -112,7 +116,7 @@ def enhance_video(stage: torch.nn.Module, src: Path, dst: Path, precision: str =
 
 
 def enhance_path(
-    stage: torch.nn.Module, src: str | os.PathLike, dst: str | os.PathLike, precision: str = "fp32"
+    stage: torch.nn.Module, src: str | os.PathLike, dst: str | os.PathLike, precision: str = "auto"
 ) -> list[Path]:
     """Enhance an image file, every image of a folder (not recursive), or a video.
 

@@ -13,13 +13,13 @@ crop first); the default is the paper's order on both, enhance then denoise.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from contextlib import nullcontext
 from typing import Literal
 
 import torch
 from torch import nn
 
 from .errors import InputContractError
+from .precision import Precision, autocast, check_precision
 
 Kind = Literal["template", "search"]
 
@@ -32,7 +32,9 @@ class StageChain(nn.Module):
         search_stages: stages for the search crop; ``None`` means the same modules as the template.
         channel_order: ``"rgb"`` (default, what the networks were trained on) or ``"bgr"``
             (official quirk: the crop's BGR channels are fed as they are).
-        precision: ``"fp32"`` or ``"bf16"`` (autocast on the chain's device).
+        precision: ``"auto"`` (default: bf16 on CPUs with native bf16 units and on CUDA, else fp32),
+            ``"fp32"``, ``"bf16"`` or ``"fp16"`` (autocast on the crop's device; see
+            :mod:`nighttrack.precision`). ``auto`` is resolved when the chain runs, on the crop's device.
     """
 
     def __init__(
@@ -40,13 +42,12 @@ class StageChain(nn.Module):
         template_stages: Sequence[nn.Module] = (),
         search_stages: Sequence[nn.Module] | None = None,
         channel_order: Literal["rgb", "bgr"] = "rgb",
-        precision: Literal["fp32", "bf16", "fp16"] = "fp32",
+        precision: Precision = "auto",
     ):
         super().__init__()
         if channel_order not in ("rgb", "bgr"):
             raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {channel_order!r}")
-        if precision not in ("fp32", "bf16", "fp16"):
-            raise InputContractError(f"precision: expected fp32, bf16 or fp16, got {precision!r}")
+        check_precision(precision)
         self.template_stages = nn.ModuleList(template_stages)
         self.search_stages = self.template_stages if search_stages is None else nn.ModuleList(search_stages)
         self.channel_order = channel_order
@@ -63,10 +64,8 @@ class StageChain(nn.Module):
         return [getattr(s, "name", type(s).__name__) for s in stages]
 
     def _autocast(self, device: torch.device):
-        if self.precision == "fp32":
-            return nullcontext()
-        dtype = torch.bfloat16 if self.precision == "bf16" else torch.float16
-        return torch.autocast(device_type=device.type, dtype=dtype)
+        # fp16 on the CPU was always accepted here (torch autocasts it); only the trainers refuse it.
+        return autocast(device, self.precision, cpu_fp16=True)
 
     @torch.inference_mode()
     def forward(self, crop: torch.Tensor, kind: Kind = "search") -> torch.Tensor:

@@ -35,6 +35,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import InputContractError
+from .precision import check_precision, precision_record, resolve_precision
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +97,9 @@ class ChainSpec:
         order: ``paper`` or ``official`` (see the module docstring).
         channel_order: ``rgb`` (default) or ``bgr`` (official quirk: BGR crops fed to RGB networks).
         device: ``cpu`` or ``cuda``.
-        precision: ``fp32`` or ``bf16`` (tracker and stages).
+        precision: ``auto`` (default: bf16 where it is native, AMX / AVX-512 BF16 CPUs and CUDA, else
+            fp32; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (tracker and stages).
+            :attr:`resolved_precision` is the one that runs.
     """
 
     tracker: str = "siamrpnpp"
@@ -113,15 +116,14 @@ class ChainSpec:
     order: Order = "paper"
     channel_order: Literal["rgb", "bgr"] = "rgb"
     device: str = "cpu"
-    precision: str = "fp32"
+    precision: str = "auto"
 
     def __post_init__(self) -> None:
         if self.order not in ("paper", "official"):
             raise InputContractError(f"order: expected 'paper' or 'official', got {self.order!r}")
         if self.channel_order not in ("rgb", "bgr"):
             raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {self.channel_order!r}")
-        if self.precision not in ("fp32", "bf16", "fp16"):
-            raise InputContractError(f"precision: expected fp32, bf16 or fp16, got {self.precision!r}")
+        check_precision(self.precision)
         self.enhancer = "none" if _is_none(self.enhancer) else str(self.enhancer)
         self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
 
@@ -153,9 +155,16 @@ class ChainSpec:
             name += "_official-order"
         if self.channel_order == "bgr" and self.has_stages:
             name += "_bgr"
-        if self.precision != "fp32":
-            name += f"_{self.precision}"
+        precision = self.resolved_precision  # auto names the run by what it runs: fp32 on AVX2, bf16 on AMX
+        if precision != "fp32":
+            name += f"_{precision}"
         return name
+
+    @property
+    def resolved_precision(self) -> str:
+        """The precision that runs on this machine and device (``auto`` resolved; see
+        :func:`nighttrack.precision.resolve_precision`)."""
+        return resolve_precision(self.precision, self.device)
 
     @property
     def has_stages(self) -> bool:
@@ -258,6 +267,11 @@ class ChainSpec:
         """A JSON-able record for manifests: every field, plus sha256 of weights files and of the
         state_dicts actually loaded (built here unless ``tracker`` is given)."""
         record: dict[str, Any] = asdict(self)
+        # The precision the numbers come from (a fp32 run and an auto run on an AVX2 CPU are the same
+        # chain); what was requested and the CPU it was decided on go in "precision_record", which the
+        # manifest guard does not compare (the same chain on another machine is the same chain).
+        record["precision"] = self.resolved_precision
+        record["precision_record"] = precision_record(self.precision, self.device)
         if tracker is None:
             tracker = self.build_tracker()
         record["run_name"] = self.run_name

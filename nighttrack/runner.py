@@ -352,6 +352,9 @@ def _iter_dask(factory, todo, workers, threads, seed, bar, scheduler):
 
 
 MANIFEST_NAME = "manifest.json"
+#: Chain-record keys that describe the machine, not the chain (not compared by :func:`write_manifest`):
+#: ``precision_record`` (requested / resolved precision and CPU capability, see nighttrack.precision).
+MACHINE_KEYS = ("precision_record",)
 
 
 def software_versions() -> dict[str, str]:
@@ -392,8 +395,11 @@ def write_manifest(results_dir: str | os.PathLike, chain: dict[str, Any], overwr
             old = json.loads(path.read_text(encoding="utf-8")).get("chain")
         except (OSError, ValueError, AttributeError):
             old = None
-        if old is not None and old != json.loads(json.dumps(chain)):
-            diff = sorted(k for k in set(old) | set(chain) if old.get(k) != chain.get(k))
+        # precision_record names this machine's CPU: the same chain run on another CPU is the same chain
+        new = {k: v for k, v in json.loads(json.dumps(chain)).items() if k not in MACHINE_KEYS}
+        old = None if old is None else {k: v for k, v in old.items() if k not in MACHINE_KEYS}
+        if old is not None and old != new:
+            diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
             raise InputContractError(
                 f"{path}: these results come from another chain (differs in {', '.join(diff)}); "
                 "use --name for a new run name or --overwrite to replace them"

@@ -9,7 +9,7 @@
   rows after the checkpoint's step are dropped so the log has no duplicates.
 * Distributed: :func:`init_distributed` reads the ``torchrun`` environment (``RANK``, ``WORLD_SIZE``,
   ``LOCAL_RANK``) and starts the process group (gloo on CPU, nccl on CUDA).
-* :func:`autocast` picks bf16 on CPU (AMX) and bf16/fp16 on CUDA.
+* :func:`autocast`: the autocast context of a precision (``auto`` resolved by :mod:`nighttrack.precision`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ import logging
 import os
 import random
 from collections.abc import Iterable, Mapping
-from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from .errors import CheckpointError, InputContractError
+from .errors import CheckpointError
 from .io import atomic_write_bytes
 
 log = logging.getLogger(__name__)
@@ -196,17 +195,14 @@ def cosine_with_warmup(
 
 
 def autocast(device: torch.device | str, precision: str):
-    """Autocast context for ``precision`` in fp32 / bf16 / fp16 (fp16 on CUDA only)."""
-    device = torch.device(device)
-    if precision == "fp32":
-        return nullcontext()
-    if precision == "bf16":
-        return torch.autocast(device_type=device.type, dtype=torch.bfloat16)
-    if precision == "fp16":
-        if device.type != "cuda":
-            raise InputContractError("precision fp16 needs a CUDA device; use bf16 on the CPU")
-        return torch.autocast(device_type="cuda", dtype=torch.float16)
-    raise InputContractError(f"precision: expected fp32, bf16 or fp16, got {precision!r}")
+    """Autocast context for ``precision`` in auto / fp32 / bf16 / fp16 (fp16 on CUDA only).
+
+    ``auto`` is resolved by :func:`nighttrack.precision.resolve_precision` (bf16 only on CPUs with native
+    bf16 units, fp32 elsewhere on the CPU).
+    """
+    from .precision import autocast as precision_autocast
+
+    return precision_autocast(device, precision, cpu_fp16=False)
 
 
 @dataclass(frozen=True)

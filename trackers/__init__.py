@@ -2,7 +2,7 @@
 
 Public API::
 
-    build_tracker(name, variant=None, weights=None, preprocess=None, device="cpu", precision="fp32",
+    build_tracker(name, variant=None, weights=None, preprocess=None, device="cpu", precision="auto",
                   preset=None, **hyper) -> tracker   # .net, .init(frame, box), .track(frame)
     TRACKERS, list_trackers(), list_variants(name), list_presets(name, variant)
     build_chain(enhancer=None, denoiser=None, stage_order="paper", channel_order="rgb") -> StageChain
@@ -38,7 +38,7 @@ def build_tracker(
     weights: Any = None,
     preprocess: Any = None,
     device: str = "cpu",
-    precision: str = "fp32",
+    precision: str = "auto",
     preset: str | None = None,
     **hyper: Any,
 ) -> Any:
@@ -53,7 +53,8 @@ def build_tracker(
             ``"random"``: random initialisation in every case.
         preprocess: a :class:`nighttrack.chain.StageChain` for the template / search crops.
         device: ``"cpu"`` or a CUDA device.
-        precision: ``"fp32"`` (exact) or ``"bf16"`` (autocast).
+        precision: ``"auto"`` (default: bf16 only where it is native, see :mod:`nighttrack.precision`),
+            ``"fp32"`` (exact), ``"bf16"`` (autocast) or ``"fp16"`` (autocast, CUDA only).
         preset: a named override set (``list_presets(name, variant)``), e.g. ``sct``, ``cgdenoiser``.
         **hyper: params overrides, plus ``official`` and ``fast`` (bool).
     """

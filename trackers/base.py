@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
-from contextlib import nullcontext
 
 import numpy as np
 import torch
@@ -20,13 +19,12 @@ from nighttrack.chain import StageChain
 from nighttrack.checks import check_box
 from nighttrack.errors import InputContractError
 from nighttrack.io import to_bgr_uint8
+from nighttrack.precision import PRECISIONS, autocast, check_precision, resolve_precision
 from nighttrack.types import Box, TrackResult
 
 from .crop import context_size, get_subwindow, pad_colour
 
 log = logging.getLogger(__name__)
-
-PRECISIONS = ("fp32", "bf16")
 
 
 class SiameseTracker:
@@ -36,7 +34,10 @@ class SiameseTracker:
         net: the network (exposed as ``.net``).
         preprocess: chain applied to the template crop at init and to each search crop, or ``None``.
         device: torch device for the network and the chain (``"cpu"``, ``"cuda"``, ``"cuda:1"``).
-        precision: ``"fp32"`` (exact) or ``"bf16"`` (autocast on the device; the fast mode).
+        precision: ``"auto"`` (default: ``bf16`` on CPUs with native bf16 units (AMX, AVX-512 BF16) and
+            on CUDA, ``fp32`` on other CPUs, where bf16 is emulated and slow), ``"fp32"`` (exact),
+            ``"bf16"`` (autocast) or ``"fp16"`` (autocast, CUDA only); see :mod:`nighttrack.precision`.
+            ``resolved_precision`` is the one that runs.
         official: reproduce the official quirks named in the docs (see ``docs/trackers.md``).
     """
 
@@ -47,14 +48,16 @@ class SiameseTracker:
         net: nn.Module,
         preprocess: StageChain | None = None,
         device: str | torch.device = "cpu",
-        precision: str = "fp32",
+        precision: str = "auto",
         official: bool = False,
     ):
-        if precision not in PRECISIONS:
-            raise InputContractError(f"precision: expected one of {', '.join(PRECISIONS)}, got {precision!r}")
+        check_precision(precision, allowed=PRECISIONS)
         self.device = torch.device(device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise InputContractError(f"device {device!r}: CUDA is not available on this machine; use 'cpu'")
+        self.resolved_precision = resolve_precision(precision, self.device)
+        if self.resolved_precision == "fp16" and self.device.type == "cpu":
+            raise InputContractError("precision fp16 needs a CUDA device; use auto, fp32 or bf16 on the CPU")
         self.net = net.to(self.device).eval()
         self.preprocess = preprocess.to(self.device).eval() if preprocess is not None else None
         self.precision = precision
@@ -80,9 +83,7 @@ class SiameseTracker:
 
     # -- crops ------------------------------------------------------------------------------------
     def _autocast(self):
-        if self.precision == "bf16":
-            return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
-        return nullcontext()
+        return autocast(self.device, self.resolved_precision, cpu_fp16=False)
 
     def crop(
         self, frame: np.ndarray, center: Sequence[float], model_size: int, original_size: int, kind: str

@@ -18,6 +18,7 @@ from torch import nn
 
 from nighttrack.chain import StageChain
 from nighttrack.errors import UnknownNameError
+from nighttrack.precision import Precision
 
 STAGE_ORDERS = ("paper", "cgdenoiser-siamrpn", "cgdenoiser-other")
 
@@ -27,9 +28,12 @@ def build_chain(
     denoiser: nn.Module | None = None,
     stage_order: str = "paper",
     channel_order: Literal["rgb", "bgr"] = "rgb",
-    precision: Literal["fp32", "bf16", "fp16"] = "fp32",
+    precision: Precision = "auto",
 ) -> StageChain:
-    """A :class:`StageChain` for the template and search crops from an enhancer and/or a denoiser."""
+    """A :class:`StageChain` for the template and search crops from an enhancer and/or a denoiser.
+
+    ``precision``: one of :data:`nighttrack.precision.PRECISIONS` (``auto`` resolved when the chain runs).
+    """
     if stage_order not in STAGE_ORDERS:
         raise UnknownNameError("stage order", stage_order, STAGE_ORDERS)
     e = [enhancer] if enhancer is not None else []

@@ -6,6 +6,7 @@ import logging
 from typing import Any
 
 from nighttrack.errors import InputContractError
+from nighttrack.precision import check_precision
 
 from .identity import IdentityTracker
 from .models import build_model
@@ -48,7 +49,7 @@ def _build(family: str, tracker_cls, variant, weights, preprocess, device, preci
 
 
 def build_siamrpnpp(
-    variant=None, weights=None, preprocess=None, device="cpu", precision="fp32", preset=None, **hyper: Any
+    variant=None, weights=None, preprocess=None, device="cpu", precision="auto", preset=None, **hyper: Any
 ):
     """SiamRPN++; see :func:`nighttrack.trackers.build_tracker`."""
     from .siamrpn import SiamRPNTracker
@@ -57,7 +58,7 @@ def build_siamrpnpp(
 
 
 def build_siamcar(
-    variant=None, weights=None, preprocess=None, device="cpu", precision="fp32", preset=None, **hyper: Any
+    variant=None, weights=None, preprocess=None, device="cpu", precision="auto", preset=None, **hyper: Any
 ):
     """SiamCAR; see :func:`nighttrack.trackers.build_tracker`."""
     from .siamcar import SiamCARTracker
@@ -66,9 +67,10 @@ def build_siamcar(
 
 
 def build_identity(
-    variant=None, weights=None, preprocess=None, device="cpu", precision="fp32", preset=None, **hyper: Any
+    variant=None, weights=None, preprocess=None, device="cpu", precision="auto", preset=None, **hyper: Any
 ) -> IdentityTracker:
     """The identity tracker; it takes no weights, variant or options."""
     if weights is not None or variant is not None or hyper:
         raise InputContractError("tracker 'identity' takes no variant, weights or options")
+    check_precision(precision)  # checked for a clear error, though the identity tracker runs no network
     return IdentityTracker()

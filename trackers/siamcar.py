@@ -39,7 +39,7 @@ class SiamCARTracker(SiameseTracker):
     name = "siamcar"
 
     def __init__(
-        self, net, params: CARParams, preprocess=None, device="cpu", precision="fp32", official=False
+        self, net, params: CARParams, preprocess=None, device="cpu", precision="auto", official=False
     ):
         super().__init__(net, preprocess, device, precision, official)
         derived = (params.instance_size - params.exemplar_size) // params.stride + 1 + CAR_BASE_SIZE

@@ -68,7 +68,7 @@ class SiamRPNTracker(SiameseTracker):
     name = "siamrpnpp"
 
     def __init__(
-        self, net, params: RPNParams, preprocess=None, device="cpu", precision="fp32", official=False
+        self, net, params: RPNParams, preprocess=None, device="cpu", precision="auto", official=False
     ):
         super().__init__(net, preprocess, device, precision, official)
         self.params = params

@@ -166,6 +166,7 @@ def train(
     ``max_steps`` stops early (the run stays resumable).
     """
     from nighttrack.io import atomic_write_json
+    from nighttrack.precision import precision_record
 
     cfg = load_train_config(config, overrides)
     spec = load_variant(family, variant)
@@ -211,6 +212,7 @@ def train(
                 "config": config,
                 "seed": seed,
                 "precision": precision,
+                "precision_record": precision_record(precision, device),  # what auto became, on what CPU
                 "train": dataclasses.asdict(cfg),
                 "sequences": len(sampler.sequences),
                 "world_size": dist.world_size,

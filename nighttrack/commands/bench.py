@@ -5,6 +5,12 @@ per search crop (the tracker's search size, 255 or 287) for each stage and for t
 tracker step with and without the chain (on frames of a real sequence, preloaded); and the end-to-end fps
 of the runner on that sequence (frame reading included). The share of each stage is its search-crop time
 over the step time with the chain. ``--json`` writes everything (atomically).
+
+A header first says what the machine can do: CPU model, capability (AVX2 / AVX-512 / AMX), torch threads,
+and per precision (fp32 always; bf16, marked emulated where the CPU lacks AMX / AVX-512 BF16) the median
+ms of each stage on a search crop and of the tracker step, so the user sees which ``--precision`` to use.
+Emulated precisions (about 20x slower than fp32) are skipped unless ``--all-precisions``, and then timed
+with a fifth of the calls and frames.
 """
 
 from __future__ import annotations
@@ -35,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--search-size", type=int, default=None, help="default: the tracker's (255 or 287)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--json", type=Path, default=None, help="write the measurements to this JSON file")
+    parser.add_argument(
+        "--all-precisions",
+        action="store_true",
+        help="also time precisions emulated on this CPU (bf16 without AMX / AVX-512 BF16: ~20x slower "
+        "than fp32), with fewer calls",
+    )
 
 
 def median_ms(fn, repeats: int, warmup: int) -> float:
@@ -65,14 +77,85 @@ def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[
 
 
 def _autocast(precision: str, device: str):
-    import contextlib
+    from nighttrack.precision import autocast
 
+    return autocast(device, precision, cpu_fp16=True)  # the chain's own rule: fp16 autocasts on CPU too
+
+
+#: Emulated precisions are timed with this share of the calls and frames (they are ~20x slower).
+EMULATED_SHARE = 5
+
+
+def machine_info(device: str) -> dict[str, Any]:
+    """The bench header's facts: CPU model, vendor, capability label (``AVX2``, ``AVX-512``, ``AMX``),
+    torch's capability, native bf16, cores / logical CPUs, torch threads, and the GPU name on CUDA."""
     import torch
 
-    if precision == "fp32":
-        return contextlib.nullcontext()
-    dtype = torch.bfloat16 if precision == "bf16" else torch.float16
-    return torch.autocast(device_type=torch.device(device).type, dtype=dtype)
+    from nighttrack.precision import cpu_info
+
+    info = cpu_info()
+    out: dict[str, Any] = {
+        "cpu_model": info.model,
+        "vendor": info.vendor,
+        "capability": info.label,
+        "torch_capability": info.capability,
+        "native_bf16": info.native_bf16,
+        "cores": info.cores,
+        "logical_cpus": info.threads,
+        "torch_threads": torch.get_num_threads(),
+    }
+    if torch.device(device).type == "cuda" and torch.cuda.is_available():
+        out["gpu"] = torch.cuda.get_device_name(torch.device(device))
+    return out
+
+
+def time_precisions(
+    spec,
+    frames: list,
+    box,
+    search: int,
+    repeats: int,
+    warmup: int,
+    all_precisions: bool = False,
+    known: dict[str, Any] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Per precision this machine can run: ms per search crop of each stage and ms per tracker step.
+
+    Each value holds ``native`` (bool) and either ``stages`` (name -> ms) and ``step_ms``, or
+    ``skipped`` (why: an emulated precision without ``all_precisions``). ``known`` is the main
+    measurement (``precision`` resolved, ``stages``, ``step_ms``), reused for its precision.
+    """
+    import torch
+
+    from nighttrack.precision import EMULATED_BF16_SLOWDOWN, precisions_for
+
+    out: dict[str, dict[str, Any]] = {}
+    crop = torch.rand(1, 3, search, search, generator=torch.Generator().manual_seed(0)).to(spec.device)
+    for precision, native in precisions_for(spec.device).items():
+        row: dict[str, Any] = {"native": native}
+        out[precision] = row
+        if known is not None and known["precision"] == precision:
+            row.update(stages=dict(known["stages"]), step_ms=known["step_ms"])
+            continue
+        if not native and not all_precisions:
+            row["skipped"] = (
+                f"emulated on this CPU, about {EMULATED_BF16_SLOWDOWN:.0f}x slower than fp32; "
+                "--all-precisions times it"
+            )
+            continue
+        reps, use = repeats, frames
+        if not native:  # a fifth of the work: the point is the order of magnitude
+            reps = max(1, repeats // EMULATED_SHARE)
+            use = frames[: max(warmup + 2, len(frames) // EMULATED_SHARE)]
+        tracker = spec.replace(precision=precision).build_tracker()
+        chain = getattr(tracker, "preprocess", None)
+        stages = {}
+        for stage in chain.search_stages if chain is not None else ():
+            name = getattr(stage, "name", type(stage).__name__)
+            with torch.inference_mode(), _autocast(precision, spec.device):
+                stages[name] = median_ms(lambda s=stage: s(crop), reps, min(warmup, reps))
+        row.update(stages=stages, step_ms=step_ms(tracker, use, box, warmup))
+    return out
 
 
 def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
@@ -114,8 +197,18 @@ def step_ms(tracker: Any, frames: list, box, warmup: int) -> float:
     return statistics.median(times) if times else float("nan")
 
 
-def measure(spec, sequence, frames: int, repeats: int, warmup: int, template: int | None, search: int | None):
-    """Every measurement of ``nighttrack bench`` as a JSON-able dict."""
+def measure(
+    spec,
+    sequence,
+    frames: int,
+    repeats: int,
+    warmup: int,
+    template: int | None,
+    search: int | None,
+    all_precisions: bool = False,
+):
+    """Every measurement of ``nighttrack bench`` as a JSON-able dict (``machine`` and ``precisions``:
+    the header; see :func:`machine_info` and :func:`time_precisions`)."""
     from nighttrack.runner import run_sequence
     from nighttrack.types import Sequence
 
@@ -127,6 +220,8 @@ def measure(spec, sequence, frames: int, repeats: int, warmup: int, template: in
         "run_name": spec.run_name,
         "device": spec.device,
         "precision": spec.precision,
+        "resolved_precision": spec.resolved_precision,
+        "machine": machine_info(spec.device),
         "template_size": sizes[0],
         "search_size": sizes[1],
         "repeats": repeats,
@@ -146,6 +241,14 @@ def measure(spec, sequence, frames: int, repeats: int, warmup: int, template: in
     share["tracker"] = without / with_chain
     share["other"] = max(0.0, 1.0 - sum(share.values()))
     result["share_of_step"] = share
+    known = {
+        "precision": spec.resolved_precision,
+        "stages": {name: row["search_ms"] for name, row in result["stages"].items()},
+        "step_ms": with_chain,
+    }
+    result["precisions"] = time_precisions(
+        spec, loaded, box, sizes[1], repeats, warmup, all_precisions, known
+    )
     tic = time.perf_counter()
     _, times = run_sequence(tracker, short)
     wall = time.perf_counter() - tic
@@ -158,10 +261,43 @@ def measure(spec, sequence, frames: int, repeats: int, warmup: int, template: in
     return result
 
 
+def format_header(r: dict[str, Any]) -> list[str]:
+    """The machine and the per-precision table: which ``--precision`` is fast here."""
+    m = r["machine"]
+    cores = f"{m['cores']} cores / " if m.get("cores") else ""
+    lines = [
+        f"CPU: {m['cpu_model']}" + (f" ({m['vendor']})" if m.get("vendor") else ""),
+        f"capability: {m['capability']} (torch: {m['torch_capability']}); native bf16: "
+        f"{'yes' if m['native_bf16'] else 'no (AMX or AVX-512 BF16 needed)'}; "
+        f"{cores}{m['logical_cpus']} logical CPUs; torch threads: {m['torch_threads']}",
+    ]
+    if m.get("gpu"):
+        lines.append(f"GPU: {m['gpu']}")
+    rows = r.get("precisions") or {}
+    names = list(next((row["stages"] for row in rows.values() if "stages" in row), {}))
+    cols = [f"{name} (ms)" for name in names] + ["tracker step (ms)"]
+    header = f"{'precision':<18}" + "".join(f"{c:>20}" for c in cols)
+    lines += [f"search crop {r['search_size']}, median ms per precision:", header, "-" * len(header)]
+    for precision, row in rows.items():
+        chosen = " *" if precision == r.get("resolved_precision") else ""
+        label = f"{precision} ({'native' if row['native'] else 'emulated'}){chosen}"
+        if "skipped" in row:
+            lines.append(f"{label:<18}  skipped: {row['skipped']}")
+            continue
+        values = [row["stages"].get(name, float("nan")) for name in names] + [row["step_ms"]]
+        lines.append(f"{label:<18}" + "".join(f"{v:>20.3f}" for v in values))
+    lines.append(f"* --precision {r['precision']} runs {r.get('resolved_precision', r['precision'])} here")
+    return lines + [""]
+
+
 def format_result(r: dict[str, Any]) -> str:
-    """The measurements as a text table (3 decimals for ms, 1 for fps and percentages)."""
+    """The measurements as a text table (3 decimals for ms, 1 for fps and percentages), after the
+    header of :func:`format_header` when the result has one."""
     t, s = r["template_size"], r["search_size"]
-    lines = [f"{r['run_name']} on {r['device']} {r['precision']}, medians of {r['repeats']} calls"]
+    lines = format_header(r) if "machine" in r else []
+    resolved = r.get("resolved_precision", r["precision"])
+    mode = r["precision"] if resolved == r["precision"] else f"{r['precision']} ({resolved})"
+    lines += [f"{r['run_name']} on {r['device']} {mode}, medians of {r['repeats']} calls"]
     header = f"{'part':<16}{f'template {t} (ms)':>20}{f'search {s} (ms)':>18}{'share of step':>16}"
     lines += [header, "-" * len(header)]
     share = r["share_of_step"]
@@ -195,7 +331,14 @@ def run(args: argparse.Namespace) -> int:
     benchmark = load_benchmark_arg(args)
     sequence = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]
     result = measure(
-        spec, sequence, args.frames, args.repeats, args.warmup, args.template_size, args.search_size
+        spec,
+        sequence,
+        args.frames,
+        args.repeats,
+        args.warmup,
+        args.template_size,
+        args.search_size,
+        all_precisions=args.all_precisions,
     )
     result["threads"] = torch.get_num_threads()
     result["benchmark"] = benchmark.name

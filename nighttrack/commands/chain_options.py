@@ -9,6 +9,7 @@ import argparse
 from typing import Any
 
 from nighttrack.errors import InputContractError
+from nighttrack.precision import PRECISIONS
 
 
 def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
@@ -62,7 +63,13 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
         help="rgb (default) or bgr (official quirk: BGR crops fed to networks trained on RGB)",
     )
     g.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    g.add_argument("--precision", choices=("fp32", "bf16", "fp16"), default="fp32", help="default fp32")
+    g.add_argument(
+        "--precision",
+        choices=PRECISIONS,
+        default="auto",
+        help="auto (default): bf16 only on CPUs with native bf16 (AMX, AVX-512 BF16) and on CUDA, fp32 on "
+        "other CPUs, where bf16 is emulated and about 20x slower; or fp32, bf16, fp16",
+    )
 
 
 def chain_spec(args: argparse.Namespace, **changes: Any):

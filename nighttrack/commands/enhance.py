@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from nighttrack.precision import PRECISIONS
+
 HELP = "enhance an image, a folder of images or a video with a low-light enhancer"
 DESCRIPTION = (
     "Run one enhancer on whole frames. INPUT is an image (OUTPUT: a file or a folder), a folder of images "
@@ -30,7 +32,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--option", "-o", action="append", type=_option, default=[], metavar="KEY=VALUE",
         help="stage option, e.g. -o scale_factor=1 (repeatable)",
     )  # fmt: skip
-    parser.add_argument("--precision", choices=["fp32", "bf16"], default="fp32")
+    parser.add_argument(
+        "--precision",
+        choices=PRECISIONS,
+        default="auto",
+        help="auto (default): bf16 only on CPUs with native bf16 (AMX, AVX-512 BF16), else fp32",
+    )
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("input", help="image, folder of images, or video")
     parser.add_argument("output", help="output image, folder or video")

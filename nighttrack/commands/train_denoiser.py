@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 
+from nighttrack.precision import PRECISIONS
+
 HELP = "train CGDenoiser (and reference denoisers) on noisy/clean pairs"
 DESCRIPTION = __doc__
 
@@ -27,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--iters", type=int, default=None, help="override the preset's iterations")
     parser.add_argument(
-        "--precision", default=None, choices=["fp32", "bf16", "fp16"], help="autocast precision"
+        "--precision", default=None, choices=PRECISIONS, help="autocast precision (default: the preset's)"
     )
     parser.add_argument("--seed", type=int, default=None, help="override the preset's seed")
     parser.add_argument("--ckpt-every", type=int, default=None, help="checkpoint interval (iterations)")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from nighttrack.precision import PRECISIONS
+
 HELP = "train SiamRPN++ (or SiamCAR) from scratch on sequence pairs (resumable)"
 DESCRIPTION = (
     "Train SiamRPN++ with pysot's pairs, augmentations, anchor targets and losses, from scratch. "
@@ -38,7 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="override a training config field, e.g. --set batch_size=32 (repeatable)",
     )
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--precision", choices=["fp32", "bf16", "fp16"], default="fp32")
+    parser.add_argument(
+        "--precision", choices=PRECISIONS, default="fp32", help="autocast precision (default fp32; auto too)"
+    )
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--max-steps", type=int, default=None, help="stop after this step (resumable)")

@@ -9,6 +9,7 @@ from pathlib import Path
 import torch
 
 from ..errors import CheckpointMismatchError, InputContractError, MissingWeightsError
+from ..logs import ONCE
 from ..weights import load_state_dict_file, load_strict, resolve_weights, unwrap_state_dict
 from .cgd import CGD, parse_latent
 from .config import CGDConfig, get_config
@@ -64,7 +65,7 @@ def build_cgd(
     latent: str = "mean",
     seed: int | None = None,
     resolution: str | None = None,
-    precision: str = "fp32",
+    precision: str = "auto",
     official: bool = False,
     quirks: tuple[str, ...] = (),
     train: bool = False,
@@ -84,8 +85,8 @@ def build_cgd(
         mkcr, nrtc: the ablation switches (alternative to ``variant``).
         latent: ``mean`` (default, deterministic), ``sample`` or ``ensemble:K``.
         seed: seed of the private generator for ``sample`` / ``ensemble`` (None: torch's global RNG).
-        resolution: ``official`` or ``native``; default: the configuration's own.
-        precision: ``fp32``, ``bf16`` or ``fp16`` (CUDA).
+        resolution: ``official``, ``native`` or ``half``; default: the configuration's own.
+        precision: ``auto`` (default; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA).
         official: reproduce every official quirk (random latents from the global RNG, height-only
             resize check) and the official resolution handling.
         quirks: a subset of the official quirks (:data:`~nighttrack.denoisers.stage.QUIRKS`).
@@ -136,7 +137,7 @@ def build_cgd(
     net = CGD(cfg, latent=latent, generator=None if seed is None else torch.Generator().manual_seed(seed))
     if state is not None:
         load_cgd_state(net, state, source)
-        log.info("cgd: loaded %s (configuration %s, variant %s)", source, cfg.name, cfg.variant)
+        log.info("cgd: loaded %s (configuration %s, variant %s)", source, cfg.name, cfg.variant, extra=ONCE)
     net.train(train)
     if official:
         quirks = QUIRKS

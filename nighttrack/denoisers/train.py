@@ -79,7 +79,7 @@ class TrainPreset:
         loss: ``cgd`` (summed squared error + kl_weight * KL), ``mse_sum`` or ``l1`` (mean).
         stages: progressive schedule, (fraction of the run, patch, batch) each.
         val_every, ckpt_every, log_every: in iterations.
-        precision: ``fp32``, ``bf16`` or ``fp16`` (CUDA) autocast.
+        precision: ``auto`` (see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA) autocast.
         seed: run seed.
         init: ``default`` (PyTorch's initialisation, as the official code) or ``identity`` (ours: the
             noise decoder's last conv and MKCR's integration start so that the output equals the input,

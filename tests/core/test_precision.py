@@ -1,0 +1,239 @@
+"""``nighttrack.precision``: ``auto`` chosen by what the CPU can do, tested on fake CPUs (none assumed)."""
+
+from __future__ import annotations
+
+import json
+import logging
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from nighttrack import precision as P
+from nighttrack.chain import StageChain
+from nighttrack.errors import InputContractError
+from nighttrack.pipeline import ChainSpec
+from nighttrack.runner import write_manifest
+
+AMX_CPUINFO = """processor\t: 0
+vendor_id\t: GenuineIntel
+model name\t: Intel(R) Xeon(R) Platinum 8480+
+physical id\t: 0
+core id\t\t: 0
+flags\t\t: fpu sse avx avx2 avx512f avx512_bf16 avx512_fp16 amx_bf16 amx_tile amx_int8
+
+processor\t: 1
+vendor_id\t: GenuineIntel
+model name\t: Intel(R) Xeon(R) Platinum 8480+
+physical id\t: 0
+core id\t\t: 1
+flags\t\t: fpu sse avx avx2 avx512f avx512_bf16 avx512_fp16 amx_bf16 amx_tile amx_int8
+"""
+
+
+@pytest.fixture(autouse=True)
+def _fresh_log():
+    P.reset_logged()
+    yield
+    P.reset_logged()
+
+
+def use_cpu(monkeypatch, label: str) -> P.CPUInfo:
+    """Make every precision decision of this test see a fake CPU of that label."""
+    info = P.fake_cpu(label)
+    monkeypatch.setattr(P, "cpu_info", lambda: info)
+    return info
+
+
+def test_parse_cpuinfo_reads_model_vendor_flags_and_cores():
+    parsed = P.parse_cpuinfo(AMX_CPUINFO)
+    assert parsed["model"] == "Intel(R) Xeon(R) Platinum 8480+" and parsed["vendor"] == "GenuineIntel"
+    assert parsed["flags"] == {"avx2", "avx512f", "avx512_bf16", "avx512_fp16", "amx_bf16", "amx_tile"}
+    assert parsed["cores"] == 2
+    info = P.CPUInfo(parsed["model"], parsed["vendor"], "AVX512", parsed["flags"], 2, 2, "x86_64")
+    assert info.label == "AMX" and info.native_bf16 and P.has_native_bf16(info)
+
+
+def test_real_cpu_info_is_detected_not_assumed():
+    info = P.cpu_info()
+    assert info.capability == torch.backends.cpu.get_cpu_capability()
+    assert info.threads >= 1 and info.model
+    assert info.flags <= set(P.CPU_FLAGS)
+    assert P.resolve_precision("auto", "cpu", info) == ("bf16" if info.native_bf16 else "fp32")
+
+
+@pytest.mark.parametrize(
+    ("label", "expected"), [("AVX2", "fp32"), ("AVX-512", "fp32"), ("AVX-512 BF16", "bf16"), ("AMX", "bf16")]
+)
+def test_auto_on_cpu_is_bf16_only_with_native_bf16(monkeypatch, label, expected):
+    use_cpu(monkeypatch, label)
+    assert P.resolve_precision("auto", "cpu") == expected
+    assert P.has_native_bf16() is (expected == "bf16")
+    # an explicit request is kept, whatever the CPU
+    assert [P.resolve_precision(p, "cpu") for p in ("fp32", "bf16", "fp16")] == ["fp32", "bf16", "fp16"]
+
+
+@pytest.mark.parametrize(("bf16", "expected"), [(True, "bf16"), (False, "fp16")])
+def test_auto_on_cuda_mocked(monkeypatch, bf16, expected):
+    use_cpu(monkeypatch, "AVX2")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "is_bf16_supported", lambda including_emulation=True: bf16)
+    assert P.resolve_precision("auto", "cuda") == expected
+    assert P.resolve_precision("auto", "cuda:1") == expected
+    assert P.precisions_for("cuda") == (
+        {"fp32": True, "fp16": True, "bf16": True} if bf16 else {"fp32": True, "fp16": True}
+    )
+
+
+def test_explicit_bf16_on_avx2_warns_once_per_process(monkeypatch, caplog):
+    use_cpu(monkeypatch, "AVX2")
+    caplog.set_level(logging.INFO, logger="nighttrack.precision")
+    for _ in range(50):
+        assert P.resolve_precision("bf16", "cpu") == "bf16"
+    chain = StageChain([nn.Identity()], precision="bf16")
+    for _ in range(5):
+        chain(torch.rand(1, 3, 8, 8) * 255)
+    warnings = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warnings) == 1
+    text = warnings[0].getMessage()
+    assert "emulated" in text and "20x slower" in text and "AVX2" in text
+    assert P.EMULATED_BF16_SLOWDOWN == 20.0
+
+
+def test_no_warning_for_bf16_on_amx_and_auto_logged_once(monkeypatch, caplog):
+    use_cpu(monkeypatch, "AMX")
+    caplog.set_level(logging.INFO, logger="nighttrack.precision")
+    for _ in range(10):
+        P.resolve_precision("bf16", "cpu")
+        P.resolve_precision("auto", "cpu")
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
+    infos = [r.getMessage() for r in caplog.records if r.levelno == logging.INFO]
+    assert len(infos) == 1 and "auto -> bf16" in infos[0] and "AMX" in infos[0]
+
+
+def test_bad_names_are_input_contract_errors():
+    with pytest.raises(
+        InputContractError, match="precision: expected one of auto, fp32, bf16, fp16, got 'int8'"
+    ):
+        P.resolve_precision("int8")
+    with pytest.raises(InputContractError, match="cgd precision"):
+        P.check_precision("fp64", "cgd precision")
+    with pytest.raises(InputContractError, match="fake_cpu label"):
+        P.fake_cpu("SSE2")
+    with pytest.raises(InputContractError, match="fp16 needs a CUDA device"):
+        P.autocast("cpu", "fp16", cpu_fp16=False)
+    assert P.torch_dtype("bf16") is torch.bfloat16 and P.DTYPES["fp16"] is torch.float16
+
+
+def test_precision_record_for_the_manifest(monkeypatch):
+    use_cpu(monkeypatch, "AVX2")
+    rec = P.precision_record("auto", "cpu")
+    assert rec["requested"] == "auto" and rec["resolved"] == "fp32" and not rec["emulated"]
+    assert rec["cpu_capability"] == "AVX2" and rec["torch_cpu_capability"] == "AVX2"
+    assert rec["native_bf16"] is False
+    assert P.precision_record("bf16", "cpu")["emulated"] is True
+    use_cpu(monkeypatch, "AMX")
+    rec = P.precision_record("auto", "cpu")
+    assert rec["resolved"] == "bf16" and rec["cpu_capability"] == "AMX" and not rec["emulated"]
+    json.dumps(rec)
+
+
+class DtypeProbe(nn.Module):
+    """A stage that records the dtype its convolution computes in (bf16 under a bf16 autocast)."""
+
+    name = "probe"
+
+    def __init__(self):
+        super().__init__()
+        self.conv = nn.Conv2d(3, 3, 1)
+        self.seen: list[torch.dtype] = []
+
+    def forward(self, x):
+        y = self.conv(x)
+        self.seen.append(y.dtype)
+        return x
+
+
+def test_chain_auto_runs_bf16_on_amx_and_fp32_on_avx2(monkeypatch):
+    crop = torch.rand(1, 3, 16, 16) * 255
+    use_cpu(monkeypatch, "AVX2")
+    probe = DtypeProbe()
+    StageChain([probe])(crop)  # auto is the default
+    assert probe.seen == [torch.float32]
+    use_cpu(monkeypatch, "AMX")
+    probe = DtypeProbe()
+    out = StageChain([probe])(crop)
+    assert probe.seen == [torch.bfloat16] and out.dtype == torch.float32
+
+
+def test_spec_run_name_and_manifest_record_follow_the_resolved_precision(monkeypatch, tmp_path):
+    use_cpu(monkeypatch, "AVX2")
+    spec = ChainSpec(tracker="identity")
+    assert spec.precision == "auto" and spec.resolved_precision == "fp32" and spec.run_name == "identity"
+    record = spec.describe()
+    assert record["precision"] == "fp32"  # the numbers come from fp32: the same chain as a fp32 run
+    assert record["precision_record"]["requested"] == "auto"
+    assert record["precision_record"]["cpu_capability"] == "AVX2"
+    run = tmp_path / "run"
+    write_manifest(run, record)
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["chain"]["precision_record"]["resolved"] == "fp32"
+    # the same chain on another machine is the same chain (the CPU is not part of it) ...
+    write_manifest(
+        run, {**record, "precision_record": {**record["precision_record"], "cpu_capability": "AMX"}}
+    )
+    use_cpu(monkeypatch, "AMX")
+    amx = ChainSpec(tracker="identity")
+    assert amx.resolved_precision == "bf16" and amx.run_name == "identity_bf16"
+    # ... but one that runs in another precision is not
+    with pytest.raises(InputContractError, match="precision"):
+        write_manifest(run, amx.describe())
+
+
+def test_tracker_auto_runs_bf16_on_amx(monkeypatch):
+    pytest.importorskip("nighttrack.trackers")
+    from nighttrack.trackers import build_tracker
+
+    frame = np.random.default_rng(0).integers(0, 255, (160, 160, 3), dtype=np.uint8)
+    box = (60.0, 60.0, 30.0, 30.0)
+    seen: list[torch.dtype] = []
+
+    def hook(module, args, out):
+        seen.append(out.dtype)
+
+    use_cpu(monkeypatch, "AVX2")
+    fp32 = build_tracker("siamrpnpp", variant="alex-narrow", weights="random")
+    assert fp32.precision == "auto" and fp32.resolved_precision == "fp32"
+    use_cpu(monkeypatch, "AMX")
+    tracker = build_tracker("siamrpnpp", variant="alex-narrow", weights="random")
+    assert tracker.resolved_precision == "bf16"
+    conv = next(m for m in tracker.net.modules() if isinstance(m, nn.Conv2d))
+    conv.register_forward_hook(hook)
+    tracker.init(frame, box)
+    result = tracker.track(frame)
+    assert seen and set(seen) == {torch.bfloat16}
+    assert np.isfinite(result.box).all()
+    with pytest.raises(InputContractError, match="fp16 needs a CUDA device"):
+        build_tracker("siamrpnpp", variant="alex-narrow", weights="random", precision="fp16")
+
+
+def test_denoiser_stage_auto_runs_bf16_on_amx(monkeypatch):
+    pytest.importorskip("nighttrack.denoisers")
+    from nighttrack.denoisers import build_denoiser
+
+    seen: list[torch.dtype] = []
+    use_cpu(monkeypatch, "AMX")
+    torch.manual_seed(0)
+    stage = build_denoiser("cgd", weights="random", config="tiny")
+    assert stage.precision == "auto"
+    conv = next(m for m in stage.net.modules() if isinstance(m, nn.Conv2d))
+    conv.register_forward_hook(lambda m, a, out: seen.append(out.dtype))
+    with torch.no_grad():
+        out = stage(torch.rand(1, 3, 32, 32))
+    assert seen and set(seen) == {torch.bfloat16} and out.dtype == torch.float32
+    seen.clear()
+    use_cpu(monkeypatch, "AVX2")
+    with torch.no_grad():
+        stage(torch.rand(1, 3, 32, 32))
+    assert set(seen) == {torch.float32}
