@@ -1,10 +1,12 @@
-"""``nighttrack ablate``: the four chains of the CGDenoiser paper's Table I and its table.
+"""``nighttrack ablate``: the chains of the CGDenoiser paper's Table I, its table, bootstrap intervals.
 
-The rows: the enhanced tracker without denoiser (the base), CGDenoiser with MKCR only (``cgd-mkcr``),
-with NRTC only (``cgd-nrtc``) and the full model (``cgd``). Results that already exist are reused (the
-runner skips complete sequences). The table gives Prec. (P@20), its gain Δp % over the base, Succ.
-(success AUC) and Δs %, as text, CSV and LaTeX, plus the four-curve success and precision plots
-(base dashed) of ``nighttrack.benchmarks.compare``.
+The rows: the tracker on the benchmark's daylight copies (upper bound; when ``<root>/day/`` exists or
+with ``--day``), the raw night tracker (no stages), the enhanced tracker (the baseline), and the
+enhanced tracker with CGDenoiser with MKCR only (``cgd-mkcr``), NRTC only (``cgd-nrtc``) and the full
+model (``cgd``). Results that already exist are reused (the runner skips complete sequences). The table
+gives Prec. (P@20), its gain Δp % over the baseline, Succ. (success AUC) and Δs %, each Δ with its 95 %
+paired bootstrap interval over sequences, as text, CSV, JSON (full precision, per-sequence scores) and
+LaTeX, plus the success and precision plots (baseline dashed) of ``nighttrack.benchmarks.compare``.
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import argparse
 import csv
 import io
 import logging
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from .chain_options import (
     add_benchmark_argument,
@@ -24,18 +28,50 @@ from .chain_options import (
 )
 from .eval import add_run_arguments, run_chain
 
-HELP = "run the four chains of the paper's ablation (no denoiser, MKCR only, NRTC only, full CGD)"
+HELP = "run the chains of the paper's ablation (day, raw, baseline, MKCR only, NRTC only, full CGD)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
 
 log = logging.getLogger(__name__)
 
-#: Ablation rows: key, denoiser name, label in the table.
+#: Ablation rows in the paper's order: key, label (``{enhancer}`` is filled in).
 ROWS = (
-    ("base", "none", "no denoiser"),
-    ("mkcr", "cgd-mkcr", "CGD: MKCR only"),
-    ("nrtc", "cgd-nrtc", "CGD: NRTC only"),
-    ("full", "cgd", "CGD: MKCR + NRTC (full)"),
+    ("day", "tracker on day copies (upper bound)"),
+    ("raw", "raw night (no stages)"),
+    ("base", "+ {enhancer} (baseline)"),
+    ("mkcr", "+ {enhancer} + CGD: MKCR only"),
+    ("nrtc", "+ {enhancer} + CGD: NRTC only"),
+    ("full", "+ {enhancer} + CGD: MKCR + NRTC (full)"),
 )
+#: The row every Δ is relative to.
+BASELINE = "base"
+#: Denoiser of each CGD row.
+DENOISERS = {"mkcr": "cgd-mkcr", "nrtc": "cgd-nrtc", "full": "cgd"}
+#: Per-sequence scores behind the two Δ columns: column key -> TrackerEval score name.
+SCORE_KEYS = {"prec": "precision_20", "succ": "success_auc"}
+
+
+@dataclass(frozen=True)
+class AblationRow:
+    """One row of the table.
+
+    Attributes:
+        key: ``day``, ``raw``, ``base``, ``mkcr``, ``nrtc`` or ``full``.
+        label: the text in the table.
+        spec: the chain (:class:`~nighttrack.pipeline.ChainSpec`).
+        run_name: the results folder name.
+        day: run on the benchmark's daylight copy (``<root>/day``) instead of the night frames.
+    """
+
+    key: str
+    label: str
+    spec: Any
+    run_name: str
+    day: bool = False
+
+    @property
+    def ident(self) -> str:
+        """Unique name among the rows (the day row shares its run name with the raw row)."""
+        return f"{self.run_name}@day" if self.day else self.run_name
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -53,87 +89,194 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--tag", default=None, help="suffix of the denoised runs' names (use it with --variant-weights)"
     )
     parser.add_argument(
+        "--day",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the upper-bound row on <benchmark>/day (default: when that folder exists)",
+    )
+    parser.add_argument(
+        "--bootstrap",
+        type=int,
+        default=10_000,
+        metavar="N",
+        help="paired bootstrap resamples over sequences for the Δ intervals (default 10000; 0 = off)",
+    )
+    parser.add_argument(
+        "--bootstrap-seed", type=int, default=0, help="seed of the bootstrap resamples (default 0)"
+    )
+    parser.add_argument(
         "--out", type=Path, default=None, help="table/plots folder (default <results>/ablation/...)"
     )
     add_run_arguments(parser)
 
 
-def ablation_specs(base_spec, variant_weights: dict[str, str], tag: str | None = None) -> list[tuple]:
-    """``(key, label, spec, run_name)`` for the four rows, in the paper's order."""
-    unknown = sorted(set(variant_weights) - {"mkcr", "nrtc", "full"})
+def ablation_specs(
+    base_spec, variant_weights: dict[str, str], tag: str | None = None, day: bool = False
+) -> list[AblationRow]:
+    """The rows, in the paper's order: ``day`` (with ``day``), ``raw`` (when the base has an enhancer),
+    ``base`` and the three CGD variants. ``base_spec`` is the enhanced tracker without denoiser."""
+    unknown = sorted(set(variant_weights) - set(DENOISERS))
     if unknown:
         from nighttrack.errors import UnknownNameError
 
-        raise UnknownNameError("ablation variant (--variant-weights)", unknown[0], ["mkcr", "nrtc", "full"])
+        raise UnknownNameError("ablation variant (--variant-weights)", unknown[0], list(DENOISERS))
+    labels = {key: label.format(enhancer=base_spec.enhancer) for key, label in ROWS}
+    raw = base_spec.replace(enhancer="none", denoiser="none")
     out = []
-    for key, denoiser, label in ROWS:
-        weights = variant_weights.get(key)
-        spec = base_spec.replace(denoiser=denoiser, denoiser_weights=None if key == "base" else weights)
-        name = spec.run_name + (f"_{tag}" if tag and key != "base" else "")
-        out.append((key, label, spec, name))
+    if day:
+        out.append(AblationRow("day", labels["day"], raw, raw.run_name, day=True))
+    if raw.run_name != base_spec.run_name:
+        out.append(AblationRow("raw", labels["raw"], raw, raw.run_name))
+    else:
+        log.info("no raw-night row: the baseline has no enhancer")
+    out.append(AblationRow("base", labels["base"], base_spec, base_spec.run_name))
+    for key, denoiser in DENOISERS.items():
+        spec = base_spec.replace(denoiser=denoiser, denoiser_weights=variant_weights.get(key))
+        out.append(AblationRow(key, labels[key], spec, spec.run_name + (f"_{tag}" if tag else "")))
     return out
+
+
+def day_benchmark(benchmark, wanted: bool | None):
+    """The daylight copy ``<root>/day`` as a benchmark named ``<name>-day`` with the same sequences, or
+    ``None`` (with an INFO line) when there is none and ``wanted`` is not ``True``.
+
+    Raises:
+        MissingDataError: ``wanted`` is ``True`` and the benchmark has no day copy.
+    """
+    from nighttrack.benchmarks import load_benchmark
+    from nighttrack.errors import MissingDataError
+
+    if wanted is False:
+        return None
+    folder = Path(benchmark.root) / "day"
+    if not folder.is_dir():
+        if wanted:
+            raise MissingDataError(f"{folder}: no day copy for the --day row (SynthDark benchmarks have one)")
+        log.info("no day-copy row: %s has no day/ folder", benchmark.root)
+        return None
+    day = load_benchmark(folder)
+    return replace(day, name=f"{benchmark.name}-day", sequences=[day[s.name] for s in benchmark.sequences])
 
 
 def _gain(value: float | None) -> str:
     return "-" if value is None else f"{value:+.2f}"
 
 
-def ablation_rows(comp) -> list[dict]:
-    """Rows of the table: label, run, Prec., Δp %, Succ., Δs % (from a Comparison)."""
-    return [
-        {
-            "chain": row["label"],
-            "run": row["tracker"],
-            "prec": row["precision_20"],
-            "dp": row["d_precision_20"],
-            "succ": row["success_auc"],
-            "ds": row["d_success_auc"],
-        }
-        for row in comp.rows()
-    ]
+def ablation_rows(
+    rows: list[AblationRow], evals: dict, resamples: int = 10_000, seed: int = 0, level: float = 0.95
+) -> list[dict]:
+    """Table rows from each row's scores (``evals``: :attr:`AblationRow.ident` -> TrackerEval).
+
+    Each dict: ``key``, ``chain`` (label), ``run``, ``benchmark``, ``prec`` (P@20), ``succ`` (AUC),
+    ``dp`` / ``ds`` (Δ % over the baseline from the 3-decimal values, the paper's convention; ``None`` for
+    the baseline), ``dp_ci`` / ``ds_ci`` (:meth:`PairedBootstrap.to_dict` of the per-sequence paired
+    bootstrap over the baseline, full precision; ``None`` for the baseline or with ``resamples=0``) and
+    ``sequences`` (per sequence ``precision_20``, ``success_auc``).
+    """
+    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+    from nighttrack.benchmarks.compare import gain_percent
+
+    base_row = next(r for r in rows if r.key == BASELINE)
+    base = evals[base_row.ident]
+    base_seq = base.sequence_scores()
+    out = []
+    for r in rows:
+        ev = evals[r.ident]
+        seq = ev.sequence_scores()
+        row = {"key": r.key, "chain": r.label, "run": r.run_name, "benchmark": ev.benchmark}
+        for col, score in SCORE_KEYS.items():
+            value = getattr(ev, score)
+            row[col] = value
+            d, ci = f"d{col[0]}", f"d{col[0]}_ci"
+            row[d] = None if r.key == BASELINE else gain_percent(getattr(base, score), value)
+            row[ci] = None
+            if r.key != BASELINE and resamples > 0:
+                row[ci] = paired_bootstrap(
+                    {n: s[score] for n, s in base_seq.items()}, {n: s[score] for n, s in seq.items()},
+                    resamples, seed, level, what=f"{score} of {r.ident} against {base_row.ident}",
+                ).to_dict()  # fmt: skip
+        row["sequences"] = {n: {k: s[k] for k in SCORE_KEYS.values()} for n, s in seq.items()}
+        out.append(row)
+    return out
+
+
+def _interval(ci: dict | None) -> str:
+    if not ci or ci.get("low") is None or ci.get("high") is None:
+        return ""
+    return f"[{ci['low']:+.1f}, {ci['high']:+.1f}]"
+
+
+def _delta_cell(row: dict, col: str) -> str:
+    """``+8.77 [+3.1, +14.2]`` (Δ % and its interval), ``+8.77`` without interval, ``-`` for the baseline."""
+    text, interval = _gain(row[f"d{col[0]}"]), _interval(row.get(f"d{col[0]}_ci"))
+    return f"{text} {interval}" if interval else text
 
 
 def format_table(rows: list[dict], title: str) -> str:
-    """Text table in the paper's layout, 3 decimals, gains in percent with 2 decimals."""
-    width = max(len("Chain"), *(len(r["chain"]) for r in rows))
-    head = f"{'Chain':<{width}}  {'Prec.':>6}  {'Δp %':>7}  {'Succ.':>6}  {'Δs %':>7}"
+    """Text table in the paper's layout: 3 decimals, gains in percent (2 decimals), intervals (1)."""
+    ci = any(r.get("dp_ci") for r in rows)
+    dhead = [f"Δ{c} %" + (" [95% CI]" if ci else "") for c in ("p", "s")]
+    cells = [
+        (r["chain"], f"{r['prec']:.3f}", _delta_cell(r, "prec"), f"{r['succ']:.3f}", _delta_cell(r, "succ"))
+        for r in rows
+    ]
+    heads = ("Chain", "Prec.", dhead[0], "Succ.", dhead[1])
+    widths = [max(len(h), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+    head = f"{heads[0]:<{widths[0]}}" + "".join(f"  {h:>{w}}" for h, w in zip(heads[1:], widths[1:]))
     lines = [title, head, "-" * len(head)]
-    for r in rows:
-        dp, ds = _gain(r["dp"]), _gain(r["ds"])
-        lines.append(f"{r['chain']:<{width}}  {r['prec']:>6.3f}  {dp:>7}  {r['succ']:>6.3f}  {ds:>7}")
+    for c in cells:
+        lines.append(f"{c[0]:<{widths[0]}}" + "".join(f"  {v:>{w}}" for v, w in zip(c[1:], widths[1:])))
     return "\n".join(lines)
 
 
 def format_csv(rows: list[dict]) -> str:
+    """CSV: scores 3 decimals, gains and interval bounds 2 decimals (empty when undefined)."""
+
+    def num(value: float | None, decimals: int) -> str:
+        return "" if value is None else f"{value:.{decimals}f}"
+
+    def bound(ci: dict | None, key: str) -> str:
+        return num(ci.get(key) if ci else None, 2)
+
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["chain", "run", "prec", "delta_p_percent", "succ", "delta_s_percent"])
+    writer.writerow(["chain", "run", "prec", "delta_p_percent", "delta_p_low", "delta_p_high",
+                     "succ", "delta_s_percent", "delta_s_low", "delta_s_high", "benchmark"])  # fmt: skip
     for r in rows:
         writer.writerow(
-            [r["chain"], r["run"], f"{r['prec']:.3f}", "" if r["dp"] is None else f"{r['dp']:.2f}",
-             f"{r['succ']:.3f}", "" if r["ds"] is None else f"{r['ds']:.2f}"]
+            [r["chain"], r["run"], num(r["prec"], 3), num(r["dp"], 2), bound(r.get("dp_ci"), "low"),
+             bound(r.get("dp_ci"), "high"), num(r["succ"], 3), num(r["ds"], 2), bound(r.get("ds_ci"), "low"),
+             bound(r.get("ds_ci"), "high"), r["benchmark"]]
         )  # fmt: skip
     return buf.getvalue()
 
 
 def format_latex(rows: list[dict], caption: str) -> str:
+    """A ``table`` environment: Chain, Prec., Δp (%), Succ., Δs (%); intervals in small type."""
+
     def esc(text: str) -> str:
         for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#")):
             text = text.replace(a, b)
         return text
 
+    def delta(row: dict, col: str) -> str:
+        interval = _interval(row.get(f"d{col[0]}_ci"))
+        return _gain(row[f"d{col[0]}"]) + (rf" {{\scriptsize {interval}}}" if interval else "")
+
+    ci = any(r.get("dp_ci") for r in rows)
+    note = r" [95\% CI]" if ci else ""
     lines = [
         r"\begin{table}[t]",
         r"\centering",
         rf"\caption{{{esc(caption)}}}",
         r"\begin{tabular}{lcccc}",
         r"\hline",
-        r"Chain & Prec. & $\Delta_p$ (\%) & Succ. & $\Delta_s$ (\%) \\",
+        rf"Chain & Prec. & $\Delta_p$ (\%){note} & Succ. & $\Delta_s$ (\%){note} \\",
         r"\hline",
     ]
     for r in rows:
-        dp, ds = _gain(r["dp"]), _gain(r["ds"])
-        lines.append(f"{esc(r['chain'])} & {r['prec']:.3f} & {dp} & {r['succ']:.3f} & {ds} \\\\")
+        cells = [esc(r["chain"]), f"{r['prec']:.3f}", delta(r, "prec"), f"{r['succ']:.3f}", delta(r, "succ")]
+        lines.append(" & ".join(cells) + r" \\")
     lines += [r"\hline", r"\end{tabular}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 
@@ -141,45 +284,68 @@ def format_latex(rows: list[dict], caption: str) -> str:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from nighttrack.benchmarks import compare
-    from nighttrack.io import atomic_write_text
+    from nighttrack.benchmarks import compare, evaluate_tracker
+    from nighttrack.errors import InputContractError
+    from nighttrack.io import atomic_write_json, atomic_write_text
 
+    if args.bootstrap < 0:
+        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     torch.set_num_threads(max(1, args.threads))
     base = chain_spec(args, denoiser="none")
     benchmark = load_benchmark_arg(args)
     if args.sequences:
-        from dataclasses import replace
-
         from .eval import select_sequences
 
         benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
+    day = day_benchmark(benchmark, args.day)
     weights = parse_options(args.variant_weights, "--variant-weights")
     weights = {k: str(v) for k, v in weights.items()}
     first = base.build_tracker()
     base = base.resolved(first)
-    rows = ablation_specs(base, weights, args.tag)
+    rows = ablation_specs(base, weights, args.tag, day=day is not None)
     failed = 0
-    for key, _label, spec, name in rows:
-        tracker = first if key == "base" else spec.build_tracker()
-        summary = run_chain(spec, benchmark, args, name, tracker)
+    for row in rows:
+        tracker = first if row.key == BASELINE else row.spec.build_tracker()
+        summary = run_chain(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
         print(summary.text())
         failed += len(summary.failed)
     if failed:
         print(f"{failed} sequences failed; fix them and rerun (finished sequences are kept)")
         return 1
-    out = args.out or args.results / "ablation" / benchmark.name / rows[0][3]
-    labels = {name: label for _, label, _, name in rows}
-    stages = [r[3] for r in rows[1:]]
-    comp = compare(
-        args.results, rows[0][3], stages, benchmark=benchmark, rule=args.rule, labels=labels, out=out,
-        plots=not args.no_plots, skip_bad=bool(args.skip_bad or args.sequences),
-    )  # fmt: skip
-    table_rows = ablation_rows(comp)
-    title = f"Ablation on {benchmark.name} ({len(benchmark)} seq., rule {args.rule}), base {rows[0][3]}"
+    base_row = next(r for r in rows if r.key == BASELINE)
+    out = args.out or args.results / "ablation" / benchmark.name / base_row.run_name
+    skip = bool(args.skip_bad or args.sequences)
+    evals = {}
+    for row in rows:
+        ev = evaluate_tracker(
+            day if row.day else benchmark, args.results, row.run_name, args.rule, False, skip
+        )
+        evals[row.ident] = replace(ev, tracker=row.ident)
+    labels = {r.ident: r.label for r in rows}
+    stages = [r.ident for r in rows if r.key != BASELINE]
+    comp = compare(evals, base_row.ident, stages, labels=labels, out=out, plots=not args.no_plots)
+    table_rows = ablation_rows(rows, evals, args.bootstrap, args.bootstrap_seed)
+    title = (
+        f"Ablation on {benchmark.name} ({len(benchmark)} seq., rule {args.rule}), "
+        f"baseline {base_row.run_name}"
+        + (f"; 95% paired bootstrap CI over sequences, {args.bootstrap} resamples" if args.bootstrap else "")
+    )
     text = format_table(table_rows, title)
+    record = {
+        "benchmark": benchmark.name,
+        "day_benchmark": day.name if day is not None else None,
+        "rule": args.rule,
+        "sequences": len(benchmark),
+        "baseline": base_row.run_name,
+        "bootstrap": {"resamples": args.bootstrap, "seed": args.bootstrap_seed, "level": 0.95},
+        "delta": "percent over the baseline; 'dp'/'ds' from 3-decimal values (the paper's), "
+        "'*_ci' from full-precision per-sequence scores",
+        "rows": table_rows,
+    }
     files = [
         atomic_write_text(out / "ablation.txt", text + "\n"),
         atomic_write_text(out / "ablation.csv", format_csv(table_rows)),
+        atomic_write_json(out / "ablation.json", record),
         atomic_write_text(out / "ablation.tex", format_latex(table_rows, title)),
     ]
     print()

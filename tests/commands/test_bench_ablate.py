@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import pytest
 
@@ -12,7 +13,10 @@ from tests.commands.bench_fixture import make_benchmark
 pytest.importorskip("nighttrack.trackers")
 
 
-def test_bench_reports_stages_step_and_fps(tmp_path, capsys):
+def test_bench_reports_stages_step_and_fps(tmp_path, capsys, monkeypatch):
+    from nighttrack import precision
+
+    monkeypatch.setattr(precision, "cpu_info", lambda: precision.fake_cpu("AVX2"))
     bench = make_benchmark(tmp_path, sequences=1, frames=5)
     out = tmp_path / "bench.json"
     argv = ["bench", "--tracker", "siamrpnpp", "--variant", "alex-narrow",
@@ -31,9 +35,36 @@ def test_bench_reports_stages_step_and_fps(tmp_path, capsys):
     assert r["step_ms"]["with_chain"] > 0 and r["step_ms"]["without_chain"] > 0
     assert set(r["share_of_step"]) == {"gamma", "cgd", "tracker", "other"}
     assert r["end_to_end"]["frames"] == 4 and r["end_to_end"]["fps"] > 0
+    # the header: on an AVX2-only CPU auto is fp32 and bf16 is emulated, not timed by default
+    assert "capability: AVX2" in text and "native bf16: no" in text and "torch threads: 1" in text
+    assert r["machine"]["capability"] == "AVX2" and r["resolved_precision"] == "fp32"
+    assert set(r["precisions"]) == {"fp32", "bf16"}
+    assert r["precisions"]["fp32"]["native"] and r["precisions"]["fp32"]["step_ms"] > 0
+    assert set(r["precisions"]["fp32"]["stages"]) == {"gamma", "cgd"}
+    assert not r["precisions"]["bf16"]["native"] and "--all-precisions" in r["precisions"]["bf16"]["skipped"]
+    assert "bf16 (emulated)" in text and "fp32 (native) *" in text
 
 
-def test_ablate_runs_four_chains_and_writes_the_table(tmp_path, capsys):
+def test_bench_header_on_an_amx_cpu_times_native_bf16(tmp_path, capsys, monkeypatch):
+    from nighttrack import precision
+
+    monkeypatch.setattr(precision, "cpu_info", lambda: precision.fake_cpu("AMX"))
+    bench = make_benchmark(tmp_path, sequences=1, frames=4)
+    out = tmp_path / "bench.json"
+    argv = ["bench", "--tracker", "siamrpnpp", "--variant", "alex-narrow", "--tracker-weights", "random",
+            "--enhancer", "gamma", "--benchmark", str(bench), "--frames", "4",
+            "--repeats", "1", "--warmup", "0", "--json", str(out)]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    text = capsys.readouterr().out
+    r = json.loads(out.read_text())
+    assert "capability: AMX" in text and "native bf16: yes" in text and "Sapphire Rapids" in text
+    assert r["resolved_precision"] == "bf16" and r["run_name"].endswith("_bf16")
+    assert r["precisions"]["bf16"]["native"] and r["precisions"]["bf16"]["step_ms"] > 0
+    assert r["precisions"]["fp32"]["stages"]["gamma"] > 0 and r["precisions"]["fp32"]["step_ms"] > 0
+    assert "bf16 (native) *" in text and "--precision auto runs bf16 here" in text
+
+
+def test_ablate_runs_the_chains_and_writes_the_table(tmp_path, capsys, caplog):
     pytest.importorskip("nighttrack.denoisers")
     bench = make_benchmark(tmp_path, sequences=1, frames=4)
     res = tmp_path / "res"
@@ -41,22 +72,70 @@ def test_ablate_runs_four_chains_and_writes_the_table(tmp_path, capsys):
             "--enhancer", "gamma", "--benchmark", str(bench), "--results", str(res), "--workers", "1",
             "--denoiser-option", "config=tiny",
             "--variant-weights", "mkcr=random", "nrtc=random", "full=random"]  # fmt: skip
-    rc = main(argv)
+    with caplog.at_level(logging.INFO):
+        rc = main(argv)
     captured = capsys.readouterr()
     assert rc == 0, captured.err
+    assert "no day-copy row" in caplog.text  # toybench has no day/ folder: the row is skipped
     base = "siamrpnpp-alex-narrow+gamma"
-    runs = [base, f"{base}+cgd-mkcr", f"{base}+cgd-nrtc", f"{base}+cgd"]
+    runs = ["siamrpnpp-alex-narrow", base, f"{base}+cgd-mkcr", f"{base}+cgd-nrtc", f"{base}+cgd"]
     for run in runs:
         assert (res / "toybench" / run / "seq0.txt").is_file()
     out = res / "ablation" / "toybench" / base
     csv_lines = (out / "ablation.csv").read_text().splitlines()
-    assert csv_lines[0].startswith("chain,run,prec,delta_p_percent") and len(csv_lines) == 5
+    assert csv_lines[0].startswith("chain,run,prec,delta_p_percent") and len(csv_lines) == 6
     assert [line.split(",")[1] for line in csv_lines[1:]] == runs
-    assert csv_lines[1].split(",")[3] == ""  # the base has no gain
+    assert csv_lines[2].split(",")[3] == ""  # the baseline has no gain
     assert r"\begin{tabular}" in (out / "ablation.tex").read_text()
-    assert "Δp %" in captured.out and "CGD: MKCR only" in captured.out
+    assert "Δp %" in captured.out and "CGD: MKCR only" in captured.out and "raw night" in captured.out
     assert list((out / "plots").glob("*.png"))
     # a rerun reuses every result
     assert main([*argv, "--no-plots"]) == 0
-    assert captured.out.count("1 run, 0 already done") == 4
-    assert capsys.readouterr().out.count("0 run, 1 already done") == 4
+    assert captured.out.count("1 run, 0 already done") == 5
+    assert capsys.readouterr().out.count("0 run, 1 already done") == 5
+
+
+def test_ablate_day_row_and_bootstrap_intervals(tmp_path, capsys):
+    """With a day/ copy: the upper-bound row; Δ intervals equal a direct bootstrap of the results files."""
+    pytest.importorskip("nighttrack.denoisers")
+    from nighttrack.benchmarks import evaluate_tracker, load_benchmark
+    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+
+    bench = make_benchmark(tmp_path, sequences=3, frames=4)
+    make_benchmark(bench, name="day", sequences=3, frames=4)  # same annotations, in <root>/day
+    res = tmp_path / "res"
+    argv = ["ablate", "--tracker", "siamrpnpp", "--variant", "alex-narrow", "--enhancer", "gamma",
+            "--benchmark", str(bench), "--results", str(res), "--workers", "1", "--executor", "serial",
+            "--denoiser-option", "config=tiny", "--variant-weights", "mkcr=random", "nrtc=random",
+            "full=random", "--bootstrap", "500", "--bootstrap-seed", "3", "--no-plots"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    text = capsys.readouterr().out
+    assert "upper bound" in text and "[95% CI]" in text
+    out = res / "ablation" / "toybench" / "siamrpnpp-alex-narrow+gamma"
+    record = json.loads((out / "ablation.json").read_text())
+    keys = [r["key"] for r in record["rows"]]
+    assert keys == ["day", "raw", "base", "mkcr", "nrtc", "full"]
+    assert record["day_benchmark"] == "toybench-day" and record["bootstrap"]["resamples"] == 500
+    assert (res / "toybench-day" / "siamrpnpp-alex-narrow" / "seq2.txt").is_file()
+    rows = {r["key"]: r for r in record["rows"]}
+    assert rows["base"]["dp_ci"] is None and rows["base"]["dp"] is None
+    night = load_benchmark(bench)
+    base_ev = evaluate_tracker(night, res, rows["base"]["run"])
+    for key in ("day", "full"):
+        bm = load_benchmark(bench / "day") if key == "day" else night
+        ev = evaluate_tracker(bm, res / "toybench-day" if key == "day" else res, rows[key]["run"])
+        assert rows[key]["succ"] == pytest.approx(ev.success_auc, abs=1e-12)
+        assert set(rows[key]["sequences"]) == {"seq0", "seq1", "seq2"}
+        scores = ev.sequence_scores()
+        direct = paired_bootstrap(
+            {n: s["success_auc"] for n, s in base_ev.sequence_scores().items()},
+            {n: s["success_auc"] for n, s in scores.items()}, 500, 3,
+        )  # fmt: skip
+        assert rows[key]["ds_ci"] == pytest.approx(direct.to_dict(), nan_ok=True)
+    latex = (out / "ablation.tex").read_text()
+    assert r"\scriptsize" in latex and "upper bound" in latex
+    # --no-day drops the row; --bootstrap 0 drops the intervals
+    assert main([*argv, "--no-day", "--bootstrap", "0"]) == 0
+    record = json.loads((out / "ablation.json").read_text())
+    assert [r["key"] for r in record["rows"]][0] == "raw" and record["rows"][-1]["ds_ci"] is None
+    assert "[95% CI]" not in capsys.readouterr().out
