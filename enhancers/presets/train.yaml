@@ -22,6 +22,19 @@ dce-cpu:            # our bundled weights: same losses, optimiser and clip; smal
   grad_clip: 0.1
   scale_factor: 1
   loss: {tv: 1600.0, spa: 1.0, col: 5.0, exp: 10.0, exposure_level: 0.6, exposure_patch: 16, col_eps: 1.0e-12}
+dce-night:          # the chain's DCE++ (issue 11): dce-cpu on calibrated SynthDark night frames, a lower
+                    # exposure target (0.6 saturates lamp-lit night frames) and a stronger colour term
+                    # (sodium casts)
+  model: dce
+  steps: 1500
+  batch_size: 8
+  image_size: 256
+  crop_size: 96
+  lr: 0.001
+  weight_decay: 0.0001
+  grad_clip: 0.1
+  scale_factor: 1
+  loss: {tv: 1600.0, spa: 1.0, col: 10.0, exp: 10.0, exposure_level: 0.4, exposure_patch: 16, col_eps: 1.0e-12}
 darklighter-official:  # the official DarkLighter recipe without the VGG16 perceptual term (no offline VGG weights)
   model: darklighter
   steps: 20000

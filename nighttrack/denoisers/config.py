@@ -16,7 +16,7 @@ import yaml
 
 from ..errors import ConfigError, UnknownNameError
 
-RESOLUTIONS = ("official", "native")
+RESOLUTIONS = ("official", "native", "half")
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,12 @@ Two resolution handlings:
   not 256-wide input then crashes); by default both sides are checked.
 * ``native`` (our extension): reflect-pad to a multiple of 4, run the size-agnostic network at the crop's
   own size (no resize), clamp, crop. Cheaper for 127 x 127 templates, no resampling blur.
+* ``half`` (our extension, for CPU speed): reflect-pad to a multiple of 8, halve by 2 x 2 averaging, run
+  the network there, and add its correction (output - input at half size), bilinearly doubled, to the
+  full-size crop; clamp, crop. About 4x cheaper than ``native``. What it removes is the noise below half
+  the crop's Nyquist frequency: on calibrated night footage, after the camera's own noise reduction,
+  that is the blotchy colour noise and the block steps, while the crop's fine detail passes untouched.
+  Weights for it are trained on pairs halved the same way.
 
 The official inference draws fresh N(0, I) latents from torch's global RNG on every call (quirk 1,
 ``stochastic-latents``); by default the latents are the prior mean (zeros) and the output is
@@ -24,16 +30,18 @@ import torch.nn.functional as F
 
 from ..compiling import LazyCompiled, WeightsWatch
 from ..errors import InputContractError
+from ..precision import PRECISIONS as PRECISIONS  # re-exported: it was defined here
+from ..precision import check_precision
 from ..stage import Stage
 from ..training import autocast
 from .blocks import set_kernels
 from .cgd import CGD
+from .config import RESOLUTIONS
 
 #: The only input size of the official network.
 OFFICIAL_SIZE = 256
 #: The named official quirks a stage can reproduce (spec §9 numbering).
 QUIRKS = ("stochastic-latents", "height-only-resize")
-PRECISIONS = ("fp32", "bf16", "fp16")
 #: ``compile`` options of the stage (see :class:`CGDStage`).
 COMPILE_MODES = ("none", "kernels", "network")
 
@@ -64,8 +72,11 @@ class CGDStage(Stage):
 
     Args:
         net: the network (:class:`~nighttrack.denoisers.cgd.CGD`), exposed as ``.net``.
-        resolution: ``official`` (pad to 8, resize to 256 and back) or ``native`` (run at crop size).
-        precision: ``fp32``, ``bf16`` (CPU AMX / CUDA) or ``fp16`` (CUDA) autocast inside the stage.
+        resolution: ``official`` (pad to 8, resize to 256 and back), ``native`` (run at crop size) or
+            ``half`` (run at half size, add the doubled correction; see the module docstring).
+        precision: ``auto`` (default: bf16 on CPUs with native bf16 units and on CUDA, else fp32), ``fp32``,
+            ``bf16`` (fast on CPU AMX / CUDA, emulated elsewhere) or ``fp16`` (CUDA) autocast inside the
+            stage; see :mod:`nighttrack.precision` (``auto`` is resolved on the input's device).
         quirks: official quirks to reproduce (see :data:`QUIRKS`).
         channels_last: run the network in channels-last memory format (faster convolutions on CPU).
         check_inputs: validate shape and range of every input.
@@ -83,17 +94,16 @@ class CGDStage(Stage):
         self,
         net: CGD,
         resolution: str = "official",
-        precision: str = "fp32",
+        precision: str = "auto",
         quirks: Iterable[str] = (),
         channels_last: bool = True,
         check_inputs: bool = True,
         compile: str = "none",
     ):
         super().__init__(check_inputs=check_inputs)
-        if resolution not in ("official", "native"):
-            raise InputContractError(f"cgd resolution: expected 'official' or 'native', got {resolution!r}")
-        if precision not in PRECISIONS:
-            raise InputContractError(f"cgd precision: expected one of {PRECISIONS}, got {precision!r}")
+        if resolution not in RESOLUTIONS:
+            raise InputContractError(f"cgd resolution: expected one of {RESOLUTIONS}, got {resolution!r}")
+        check_precision(precision, "cgd precision")
         if compile not in COMPILE_MODES:
             raise InputContractError(f"cgd compile: expected one of {COMPILE_MODES}, got {compile!r}")
         quirks = tuple(quirks)
@@ -149,6 +159,11 @@ class CGDStage(Stage):
                 y = resize(self._run(resize(y, OFFICIAL_SIZE, OFFICIAL_SIZE)), ph, pw)
             else:
                 y = self._run(y)
+        elif self.resolution == "half":
+            y = pad_reflect(x, -(-h // 8) * 8, -(-w // 8) * 8)
+            small = F.avg_pool2d(y, 2)
+            correction = self._run(small) - small
+            y = y + F.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)
         else:
             y = self._run(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
         return y[:, :, :h, :w].clamp(0.0, 1.0).to(dtype).contiguous()

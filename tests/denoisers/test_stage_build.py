@@ -58,6 +58,26 @@ def test_native_resolution_and_height_only_quirk():
         assert torch.allclose(quirk(x), quirk.net(x).clamp(0, 1), atol=1e-6)
 
 
+def test_half_resolution_adds_the_doubled_correction():
+    stage = _tiny_stage(resolution="half", channels_last=False)
+    x = torch.rand(1, 3, 127, 61)
+    with torch.no_grad():
+        out = stage(x)
+        padded = pad_reflect(x, 128, 64)
+        small = torch.nn.functional.avg_pool2d(padded, 2)
+        correction = stage.net(small) - small
+        up = torch.nn.functional.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)
+        direct = (padded + up)[:, :, :127, :61].clamp(0, 1)
+    assert out.shape == x.shape
+    assert torch.allclose(out, direct, atol=1e-5)
+    # a network that returns its input changes nothing at half resolution: full-size detail passes
+    stage._run = lambda y: y
+    with torch.no_grad():
+        assert torch.allclose(stage(x), x, atol=1e-6)
+    with pytest.raises(InputContractError, match="resolution"):
+        _tiny_stage(resolution="quarter")
+
+
 def test_latent_options_and_official_mode():
     with torch.no_grad():
         x = torch.rand(1, 3, 64, 64)
