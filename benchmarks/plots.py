@@ -38,6 +38,7 @@ LINESTYLES = ("-", "--", "-.", ":")
 Y_MARGIN = 0.03
 
 #: kind -> (x values, x label, title word, x ticks step, legend location, score getter)
+KINDS = ("success", "precision", "norm_precision")
 _KINDS = {
     "success": (SUCCESS_THRESHOLDS, "Overlap threshold", "Success", 0.1, "lower left"),
     "precision": (PRECISION_THRESHOLDS, "Location error threshold", "Precision", 5.0, "lower right"),
@@ -105,6 +106,32 @@ def _ranked(evals: Mapping[str, TrackerEval], kind: str) -> list[tuple[str, str,
     return [(f"[{value:.3f}] {name}", name, curve) for name, (curve, value) in order]
 
 
+def curves_figure(evals: Mapping[str, TrackerEval], kind: str, title: str):
+    """The matplotlib ``Figure`` of one plot of ``kind`` for several trackers (see :func:`plot_curves`)."""
+    xs, _, _, _, loc = _KINDS[kind]
+    fig, ax = _axes(kind, title)
+    ymax = 0.0
+    for i, (label, _, curve) in enumerate(_ranked(evals, kind)):
+        colour, ls = _style(i)
+        ax.plot(xs, curve, color=colour, linestyle=ls, linewidth=2, label=label)
+        ymax = max(ymax, float(np.nanmax(curve)) if len(curve) else 0.0)
+    ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
+    ax.legend(loc=loc, fontsize="small")
+    return fig
+
+
+def figure_png(fig, dpi: int = DPI) -> bytes:
+    """A figure as PNG bytes (in memory; for the self-contained HTML report)."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return buf.getvalue()
+
+
 def plot_curves(
     evals: Mapping[str, TrackerEval],
     kind: str,
@@ -119,16 +146,7 @@ def plot_curves(
         out_stem: file path without extension; one file per format is written.
         title: appended to "<Kind> plots of OPE".
     """
-    xs, _, _, _, loc = _KINDS[kind]
-    fig, ax = _axes(kind, title)
-    ymax = 0.0
-    for i, (label, _, curve) in enumerate(_ranked(evals, kind)):
-        colour, ls = _style(i)
-        ax.plot(xs, curve, color=colour, linestyle=ls, linewidth=2, label=label)
-        ymax = max(ymax, float(np.nanmax(curve)) if len(curve) else 0.0)
-    ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
-    ax.legend(loc=loc, fontsize="small")
-    return _save(fig, out_stem, formats)
+    return _save(curves_figure(evals, kind, title), out_stem, formats)
 
 
 def plot_report(report: Report, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
@@ -173,34 +191,34 @@ def plot_scatter(evals: Mapping[str, TrackerEval], out_stem: Path, title: str,
     return _save(fig, out_stem, formats)
 
 
+def comparison_figure(comp: Comparison, kind: str):
+    """The ``Figure`` of one comparison plot: base tracker dashed, each with-stage variant solid."""
+    xs, _, _, _, loc = _KINDS[kind]
+    base_ev = comp.evals[comp.base]
+    fig, ax = _axes(kind, f"on {base_ev.benchmark}")
+    curve, value = _curve(base_ev, kind)
+    ax.plot(
+        xs, curve, color="black", linestyle="--", linewidth=2, label=f"[{value:.3f}] {comp.label(comp.base)}"
+    )
+    ymax = float(np.nanmax(curve))
+    for i, name in enumerate(comp.stages):
+        curve, value = _curve(comp.evals[name], kind)
+        colour, _ = _style(i)
+        ax.plot(
+            xs, curve, color=colour, linestyle="-", linewidth=2, label=f"[{value:.3f}] {comp.label(name)}"
+        )
+        ymax = max(ymax, float(np.nanmax(curve)))
+    ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
+    ax.legend(loc=loc, fontsize="small")
+    return fig
+
+
 def plot_comparison(comp: Comparison, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
     """Base tracker dashed, each with-stage variant solid; one plot per kind.
 
     Files: ``<out_dir>/compare_{success,precision,norm_precision}.{png,pdf}``.
     """
     written = []
-    base_ev = comp.evals[comp.base]
     for kind in _KINDS:
-        xs, _, _, _, loc = _KINDS[kind]
-        fig, ax = _axes(kind, f"on {base_ev.benchmark}")
-        curve, value = _curve(base_ev, kind)
-        ax.plot(
-            xs,
-            curve,
-            color="black",
-            linestyle="--",
-            linewidth=2,
-            label=f"[{value:.3f}] {comp.label(comp.base)}",
-        )
-        ymax = float(np.nanmax(curve))
-        for i, name in enumerate(comp.stages):
-            curve, value = _curve(comp.evals[name], kind)
-            colour, _ = _style(i)
-            ax.plot(
-                xs, curve, color=colour, linestyle="-", linewidth=2, label=f"[{value:.3f}] {comp.label(name)}"
-            )
-            ymax = max(ymax, float(np.nanmax(curve)))
-        ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
-        ax.legend(loc=loc, fontsize="small")
-        written += _save(fig, Path(out_dir) / f"compare_{kind}", formats)
+        written += _save(comparison_figure(comp, kind), Path(out_dir) / f"compare_{kind}", formats)
     return written

@@ -92,3 +92,27 @@ class StageChain(nn.Module):
         if self.channel_order == "rgb":
             x = x.flip(1)  # RGB -> BGR
         return x * 255.0
+
+    @torch.inference_mode()
+    def intermediates(self, crop: torch.Tensor, kind: Kind = "search") -> list[tuple[str, torch.Tensor]]:
+        """Every stage's output on ``crop``, as :meth:`forward` computes them (for display).
+
+        Args:
+            crop: 1 x 3 x S x S float tensor, BGR, 0-255.
+            kind: ``"template"`` or ``"search"``: which stage list.
+
+        Returns:
+            ``[(stage name, output)]`` in order; each output 1 x 3 x S x S float32, BGR, 0-255, clamped.
+        """
+        stages = self.template_stages if kind == "template" else self.search_stages
+        x = (crop.float() / 255.0).to(next(iter(self.parameters()), crop).device)
+        if self.channel_order == "rgb":
+            x = x.flip(1)
+        x = x.clamp_(0.0, 1.0)
+        out = []
+        with self._autocast(x.device):
+            for name, stage in zip(self.names(kind), stages):
+                x = stage(x)
+                y = x.float().clamp(0.0, 1.0)
+                out.append((name, (y.flip(1) if self.channel_order == "rgb" else y) * 255.0))
+        return out

@@ -9,8 +9,9 @@ HELP = "score a results folder (pysot layout) on a benchmark: table, JSON, CSV, 
 DESCRIPTION = (
     "Score every tracker folder under RESULTS/<benchmark>/ against the benchmark's ground truth with one "
     "OPE rule set, print the ranked table (3 decimals) and write report.json, the chosen formats and "
-    "the success / precision / normalised precision plots (PNG and PDF) to --out. With --base and "
-    "--stage, also print and write the with/without-stage comparison with relative gains."
+    "the success / precision / normalised precision plots (PNG and PDF) to --out, and (with the plots, or "
+    "--html) one self-contained report.html. With --base and --stage, also print and write the "
+    "with/without-stage comparison with relative gains."
 )
 
 #: Report formats (see nighttrack.benchmarks.report.FORMATS).
@@ -55,6 +56,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--base", default=None, help="comparison: the tracker without the stage")
     parser.add_argument("--stage", nargs="+", default=None, metavar="NAME", help="comparison: with the stage")
+    parser.add_argument(
+        "--html",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="write the self-contained report.html (default: with the plots, i.e. unless --no-plots)",
+    )
+    parser.add_argument(
+        "--no-thumbnails",
+        action="store_true",
+        help="HTML without the per-sequence crop strips (recomputed on each sequence's first frame)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -82,9 +94,25 @@ def run(args: argparse.Namespace) -> int:
     if args.per_sequence:
         print()
         print(rep.sequence_table())
+    comparisons = []
     if args.base is not None:
         comp = compare(rep, args.base, args.stage, out=out, plots=not args.no_plots)
+        comparisons.append(comp)
         print()
         print(comp.table())
+    if args.html if args.html is not None else not args.no_plots:
+        write_html_report(rep, benchmark, args, out, comparisons)
     print(f"\nwrote {len(rep.files)} files to {out}")
     return 0
+
+
+def write_html_report(rep, benchmark, args: argparse.Namespace, out: Path, comparisons: list) -> Path:
+    """``<out>/report.html``: the given comparisons, else those found from the run names; thumbnails
+    unless ``--no-thumbnails``; plots unless ``--no-plots``. Prints its path."""
+    from nighttrack.benchmarks.html import auto_comparisons, recompute_thumbnails, write_html
+
+    comparisons = comparisons or auto_comparisons(rep)
+    thumbs = None if args.no_thumbnails else recompute_thumbnails(args.results, benchmark, rep.evals)
+    path = write_html(rep, out, benchmark, comparisons, thumbs, plots=not args.no_plots)
+    print(f"html report: {path}")
+    return path

@@ -1,9 +1,10 @@
 """``nighttrack track SOURCE --init x,y,w,h``: track one target in a video, image folder, camera or stream.
 
-Headless: the annotated frames (box, score, fps, and with ``--show-stages`` a strip of the raw, enhanced
-and denoised search region) go to ``--out`` (a video file, or a folder of JPEGs); the box of every
-frame goes to a text file (``x,y,w,h`` per line, pixels, 0-based; ``nan`` rows for frames that could not
-be read). The end of the stream ends the run; an unreadable frame is skipped with a warning.
+Headless: the annotated frames (box, score, fps, and with ``--show-stages`` one row of equal tiles of
+the search crop, raw, enhanced and denoised) go to ``--out`` (a video file, or a folder of JPEGs);
+the box of every frame goes to a text file (``x,y,w,h`` per line, pixels, 0-based; ``nan`` rows for
+frames that could not be read). The end of the stream ends the run; an unreadable frame is skipped
+with a warning.
 """
 
 from __future__ import annotations
@@ -21,11 +22,6 @@ DESCRIPTION = __doc__.split("\n\n")[0] if __doc__ else HELP
 
 log = logging.getLogger(__name__)
 
-#: Side of each crop in the --show-stages strip (pixels) and the search-region scale (pysot: 255 / 127).
-STRIP_SIDE = 112
-SEARCH_SCALE = 255 / 127
-CONTEXT = 0.5
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("source", help="video file, image folder, camera index (0) or stream URL")
@@ -40,61 +36,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--boxes", type=Path, default=None, help="box file (default <source>_boxes.txt)")
     parser.add_argument(
-        "--show-stages", action="store_true", help="draw a strip of raw/enhanced/denoised crops"
+        "--show-stages",
+        action="store_true",
+        help="under each frame, one row of equal tiles: the search crop raw and after each stage",
     )
     parser.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
     parser.add_argument("--fps", type=float, default=30.0, help="frame rate of the output video (default 30)")
     parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
 
 
-def search_region(box, frame_shape) -> tuple[float, float, float]:
-    """Centre (cx, cy) and side of the search region around ``box`` (pysot's context, x 255/127)."""
-    x, y, w, h = box
-    c = CONTEXT * (w + h)
-    side = math.sqrt((w + c) * (h + c)) * SEARCH_SCALE
-    return x + w / 2, y + h / 2, max(side, 2.0)
+def stage_strip(frame, box, chain, tracker=None, frame_shape=None):
+    """The tracker's search crop around ``box``, raw and after each search stage of ``chain``: one row of
+    equal-size labelled tiles (BGR uint8, see :mod:`nighttrack.stage_tiles`), sized for a frame of
+    ``frame_shape`` (default ``frame.shape``): at most the crop's own size, the frame's width and half
+    its height. The stages run on this crop again (the tracker's own tensors are not kept)."""
+    from nighttrack.stage_tiles import compose_strip, stage_tiles, strip_tile_side
 
-
-def stage_strip(frame, box, chain, side: int = STRIP_SIDE):
-    """The raw search region and its output after each stage, side by side (BGR uint8, side x k*side).
-
-    The stages run on this display crop again (the tracker's own crops are not kept); their order and
-    channel order are the chain's search ones. Each tile is labelled with the stage's name.
-    """
-    import cv2
-    import numpy as np
-    import torch
-
-    cx, cy, s = search_region(box, frame.shape)
-    scale = side / s
-    matrix = np.array(
-        [[scale, 0, side / 2 - cx * scale], [0, scale, side / 2 - cy * scale]], dtype=np.float32
-    )
-    fill = tuple(float(v) for v in frame.reshape(-1, 3).mean(axis=0))  # average-colour padding, as pysot
-    crop = cv2.warpAffine(frame, matrix, (side, side), borderMode=cv2.BORDER_CONSTANT, borderValue=fill)
-    tiles, labels = [crop], ["raw"]
-    if chain is not None and len(chain.search_stages):
-        x = torch.from_numpy(crop).permute(2, 0, 1)[None].float() / 255.0
-        rgb = chain.channel_order == "rgb"
-        if rgb:
-            x = x.flip(1)
-        with torch.inference_mode():
-            for stage in chain.search_stages:
-                x = stage(x).float().clamp(0, 1)
-                out = x.flip(1) if rgb else x
-                tile = (out[0].permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
-                tiles.append(np.ascontiguousarray(tile))  # OpenCV draws on C-contiguous arrays only
-                labels.append(getattr(stage, "name", "stage"))
-    for tile, label in zip(tiles, labels):
-        cv2.putText(tile, label, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 255, 255), 1, cv2.LINE_AA)
-    return np.concatenate(tiles, axis=1)
+    crops = stage_tiles(frame, box, chain, tracker)
+    height, width = (frame_shape or frame.shape)[:2]
+    side = strip_tile_side(width, height, len(crops), native=crops[0][1].shape[0])
+    return compose_strip(crops, side)
 
 
 def annotate(frame, box, score: float, fps: float, strip=None):
-    """Draw the box, the score and the fps; with ``strip``, append it below the frame, scaled to the
-    frame's width. Returns a new image (BGR uint8)."""
+    """Draw the box, the score and the fps; with ``strip``, put it under the frame, the frame kept at its
+    size (the canvas widens when the strip is wider). Returns a new image (BGR uint8)."""
     import cv2
     import numpy as np
+
+    from nighttrack.stage_tiles import place_under
 
     out = frame.copy()
     if box is not None and all(np.isfinite(box)):
@@ -104,11 +74,7 @@ def annotate(frame, box, score: float, fps: float, strip=None):
         out, f"{fps:5.1f} fps  score {score:.2f}", (8, out.shape[0] - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
         (0, 255, 255), 1, cv2.LINE_AA,
     )  # fmt: skip
-    if strip is not None:
-        height = max(1, round(strip.shape[0] * out.shape[1] / strip.shape[1]))
-        strip = cv2.resize(strip, (out.shape[1], height), interpolation=cv2.INTER_AREA)
-        out = np.concatenate([out, strip], axis=0)
-    return out
+    return out if strip is None else place_under(out, strip)
 
 
 class AnnotatedWriter:
@@ -199,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
             fps = tracked / seconds if seconds > 0 else 0.0
             rows.append(box)
             if writer is not None:
-                strip = stage_strip(frame, box, chain) if args.show_stages else None
+                strip = stage_strip(frame, box, chain, tracker) if args.show_stages else None
                 writer.write(annotate(frame, box, score, fps, strip))
         ok = True
     finally:

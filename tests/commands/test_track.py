@@ -9,6 +9,7 @@ import pytest
 from nighttrack.cli import main
 from nighttrack.commands.frame_sources import open_source, parse_init, source_kind
 from nighttrack.errors import InputContractError, MissingDataError
+from nighttrack.stage_tiles import GAP, LABEL_HEIGHT, MIN_TILE
 from tests.core.runner_fixtures import render, square_box
 
 pytest.importorskip("nighttrack.trackers")
@@ -92,7 +93,33 @@ def test_track_folder_with_unreadable_frame_and_stage_strip(tmp_path, capsys):
     jpgs = sorted(out.glob("*.jpg"))
     assert len(jpgs) == N - 1
     first = cv2.imread(str(jpgs[0]))
-    assert first.shape[1] == 64 and first.shape[0] > 48  # the raw | gamma strip is appended below
+    # the frame at its size, one row of two MIN_TILE tiles (raw | gamma) under it; the canvas widens
+    assert first.shape == (48 + LABEL_HEIGHT + MIN_TILE, 2 * MIN_TILE + GAP, 3)
+
+
+def test_stage_strip_layout_on_a_1080p_frame():
+    """Equal tiles of the tracker's actual crop, raw at the stages' scale, under an unscaled frame."""
+    from nighttrack.commands.track import annotate, stage_strip
+    from nighttrack.pipeline import ChainSpec
+    from nighttrack.stage_tiles import compose_strip, search_crop, stage_crops, strip_tile_side
+
+    assert strip_tile_side(1920, 1080, 3) == 255  # the crop's own size: never upscaled
+    assert strip_tile_side(640, 360, 3) == 180 - LABEL_HEIGHT  # no taller than half the frame
+    assert strip_tile_side(300, 1000, 4) == (300 - 3 * GAP) // 4  # no wider than the frame
+    frame = np.random.default_rng(0).integers(0, 40, (1080, 1920, 3), dtype=np.uint8)
+    box = (900.0, 500.0, 60.0, 40.0)
+    chain = ChainSpec(tracker="identity", enhancer="gamma").build_chain()
+    strip = stage_strip(frame, box, chain)
+    assert strip.shape == (LABEL_HEIGHT + 255, 2 * 255 + GAP, 3)
+    crops = stage_crops(search_crop(frame, box), chain)
+    assert [label for label, _ in crops] == ["raw", "gamma"] and all(
+        c.shape == (255, 255, 3) for _, c in crops
+    )
+    assert np.array_equal(strip[LABEL_HEIGHT:, :255], crops[0][1])  # the raw tile is the crop itself
+    assert np.array_equal(strip, compose_strip(crops, 255))
+    out = annotate(frame, box, 0.9, 30.0, strip)
+    assert out.shape == (1080 + LABEL_HEIGHT + 255, 1920, 3) and strip.shape[0] < 1080 / 2
+    assert np.array_equal(out[1080:, : strip.shape[1]], strip)
 
 
 def test_track_max_frames_and_bad_input(tmp_path, capsys):
@@ -162,7 +189,9 @@ def test_stage_strip_handles_nchw_contiguous_stage_outputs():
             return (x * 0.5).contiguous()  # standard NCHW layout, as most networks return
 
     frame = render(3, 1.0)
-    strip = stage_strip(frame, square_box(3, 1.0), StageChain([Half()]), side=32)
-    assert strip.shape == (32, 64, 3) and strip.dtype == np.uint8
-    raw, half = strip[16:, :32].astype(float), strip[16:, 32:].astype(float)  # below the labels
+    strip = stage_strip(frame, square_box(3, 1.0), StageChain([Half()]))
+    side = MIN_TILE  # a 64 x 48 frame: the smallest tiles
+    assert strip.shape == (LABEL_HEIGHT + side, 2 * side + GAP, 3) and strip.dtype == np.uint8
+    raw = strip[LABEL_HEIGHT:, :side].astype(float)  # below the labels
+    half = strip[LABEL_HEIGHT:, side + GAP :].astype(float)
     assert abs(half.mean() - raw.mean() / 2) < 3

@@ -1,0 +1,235 @@
+"""Results folders of the reference toolkits, read into our layout (``nighttrack import``).
+
+Layouts found (shared/specs/benchmarks.md §2), ``DIR`` being what the user points at:
+
+* ``pysot`` (pysot-toolkit, STVIR/pysot, SCT, UDAT, CGDenoiser/SNOT): ``<Dataset>/<Tracker>/<seq>.txt``,
+  comma-separated floats; ``DIR`` may be the results root, a dataset folder or one tracker folder;
+  also the per-sequence form ``<Tracker>/<seq>/<seq>_001.txt`` (pysot's long-term / GOT-10k output).
+* ``got10k``: ``<Experiment>/<Tracker>/<seq>.txt`` (comma, ``%.3f``) with ``times/<seq>_time.txt``,
+  or ``<Tracker>/<seq>/<seq>_001.txt`` with ``<seq>/<seq>_time.txt`` (the GOT-10k experiment).
+* ``pytracking``: ``<tracker>/<param>[_<run id>]/<seq>.txt``, tab-separated integers, with
+  ``<seq>_time.txt`` beside; the run is named ``<tracker>_<param>[_<run id>]``.
+
+Boxes are copied as they are (x, y, w, h px; frame-0 convention included: pysot writes GT + 0.5, the
+others the GT; the rule set decides what to make of it) and rewritten in our layout
+``<results>/<benchmark>/<run>/<seq>.txt`` (comma, full precision) with ``<seq>_time.txt`` (seconds per
+frame); ``import.json`` beside records the toolkit, the source folder and the renamed sequences.
+Sequence names are matched to the benchmark exactly, then ignoring case, then without a dataset prefix
+such as pytracking's ``uav_``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from nighttrack.errors import InputContractError, MissingDataError, UnknownNameError
+from nighttrack.io import atomic_write_json
+
+from .boxfile import read_box_file, read_number_file
+from .results import TIME_SUFFIX, result_path, write_results
+
+log = logging.getLogger(__name__)
+
+#: Toolkits whose results folders can be read.
+TOOLKITS = ("pysot", "got10k", "pytracking")
+#: Record written beside the imported results.
+IMPORT_RECORD = "import.json"
+#: How deep below DIR run folders are looked for.
+MAX_DEPTH = 3
+
+
+@dataclass
+class FoundRun:
+    """One run (tracker) found in a toolkit's results folder.
+
+    Attributes:
+        name: the run's name in our layout.
+        folder: where it was found.
+        files: sequence name as written by the toolkit -> its results file.
+        times: sequence name -> its time file (seconds per frame), where one exists.
+    """
+
+    name: str
+    folder: Path
+    files: dict[str, Path] = field(default_factory=dict)
+    times: dict[str, Path] = field(default_factory=dict)
+
+
+def _is_time(path: Path) -> bool:
+    return path.stem.endswith(TIME_SUFFIX)
+
+
+def _flat_files(folder: Path) -> tuple[dict[str, Path], dict[str, Path]]:
+    """``<seq>.txt`` files of a folder and their time files (beside, or in ``times/``)."""
+    files = {p.stem: p for p in sorted(folder.glob("*.txt")) if p.is_file() and not _is_time(p)}
+    times = {}
+    for seq in files:
+        for t in (folder / f"{seq}{TIME_SUFFIX}.txt", folder / "times" / f"{seq}{TIME_SUFFIX}.txt"):
+            if t.is_file():
+                times[seq] = t
+                break
+    return files, times
+
+
+def _per_sequence_files(folder: Path) -> tuple[dict[str, Path], dict[str, Path]]:
+    """``<seq>/<seq>_001.txt`` (first run of each sequence) and ``<seq>/<seq>_time.txt``."""
+    files, times = {}, {}
+    for sub in sorted(p for p in folder.iterdir() if p.is_dir()):
+        first = sub / f"{sub.name}_001.txt"
+        if first.is_file():
+            files[sub.name] = first
+            t = sub / f"{sub.name}{TIME_SUFFIX}.txt"
+            if t.is_file():
+                times[sub.name] = t
+    return files, times
+
+
+def run_name(toolkit: str, folder: Path, source: Path) -> str:
+    """Our name for a run folder: its name; for pytracking ``<tracker>_<param>`` (parent and folder)."""
+    if toolkit == "pytracking" and folder != source:
+        return f"{folder.parent.name}_{folder.name}"
+    return folder.name
+
+
+def find_runs(toolkit: str, source: str | os.PathLike) -> list[FoundRun]:
+    """Every run folder under ``source`` in ``toolkit``'s layout (see the module docstring).
+
+    Raises:
+        UnknownNameError: an unknown toolkit.
+        MissingDataError: ``source`` is not a folder, or holds no results files.
+    """
+    if toolkit not in TOOLKITS:
+        raise UnknownNameError("toolkit", toolkit, TOOLKITS)
+    source = Path(source)
+    if not source.is_dir():
+        raise MissingDataError(f"{source}: results folder not found")
+    runs: list[FoundRun] = []
+
+    def visit(folder: Path, depth: int) -> None:
+        files, times = _flat_files(folder)
+        if not files and toolkit in ("pysot", "got10k"):
+            files, times = _per_sequence_files(folder)
+        if files:
+            runs.append(FoundRun(run_name(toolkit, folder, source), folder, files, times))
+            return
+        if depth < MAX_DEPTH:
+            for sub in sorted(p for p in folder.iterdir() if p.is_dir() and p.name[0] not in "._"):
+                if sub.name != "times":
+                    visit(sub, depth + 1)
+
+    visit(source, 0)
+    if not runs:
+        raise MissingDataError(f"{source}: no {toolkit} results files (<seq>.txt) found")
+    return runs
+
+
+def match_sequence(name: str, names: Iterable[str]) -> str | None:
+    """The benchmark sequence a toolkit's file name stands for: exact, case-insensitive, or without a
+    ``<dataset>_`` prefix (pytracking's ``uav_bike1``); ``None`` when none fits."""
+    names = list(names)
+    if name in names:
+        return name
+    lower = {n.lower(): n for n in names}
+    if name.lower() in lower:
+        return lower[name.lower()]
+    if "_" in name:
+        rest = name.split("_", 1)[1]
+        return rest if rest in names else lower.get(rest.lower())
+    return None
+
+
+@dataclass
+class ImportSummary:
+    """What one run's import did: ``name``, ``folder`` (ours), ``sequences`` written, ``renamed``
+    (theirs -> ours), ``unknown`` (files for sequences the benchmark lacks), ``missing`` (benchmark
+    sequences without a file), ``timed`` (sequences with times)."""
+
+    name: str
+    folder: Path
+    sequences: int
+    renamed: dict[str, str]
+    unknown: list[str]
+    missing: list[str]
+    timed: int
+
+    def text(self) -> str:
+        extra = [f"{len(self.renamed)} renamed"] if self.renamed else []
+        extra += [f"{len(self.unknown)} unknown skipped"] if self.unknown else []
+        extra += [f"{len(self.missing)} missing"] if self.missing else []
+        tail = f" ({', '.join(extra)})" if extra else ""
+        return f"{self.name}: {self.sequences} sequences, {self.timed} with times -> {self.folder}{tail}"
+
+
+def import_results(
+    toolkit: str,
+    source: str | os.PathLike,
+    results_root: str | os.PathLike,
+    benchmark,
+    name: str | None = None,
+    prefix: str = "",
+    overwrite: bool = False,
+) -> list[ImportSummary]:
+    """Read every run under ``source`` (``toolkit`` layout) into ``<results_root>/<benchmark>/<run>/``.
+
+    Args:
+        toolkit: ``pysot``, ``got10k`` or ``pytracking``.
+        source: the toolkit's results folder (root, dataset folder or one run).
+        results_root: our results root.
+        benchmark: a :class:`~nighttrack.benchmarks.Benchmark`: the destination name and the sequences
+            the files are matched to.
+        name: the run's name in our layout (only when ``source`` holds one run).
+        prefix: prepended to every run name (e.g. ``pub-``), so published runs never mix with ours.
+        overwrite: replace a run folder that already holds results.
+
+    Raises:
+        InputContractError: ``name`` with several runs; a destination that holds results already.
+        DataFormatError: a malformed file (file and line named).
+    """
+    runs = find_runs(toolkit, source)
+    if name is not None and len(runs) > 1:
+        raise InputContractError(f"import: --name given but {source} holds {len(runs)} runs")
+    seqs = {s.name: s for s in benchmark.sequences}
+    summaries = []
+    for run in runs:
+        ours = prefix + (name or run.name)
+        dest = result_path(results_root, benchmark.name, ours, "x").parent
+        if dest.is_dir() and any(dest.glob("*.txt")) and not overwrite:
+            raise InputContractError(f"{dest}: holds results already (use --overwrite or --name/--prefix)")
+        renamed, unknown, written, timed = {}, [], [], 0
+        for theirs, path in run.files.items():
+            seq = match_sequence(theirs, seqs)
+            if seq is None:
+                unknown.append(theirs)
+                continue
+            if seq != theirs:
+                renamed[theirs] = seq
+            boxes = read_box_file(path, what="results")
+            times = read_number_file(run.times[theirs], what="times") if theirs in run.times else None
+            if times is not None and len(times) != len(boxes):
+                log.warning(
+                    "%s: %d times for %d boxes; times dropped", run.times[theirs], len(times), len(boxes)
+                )
+                times = None
+            if len(boxes) != len(seqs[seq].groundtruth):
+                log.warning(
+                    "%s: %d lines for %d ground-truth rows", path, len(boxes), len(seqs[seq].groundtruth)
+                )
+            write_results(results_root, benchmark.name, ours, seq, boxes, times)
+            written.append(seq)
+            timed += times is not None
+        if unknown:
+            shown = ", ".join(unknown[:5]) + (" ..." if len(unknown) > 5 else "")
+            log.warning("%s: %d files for sequences not in %s skipped: %s", run.folder, len(unknown),
+                        benchmark.name, shown)  # fmt: skip
+        if not written:
+            raise MissingDataError(f"{run.folder}: no results file matches a sequence of {benchmark.name}")
+        missing = [s for s in seqs if s not in set(written)]
+        record = {"toolkit": toolkit, "source": str(Path(run.folder).resolve()), "sequences": len(written),
+                  "renamed": renamed, "unknown": unknown, "missing": missing}  # fmt: skip
+        atomic_write_json(dest / IMPORT_RECORD, record)
+        summaries.append(ImportSummary(ours, dest, len(written), renamed, unknown, missing, timed))
+    return summaries
