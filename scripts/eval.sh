@@ -5,6 +5,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 if [ "$#" -eq 0 ]; then
-  set -- --tracker siamrpnpp --enhancer dce --denoiser cgd
+  set -- --tracker siamrpnpp --enhancer dce --denoiser cgd --baselines
 fi
 exec .venv/bin/nighttrack eval "$@"

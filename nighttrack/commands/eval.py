@@ -142,6 +142,36 @@ def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> No
         print(comp.table())
         for path in comp.files:
             print(f"wrote {path}")
+    chain = chain_steps(spec, args.results, benchmark.name)
+    if chain:
+        names = [name for _label, name in chain] + [run_name]
+        labels = {name: label for label, name in chain} | {run_name: "+ enhancer + denoiser"}
+        try:
+            comp = compare(args.results, names[0], names[1:], benchmark=benchmark, rule=args.rule,
+                           labels=labels, out=reports / f"{run_name}_chain", plots=plots,
+                           skip_bad=skip)  # fmt: skip
+        except NightTrackError as exc:
+            log.warning("no chain comparison: %s", exc)
+            return
+        print("\nthe chain step by step (gains over the tracker alone):")
+        print(comp.table())
+        for path in comp.files:
+            print(f"wrote {path}")
+
+
+def chain_steps(spec, results_root: Path, benchmark_name: str) -> list[tuple[str, str]]:
+    """For a run with an enhancer and a denoiser: the tracker alone and + enhancer, when both have results
+    (``(label, run_name)``, in that order); otherwise empty. They make one table and one plot of the three.
+    """
+    if spec.enhancer == "none" or spec.denoiser == "none":
+        return []
+    steps = [
+        ("tracker alone", spec.replace(enhancer="none", denoiser="none").run_name),
+        ("+ enhancer", spec.replace(denoiser="none").run_name),
+    ]
+    if all((results_root / benchmark_name / name).is_dir() for _label, name in steps):
+        return steps
+    return []
 
 
 def run(args: argparse.Namespace) -> int:

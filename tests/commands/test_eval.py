@@ -116,6 +116,11 @@ def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
     assert "without denoiser:" in out and "without stages:" in out and "%)" in out  # Δ% cells
     comp = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_vs_siamrpnpp-alex-narrow+gamma"
     assert (comp / "compare.json").is_file()
+    # the three steps in one table: tracker alone, + enhancer, + enhancer + denoiser
+    assert "the chain step by step" in out and "+ enhancer + denoiser" in out
+    chain_dir = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_chain"
+    chain = json.loads((chain_dir / "compare.json").read_text())
+    assert chain["base"] == "siamrpnpp-alex-narrow" and len(chain["stages"]) == 2
     # the manifest guard: other denoiser weights under the same run name are refused
     rc, _, err = _eval(capsys, *argv[:-1], "--denoiser-option", "latent=sample")
     assert rc == 2 and "another chain" in err and "denoiser_options" in err

@@ -39,6 +39,26 @@ cpu-small:
   precision: bf16
   seed: 100
   init: identity
+cpu-chain:
+  # The chain's small CGD (issue 11): enhanced SynthDark scene pairs halved for resolution=half
+  # (scripts/chain_data.py cgd-pairs --half, 128 x 128), more iterations and larger batches than
+  # cpu-small; precision auto (bf16 only where the CPU has native bf16).
+  iters: 1500
+  lr: 1.0e-3
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 1.0e-4
+  grad_clip: 0.01
+  flat_fraction: 0.3
+  kl_weight: 100.0
+  loss: cgd
+  stages: [[0.4, 64, 8], [0.6, 96, 4]]
+  val_every: 250
+  ckpt_every: 25
+  log_every: 10
+  precision: auto
+  seed: 100
+  init: identity
 smoke:
   # Tests: a few iterations on tiny patches.
   iters: 4
