@@ -37,6 +37,7 @@ COMMANDS: dict[str, str] = {
     "train": "train",
     "bench": "bench",
     "track": "track",
+    "export": "export",
     "data": "data",
     "audit": "audit",
     "enhance": "enhance",

@@ -45,6 +45,10 @@ class MissingWeightsError(NightTrackError, FileNotFoundError):
     """Registered weights that are not on this machine; the message says where to get and put them."""
 
 
+class MissingPackageError(NightTrackError, ImportError):
+    """An optional package that a feature needs is not installed; the message says how to install it."""
+
+
 class DataFormatError(NightTrackError, ValueError):
     """A data file (annotation, results, attributes, index) that does not parse; names file and line."""
 

@@ -100,6 +100,11 @@ class ChainSpec:
         precision: ``auto`` (default: bf16 where it is native, AMX / AVX-512 BF16 CPUs and CUDA, else
             fp32; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (tracker and stages).
             :attr:`resolved_precision` is the one that runs.
+        backend: ``torch`` (default) or ``onnxruntime``: the networks run as ONNX Runtime sessions of
+            their exported files (the tracker maths, crops and stage code stay in Python, in fp32; see
+            :mod:`nighttrack.onnx_backend`; needs ``pip install 'nighttrack[onnx]'``).
+        onnx_dir: with ``onnxruntime``, an export folder of ``nighttrack export`` for this chain;
+            ``None``: exported on first use into ``$NIGHTTRACK_HOME/onnx``.
     """
 
     tracker: str = "siamrpnpp"
@@ -117,6 +122,8 @@ class ChainSpec:
     channel_order: Literal["rgb", "bgr"] = "rgb"
     device: str = "cpu"
     precision: str = "auto"
+    backend: str = "torch"
+    onnx_dir: str | None = None
 
     def __post_init__(self) -> None:
         if self.order not in ("paper", "official"):
@@ -124,6 +131,12 @@ class ChainSpec:
         if self.channel_order not in ("rgb", "bgr"):
             raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {self.channel_order!r}")
         check_precision(self.precision)
+        if self.backend != "torch":
+            from .onnx_backend import check_backend
+
+            check_backend(self.backend)  # unknown name, or the one-line install hint without the packages
+        if self.onnx_dir is not None:
+            self.onnx_dir = os.fspath(self.onnx_dir)
         self.enhancer = "none" if _is_none(self.enhancer) else str(self.enhancer)
         self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
 
@@ -158,12 +171,17 @@ class ChainSpec:
         precision = self.resolved_precision  # auto names the run by what it runs: fp32 on AVX2, bf16 on AMX
         if precision != "fp32":
             name += f"_{precision}"
+        if self.backend == "onnxruntime":
+            name += "_ort"  # the same boxes to 0.01 px, not to the bit: its own folder
         return name
 
     @property
     def resolved_precision(self) -> str:
         """The precision that runs on this machine and device (``auto`` resolved; see
-        :func:`nighttrack.precision.resolve_precision`)."""
+        :func:`nighttrack.precision.resolve_precision`); ``fp32`` with the ``onnxruntime`` backend, whose
+        graphs are exported in fp32."""
+        if self.backend == "onnxruntime":
+            return "fp32"
         return resolve_precision(self.precision, self.device)
 
     @property
@@ -242,6 +260,10 @@ class ChainSpec:
 
         from nighttrack.trackers import build_tracker
 
+        if self.backend == "onnxruntime" and chain is None:
+            from .onnx_backend import build_tracker as build_ort_tracker
+
+            return build_ort_tracker(self)
         self.check_device()
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(BUILD_SEED)
@@ -267,6 +289,8 @@ class ChainSpec:
         """A JSON-able record for manifests: every field, plus sha256 of weights files and of the
         state_dicts actually loaded (built here unless ``tracker`` is given)."""
         record: dict[str, Any] = asdict(self)
+        if self.backend == "torch":  # absent by default: manifests written before the field still match
+            del record["backend"], record["onnx_dir"]
         # The precision the numbers come from (a fp32 run and an auto run on an AVX2 CPU are the same
         # chain); what was requested and the CPU it was decided on go in "precision_record", which the
         # manifest guard does not compare (the same chain on another machine is the same chain).

@@ -11,6 +11,10 @@ and per precision (fp32 always; bf16, marked emulated where the CPU lacks AMX / 
 ms of each stage on a search crop and of the tracker step, so the user sees which ``--precision`` to use.
 Emulated precisions (about 20x slower than fp32) are skipped unless ``--all-precisions``, and then timed
 with a fifth of the calls and frames.
+
+With ``--backend onnxruntime`` the same measurements are made for the torch backend (fp32) and for the
+chain run through ONNX Runtime, in one run, and a table gives torch ms / ORT ms per stage, for the whole
+chain, the tracker network, the tracker step and the end-to-end fps (> 1: ONNX Runtime is faster).
 """
 
 from __future__ import annotations
@@ -206,9 +210,11 @@ def measure(
     template: int | None,
     search: int | None,
     all_precisions: bool = False,
+    precisions: bool = True,
 ):
     """Every measurement of ``nighttrack bench`` as a JSON-able dict (``machine`` and ``precisions``:
-    the header; see :func:`machine_info` and :func:`time_precisions`)."""
+    the header; see :func:`machine_info` and :func:`time_precisions`; ``precisions=False`` skips the
+    per-precision timings, as for the onnxruntime backend, which runs fp32 graphs)."""
     from nighttrack.runner import run_sequence
     from nighttrack.types import Sequence
 
@@ -246,8 +252,11 @@ def measure(
         "stages": {name: row["search_ms"] for name, row in result["stages"].items()},
         "step_ms": with_chain,
     }
-    result["precisions"] = time_precisions(
-        spec, loaded, box, sizes[1], repeats, warmup, all_precisions, known
+    result["backend"] = spec.backend
+    result["precisions"] = (
+        time_precisions(spec, loaded, box, sizes[1], repeats, warmup, all_precisions, known)
+        if precisions
+        else {}
     )
     tic = time.perf_counter()
     _, times = run_sequence(tracker, short)
@@ -321,6 +330,44 @@ def format_result(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def compare_backends(torch_r: dict[str, Any], ort_r: dict[str, Any]) -> dict[str, Any]:
+    """Per part: torch ms, ORT ms and their ratio torch / ORT (> 1: ONNX Runtime is faster); for the
+    end-to-end fps the ratio is ORT fps / torch fps (the same sense)."""
+    rows: dict[str, Any] = {}
+
+    def row(name: str, a: float, b: float) -> None:
+        rows[name] = {"torch_ms": a, "onnxruntime_ms": b, "ratio": a / b if b > 0 else float("nan")}
+
+    for name, t in torch_r["stages"].items():
+        o = ort_r["stages"].get(name)
+        if o is not None:
+            row(f"{name} template", t["template_ms"], o["template_ms"])
+            row(f"{name} search", t["search_ms"], o["search_ms"])
+    if torch_r["chain"] and ort_r["chain"]:
+        row("chain template", torch_r["chain"]["template_ms"], ort_r["chain"]["template_ms"])
+        row("chain search", torch_r["chain"]["search_ms"], ort_r["chain"]["search_ms"])
+    row("tracker network", torch_r["step_ms"]["without_chain"], ort_r["step_ms"]["without_chain"])
+    row("tracker step", torch_r["step_ms"]["with_chain"], ort_r["step_ms"]["with_chain"])
+    ft, fo = torch_r["end_to_end"]["fps"], ort_r["end_to_end"]["fps"]
+    ratio = fo / ft if ft > 0 else float("nan")
+    rows["end to end fps"] = {"torch_fps": ft, "onnxruntime_fps": fo, "ratio": ratio}
+    return rows
+
+
+def format_comparison(rows: dict[str, Any]) -> str:
+    """The torch vs ONNX Runtime table (3 decimals for ms, 2 for the ratios)."""
+    header = f"{'part':<24}{'torch':>14}{'onnxruntime':>14}{'torch / ORT':>14}"
+    lines = ["torch vs ONNX Runtime (ms; ratio > 1: ONNX Runtime is faster)", header, "-" * len(header)]
+    for name, r in rows.items():
+        if "torch_fps" in r:
+            lines.append(
+                f"{name:<24}{r['torch_fps']:>10.1f} fps{r['onnxruntime_fps']:>10.1f} fps{r['ratio']:>13.2f}x"
+            )
+        else:
+            lines.append(f"{name:<24}{r['torch_ms']:>14.3f}{r['onnxruntime_ms']:>14.3f}{r['ratio']:>13.2f}x")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -330,19 +377,23 @@ def run(args: argparse.Namespace) -> int:
     spec = chain_spec(args)
     benchmark = load_benchmark_arg(args)
     sequence = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]
-    result = measure(
-        spec,
-        sequence,
-        args.frames,
-        args.repeats,
-        args.warmup,
-        args.template_size,
-        args.search_size,
-        all_precisions=args.all_precisions,
-    )
+    sizes = (args.frames, args.repeats, args.warmup, args.template_size, args.search_size)
+    ort_result = None
+    if spec.backend == "onnxruntime":
+        ort_spec = spec
+        ort_result = measure(ort_spec, sequence, *sizes, precisions=False)  # exports first, if needed
+        spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
+    result = measure(spec, sequence, *sizes, all_precisions=args.all_precisions)
     result["threads"] = torch.get_num_threads()
     result["benchmark"] = benchmark.name
     print(format_result(result))
+    if ort_result is not None:
+        rows = compare_backends(result, ort_result)
+        result["backends"] = {"onnxruntime": ort_result, "comparison": rows}
+        print()
+        print(format_result({k: v for k, v in ort_result.items() if k != "machine"}))
+        print()
+        print(format_comparison(rows))
     if args.json:
         atomic_write_json(args.json, result)
         print(f"wrote {args.json}")

@@ -70,6 +70,19 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
         help="auto (default): bf16 only on CPUs with native bf16 (AMX, AVX-512 BF16) and on CUDA, fp32 on "
         "other CPUs, where bf16 is emulated and about 20x slower; or fp32, bf16, fp16",
     )
+    g.add_argument(
+        "--backend",
+        choices=("torch", "onnxruntime"),
+        default="torch",
+        help="torch (default) or onnxruntime: the networks run as ONNX Runtime sessions, exported into the "
+        "cache on first use or read from --onnx-dir (pip install 'nighttrack[onnx]')",
+    )
+    g.add_argument(
+        "--onnx-dir",
+        default=None,
+        metavar="DIR",
+        help="with --backend onnxruntime: an export folder of `nighttrack export` for this chain",
+    )
 
 
 def chain_spec(args: argparse.Namespace, **changes: Any):
@@ -92,7 +105,11 @@ def chain_spec(args: argparse.Namespace, **changes: Any):
         channel_order=args.channel_order,
         device=args.device,
         precision=args.precision,
+        backend=getattr(args, "backend", "torch"),
+        onnx_dir=getattr(args, "onnx_dir", None),
     )
+    if values["onnx_dir"] is not None and values["backend"] == "torch":
+        raise InputContractError("--onnx-dir: only with --backend onnxruntime")
     values.update(changes)
     return ChainSpec(**values)
 

@@ -45,7 +45,9 @@ class WithBiasLayerNorm(nn.Module):
 
 def layer_norm_nhwc(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
     """LayerNorm over the last axis of an N x H x W x C tensor (biased variance, LN_EPS)."""
-    return F.layer_norm(x, (x.shape[-1],), weight, bias, LN_EPS)
+    # The width from the weight, not from x: the ONNX exporter needs a constant normalized_shape, and a
+    # traced x.shape with dynamic spatial axes is not one.
+    return F.layer_norm(x, (weight.shape[0],), weight, bias, LN_EPS)
 
 
 class BiasFreeLayerNorm(nn.Module):
@@ -226,6 +228,8 @@ class PixelUnshuffle(nn.PixelUnshuffle):
         if x.device.type != "cpu" or x.dtype not in (torch.float32, torch.bfloat16) or x.ndim != 4:
             return super().forward(x)
         if not x.is_contiguous(memory_format=torch.channels_last):
+            return super().forward(x)
+        if torch.jit.is_tracing():  # ONNX export: the plain op exports (DepthToSpace); the cache would not
             return super().forward(x)
         r, c = self.downscale_factor, x.shape[1]
         dense = x.dtype == torch.bfloat16 and r == 2

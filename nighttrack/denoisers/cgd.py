@@ -208,8 +208,9 @@ class MKCR(nn.Module):
         mix = self.down.weight[:, :, 0, 0].to(kernels.dtype)  # (3 + 3K) in x 3 out
         k = kernels.reshape(n, self.kernel_num, 3, s, s)  # [b, i, c, u, v]
         eff = torch.einsum("ico,bicuv->bocuv", mix[3:].reshape(self.kernel_num, 3, 3), k)
-        centre = torch.zeros(s, s, dtype=eff.dtype, device=eff.device)
-        centre[s // 2, s // 2] = 1.0
+        # the centre tap as a comparison, not an index assignment: the ONNX exporter cannot export a
+        # 2-d index_put; s is odd, so the flat index of (s // 2, s // 2) is (s * s) // 2
+        centre = (torch.arange(s * s, device=eff.device) == (s * s) // 2).to(eff.dtype).reshape(s, s)
         eff = eff + mix[:3].t()[None, :, :, None, None] * centre  # identity tap of d_x
         weight = eff.reshape(n * 3, 3, s, s).to(d_x.dtype)
         bias = self.down.bias.to(d_x.dtype).repeat(n)
