@@ -43,7 +43,7 @@ def build_enhancer(name: str, weights: str | os.PathLike | None = None, **option
     Args:
         name: registered name (case-insensitive; ``dce++`` is an alias of ``dce``).
         weights: a checkpoint path or a registered name (see ``WEIGHTS``); ``None`` uses the default
-            (bundled ``dce/nighttrack`` for ``dce``, random initialisation for ``sct``/``darklighter``);
+            (bundled ``dce/night`` for ``dce``, random initialisation for ``sct``/``darklighter``);
             ``"random"`` forces a random initialisation.
         **options: stage options overriding presets/stages.yaml (e.g. ``scale_factor=1`` for ``dce``,
             ``official=True`` for ``sct``, ``mode="fixed", gamma=0.4`` for ``gamma``), plus

@@ -8,10 +8,21 @@ _ZERO_DCE = "https://github.com/Li-Chongyi/Zero-DCE_extension/raw/09f202b690f82d
 _SCT = "https://github.com/vision4robotics/SCT/raw/88956a58a6a07c94190e6cee4bba18f18760705d"
 _DARKLIGHTER = "https://github.com/vision4robotics/DarkLighter/raw/e8658f446c54264981c02c06a6e10b668fd066bc"
 
-#: Registered name -> WeightsSpec. ``dce/nighttrack`` is bundled and is the default of ``dce``.
+#: Registered name -> WeightsSpec. ``dce/night`` is bundled and is the default of ``dce``; ``dce/nighttrack``
+#: (the first bundled weights, SynthDark v1-8 crops) is kept for comparison.
 WEIGHTS: dict[str, WeightsSpec] = {
     spec.name: spec
     for spec in (
+        WeightsSpec(
+            name="dce/night",
+            file="dce_night.safetensors",
+            sha256="d3a7ee113d60b9eedcdf0ba92fdca4f9feb8e0a30b2a83535724c4e9f4257ce4",
+            license="Apache-2.0 (trained by nighttrack; see docs/enhancers.md)",
+            bundled="weights/dce_night.safetensors",
+            package="nighttrack.enhancers",
+            notes="our zero-reference DCE++ for the chain (preset dce-night, calibrated SynthDark v9 night "
+            "frames); see weights/dce_night.md",
+        ),
         WeightsSpec(
             name="dce/nighttrack",
             file="dce_nighttrack.safetensors",
@@ -47,4 +58,4 @@ WEIGHTS: dict[str, WeightsSpec] = {
 }
 
 #: Default registered weights per enhancer (None: random initialisation).
-DEFAULT_WEIGHTS: dict[str, str | None] = {"dce": "dce/nighttrack", "sct": None, "darklighter": None}
+DEFAULT_WEIGHTS: dict[str, str | None] = {"dce": "dce/night", "sct": None, "darklighter": None}

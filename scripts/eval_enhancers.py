@@ -34,9 +34,12 @@ def rows_to_table(rows: list[dict]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", required=True, help="folder with dark/ and day/")
-    parser.add_argument("--ours", default=None, help="our DCE++ weights (default: the bundled ones)")
+    parser.add_argument("--ours", default=None, help="our DCE++ weights (default: the bundled default)")
     parser.add_argument(
         "--official", default=os.fspath(DEFAULT_OFFICIAL), help="official Epoch99.pth (optional)"
+    )
+    parser.add_argument(
+        "--extra", nargs="*", default=[], metavar="LABEL=WEIGHTS", help="more DCE++ weights to compare"
     )
     parser.add_argument("--out", default=None, help="JSON file for the numbers (written atomically)")
     args = parser.parse_args()
@@ -57,9 +60,15 @@ def main() -> None:
         ("none", build_enhancer("none")),
         ("gamma (adaptive)", build_enhancer("gamma")),
         ("clahe", build_enhancer("clahe")),
-        ("dce nighttrack (s=12)", build_enhancer("dce", weights=args.ours)),
-        ("dce nighttrack (s=1)", build_enhancer("dce", weights=args.ours, scale_factor=1)),
+        ("dce ours (s=12)", build_enhancer("dce", weights=args.ours)),
+        ("dce ours (s=1)", build_enhancer("dce", weights=args.ours, scale_factor=1)),
+        ("dce dce/nighttrack (previous)", build_enhancer("dce", weights="dce/nighttrack")),
     ]
+    for item in args.extra:
+        label, _, weights = item.rpartition("=")
+        if not weights:
+            raise SystemExit(f"--extra {item!r}: expected LABEL=WEIGHTS")
+        stages.append((label, build_enhancer("dce", weights=weights)))
     official = Path(args.official)
     if official.is_file():
         stages += [

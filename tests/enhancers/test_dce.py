@@ -64,7 +64,7 @@ def test_registered_official_weights_missing_then_cached():
 
 def test_bundled_weights_are_the_default():
     stage = build_enhancer("dce")
-    assert stage.weights_path is not None and stage.weights_path.name == "dce_nighttrack.safetensors"
+    assert stage.weights_path is not None and stage.weights_path.name == "dce_night.safetensors"
     with torch.no_grad():
         y = stage(synthetic_dark())
     assert float(y.mean()) > 0.25  # it brightens a dark image (mean 0.126)
@@ -141,5 +141,7 @@ def test_bundled_weights_match_their_registered_sha256():
     from nighttrack.weights import sha256_file
 
     stage = build_enhancer("dce")
-    assert sha256_file(stage.weights_path) == WEIGHTS["dce/nighttrack"].sha256
-    assert (stage.weights_path.parent / "dce_nighttrack.md").is_file()
+    assert sha256_file(stage.weights_path) == WEIGHTS["dce/night"].sha256
+    assert (stage.weights_path.parent / "dce_night.md").is_file()
+    old = WEIGHTS["dce/nighttrack"]  # the first bundled weights stay available by name
+    assert sha256_file(stage.weights_path.parent / old.file) == old.sha256
