@@ -1,9 +1,10 @@
 """Registered denoiser weights and recognising which configuration a checkpoint belongs to.
 
 ``cgd/official`` is the released checkpoint (not bundled: get it from the official repository).
-``cgd/small``, ``cgd/small-mkcr`` and ``cgd/small-nrtc`` are our weights, trained on SynthDark pairs
-and bundled under ``nighttrack/denoisers/weights/`` (fp16 safetensors, inference keys only); see
-docs/denoisers.md for the commands that trained them and what they measure.
+``cgd/small``, ``cgd/small-mkcr`` and ``cgd/small-nrtc`` are our weights (the small configuration at
+``resolution=half``), trained on the chain's own pairs (our DCE++ on SynthDark v9 search regions) and
+bundled under ``nighttrack/denoisers/weights/`` (fp16 safetensors, inference keys only); see
+``weights/README.md`` for the commands that trained them and what they measure.
 """
 
 from __future__ import annotations

@@ -149,7 +149,7 @@ def test_input_errors():
     with pytest.raises(InputContractError, match="float"):
         stage(torch.zeros(1, 3, 32, 32, dtype=torch.uint8))
     with pytest.raises(InputContractError, match="resolution"):
-        _tiny_stage(resolution="half")
+        _tiny_stage(resolution="eighth")
     with pytest.raises(InputContractError, match="quirks"):
         _tiny_stage(quirks=("bgr",))
     with pytest.raises(InputContractError, match="latent"):
@@ -205,7 +205,7 @@ def test_bundled_weights(name, variant):
         pytest.skip("bundled weights not built yet")
     stage = build_denoiser(name)
     assert stage.net.config.name == "small" and stage.net.config.variant == variant
-    assert stage.resolution == "native" and stage.weights_source.endswith(
+    assert stage.resolution == "half" and stage.weights_source.endswith(
         WEIGHTS[DEFAULT_WEIGHTS[variant]].file
     )
     torch.manual_seed(0)

@@ -11,8 +11,9 @@ official:
   ffn_expansion_factor: 2.66
   resolution: official   # the network was trained on 256x256 patches: resize crops to 256
 small:
-  # Our CPU real-time configuration: a quarter of the width, one transformer block per stage,
-  # a narrower posterior estimator (training only). Runs crops at their own size (native).
+  # Our CPU configuration: a quarter of the width, one transformer block per stage, a narrower
+  # posterior estimator (training only). Runs at half the crop's size and adds its doubled correction
+  # (resolution half: about 4x cheaper than native; its bundled weights are trained on halved pairs).
   dim: 4
   kernel_size: 3
   kernel_num: 20
@@ -23,7 +24,7 @@ small:
   pe_widths: [16, 16, 16, 32]
   pe_kernelize_width: 16
   pe_kernel_input: 64
-  resolution: native
+  resolution: half
 tiny:
   # For tests only: the smallest network with every module present.
   dim: 4

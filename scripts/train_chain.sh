@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Train the chain's three networks the way the bundled weights were trained (issue 11), one command:
+#   1. SynthDark v9 data: 48 training sequences (seed 101; the tracker sees their day copies only, DCE++
+#      their night frames), 2,400 scene pairs (seed 202) for the denoiser, 12 validation sequences (seed 303);
+#   2. the daylight SiamRPN++ alex-narrow tracker;
+#   3. DCE++ (zero-reference, preset dce-night) on the night frames;
+#   4. CGD small, full / MKCR-only / NRTC-only, on the DCE++ output of the scene pairs halved
+#      (resolution=half), preset cpu-chain.
+# Every step resumes from its checkpoint (or skips when its output exists): run it again after an
+# interruption. Outputs go to $RUNS (default runs/chain).
+#
+#   bash scripts/train_chain.sh                 # CPU: the bundled recipe (about 1.5 h on 2 busy cores)
+#   DEVICE=cuda bash scripts/train_chain.sh     # GPU: longer training, bigger batches (about 12 min on
+#                                               # one recent GPU; not measured here: no GPU was lent)
+#   SMOKE=1 bash scripts/train_chain.sh         # a few steps of everything (checks the script: ~3 min)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh >/dev/null
+NT=.venv/bin/nighttrack
+PY=.venv/bin/python
+DEVICE=${DEVICE:-cpu}
+RUNS=${RUNS:-runs/chain}
+SMOKE=${SMOKE:-0}
+mkdir -p "$RUNS"
+
+if [ "$SMOKE" = 1 ]; then
+  SEQ=2; FRAMES=12; PAIRS=40; VALSEQ=2; VALFRAMES=10
+  TRACK_SET=(--set epochs=1 --set warmup_epochs=0 --set pairs_per_epoch=32 --set batch_size=8)
+  DCE_SET=(--steps 4); CGD_SET=(--iters 4)
+elif [ "$DEVICE" = cuda ]; then
+  SEQ=48; FRAMES=80; PAIRS=2400; VALSEQ=12; VALFRAMES=40
+  # 4x the pairs in bigger batches; DCE++ and CGD 4x the steps
+  TRACK_SET=(--set epochs=10 --set warmup_epochs=1 --set batch_size=64 --set pairs_per_epoch=6400)
+  DCE_SET=(--steps 6000 --batch-size 16); CGD_SET=(--iters 6000)
+else
+  SEQ=48; FRAMES=80; PAIRS=2400; VALSEQ=12; VALFRAMES=40
+  TRACK_SET=(--set epochs=5 --set warmup_epochs=1); DCE_SET=(); CGD_SET=()
+fi
+
+data() {  # out, sequences, frames, seed
+  [ -f "$1/synthdark.json" ] || $NT data synth-benchmark --out "$1" --preset mini --sequences "$2" \
+    --frames "$3" --seed "$4" --workers 2
+}
+data "$RUNS/sd-train-s101" "$SEQ" "$FRAMES" 101
+data "$RUNS/sd-val-s303" "$VALSEQ" "$VALFRAMES" 303
+[ -f "$RUNS/pairs-scene-s202/pairs.json" ] || $NT data synth-pairs --out "$RUNS/pairs-scene-s202" \
+  --count "$PAIRS" --size 256 --mode scene --seed 202 --val-fraction 0.05 --workers 2
+
+# the daylight tracker
+$NT train tracker siamrpnpp --variant alex-narrow --data "$RUNS/sd-train-s101/day" --out "$RUNS/tracker-day" \
+  --config siamrpnpp-cpu --precision fp32 --seed 0 --device "$DEVICE" "${TRACK_SET[@]}" \
+  --checkpoint-every 25 --log-every 5
+
+# DCE++ on the night frames
+[ -d "$RUNS/dce-images" ] || $PY scripts/chain_data.py enhancer-images --benchmark "$RUNS/sd-train-s101" \
+  --stride 8 --out "$RUNS/dce-images"
+$NT train enhancer dce --images "$RUNS/dce-images" --out "$RUNS/dce-night" --preset dce-night --seed 0 \
+  --no-progress "${DCE_SET[@]}"
+[ -d "$RUNS/enh-val-s303" ] || $PY scripts/chain_data.py enhancer-pairs --benchmark "$RUNS/sd-val-s303" \
+  --stride 10 --size 320 --out "$RUNS/enh-val-s303"
+$PY scripts/eval_enhancers.py --pairs "$RUNS/enh-val-s303" --ours "$RUNS/dce-night/final.safetensors" \
+  --out "$RUNS/dce-night/eval_synthdark_v9.json"
+
+# CGD on what the chain's denoiser sees: this DCE++'s output on the scene pairs, halved
+[ -d "$RUNS/cgd-pairs-dce-half" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
+  --enhancer dce --enhancer-weights "$RUNS/dce-night/final.safetensors" --half --out "$RUNS/cgd-pairs-dce-half"
+for variant in full mkcr nrtc; do
+  $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-half" --out "$RUNS/cgd-chain-$variant" --config small \
+    --variant "$variant" --preset cpu-chain --threads 1 --val-limit 60 --device "$DEVICE" --no-progress \
+    "${CGD_SET[@]}"
+done
+echo "done: $RUNS/tracker-day/model.safetensors $RUNS/dce-night/final.safetensors $RUNS/cgd-chain-*/model.safetensors"
