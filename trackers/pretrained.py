@@ -59,13 +59,22 @@ WEIGHTS: dict[str, WeightsSpec] = {
         container="state_dict",
         notes="SiamCAR general_model (VID, YTBB, DET, COCO, GOT-10k), used for OTB and UAV123",
     ),
+    "siamrpnpp/alex-narrow-day": WeightsSpec(
+        "siamrpnpp/alex-narrow-day",
+        "siamrpnpp_alex_narrow_day.safetensors",
+        bundled="weights/siamrpnpp_alex_narrow_day.safetensors",
+        package="nighttrack.trackers",
+        sha256="6734a2a7e10bc72f88b99ed222719c396353bfb9f3a5c489c4782b79e5af69e6",
+        license="Apache-2.0",
+        notes="ours: trained on SynthDark day frames only (the paper's setting: a daylight tracker at night)",
+    ),
     "siamrpnpp/alex-narrow-synthdark": WeightsSpec(
         "siamrpnpp/alex-narrow-synthdark",
         "siamrpnpp_alex_narrow_synthdark.safetensors",
         bundled="weights/siamrpnpp_alex_narrow_synthdark.safetensors",
         package="nighttrack.trackers",
         license="Apache-2.0",
-        notes="ours: trained on SynthDark on a 2-core CPU (docs/trackers.md)",
+        notes="ours: trained on SynthDark v1 night and day frames on a 2-core CPU (docs/trackers.md)",
     ),
 }
 
@@ -74,7 +83,7 @@ RANDOM = "random"
 
 #: (tracker, variant) -> the weights used when ``weights=None`` (None: random init, logged).
 DEFAULT_WEIGHTS: dict[tuple[str, str], str] = {
-    ("siamrpnpp", "alex-narrow"): "siamrpnpp/alex-narrow-synthdark",
+    ("siamrpnpp", "alex-narrow"): "siamrpnpp/alex-narrow-day",
 }
 
 

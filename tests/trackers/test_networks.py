@@ -211,7 +211,7 @@ def test_bundled_weights_are_the_default_of_siamrpnpp():
     from nighttrack.trackers import build_tracker
     from nighttrack.trackers.pretrained import WEIGHTS
 
-    spec = WEIGHTS["siamrpnpp/alex-narrow-synthdark"]
+    spec = WEIGHTS["siamrpnpp/alex-narrow-day"]
     path = Path(__file__).resolve().parents[2] / "trackers" / spec.bundled
     if not path.is_file():
         pytest.skip("bundled tracker weights not in this checkout")
