@@ -59,7 +59,7 @@ def main() -> None:
     box = seq.groundtruth[index]
     if not np.isfinite(box).all():
         box = seq.groundtruth[0]
-    strip = stage_strip(seq.frame(index), tuple(float(v) for v in box), chain, side=160)
+    strip = stage_strip(seq.frame(index), tuple(float(v) for v in box), chain)
 
     fig, (ax_plot, ax_strip) = plt.subplots(1, 2, figsize=(11, 3.8), gridspec_kw={"width_ratios": [1, 1.6]})
     for name, ev in rep.evals.items():
