@@ -47,8 +47,18 @@ def apply_curve(x: torch.Tensor, r: torch.Tensor, iterations: int = ITERATIONS) 
         x: N x 3 x H x W image, RGB in [0, 1].
         r: N x 3 x H x W curve map in (-1, 1) (negative brightens; the paper's alpha is ``-r``).
     """
+    # the plain form under autograd and under ONNX export (in-place ops with out= do not export)
+    if (torch.is_grad_enabled() and (x.requires_grad or r.requires_grad)) or torch.onnx.is_in_onnx_export():
+        for _ in range(iterations):
+            x = x + r * (torch.pow(x, 2) - x)
+        return x
+    # Inference: the same operations in the same order, in place on one temporary and one output
+    # (x * x is what torch computes for pow(x, 2)): 2 buffers instead of 4 new tensors per iteration.
+    x = x.clone()
+    t = torch.empty_like(x)
     for _ in range(iterations):
-        x = x + r * (torch.pow(x, 2) - x)
+        torch.mul(x, x, out=t)
+        x.add_(t.sub_(x).mul_(r))
     return x
 
 

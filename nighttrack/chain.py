@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Literal
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -22,6 +23,26 @@ from .errors import InputContractError
 from .precision import Precision, autocast, check_precision
 
 Kind = Literal["template", "search"]
+
+
+def patch_planes(patch: np.ndarray, rgb: bool = False, device: torch.device | str = "cpu") -> torch.Tensor:
+    """An H x W x 3 uint8 BGR patch as a 1 x 3 x H x W uint8 tensor on ``device`` (RGB planes if ``rgb``).
+
+    One uint8 copy (numpy's plane transpose, several times faster than a float32 reorder in torch); on
+    CUDA the uint8 planes travel, a quarter of the bytes of float32.
+
+    Raises:
+        InputContractError: not an H x W x 3 uint8 numpy array.
+    """
+    if not isinstance(patch, np.ndarray) or patch.ndim != 3 or patch.shape[2] != 3 or patch.dtype != np.uint8:
+        raise InputContractError(
+            f"patch: expected an H x W x 3 uint8 BGR numpy array, got {type(patch).__name__} "
+            f"{getattr(patch, 'shape', '')} {getattr(patch, 'dtype', '')}"
+        )
+    planes = patch.transpose(2, 0, 1)
+    src = torch.from_numpy(np.ascontiguousarray(planes[::-1] if rgb else planes))[None]
+    device = torch.device(device)
+    return src if src.device == device else src.to(device)
 
 
 class StageChain(nn.Module):
@@ -81,17 +102,60 @@ class StageChain(nn.Module):
         stages = self.template_stages if kind == "template" else self.search_stages
         if len(stages) == 0:
             return crop
-        x = crop.float() / 255.0
-        if self.channel_order == "rgb":
-            x = x.flip(1)  # BGR -> RGB
-        x = x.clamp_(0.0, 1.0)
+        # One copy in: plane by plane into a new float32 tensor (reversed for RGB; a plane copy is several
+        # times faster than torch.flip), then in place. The caller's crop is never written to.
+        x = torch.empty(crop.shape, dtype=torch.float32, device=crop.device)
+        for c, s in enumerate(self._planes()):
+            x[:, c].copy_(crop[:, s])
+        return self._run(stages, x.div_(255.0).clamp_(0.0, 1.0))
+
+    @torch.inference_mode()
+    def run_patch(
+        self,
+        patch: np.ndarray,
+        kind: Kind = "search",
+        device: torch.device | str = "cpu",
+        memory_format: torch.memory_format = torch.contiguous_format,
+    ) -> torch.Tensor:
+        """Run the chain on a tracker's uint8 patch, as :meth:`forward` on its float tensor would.
+
+        The tracker's per-frame path, with one copy in and one out: the H x W x 3 uint8 BGR patch is
+        rearranged into RGB planes in uint8 (numpy, a quarter of the bytes of float32), converted to
+        float32 and divided by 255 in place (the same values as ``forward(patch as a float tensor)``;
+        no clamp needed: u / 255 is in [0, 1]); the output is clamped into BGR planes of a new tensor and
+        scaled in place. On CUDA the uint8 planes are moved, then converted there.
+
+        Args:
+            patch: H x W x 3 uint8 BGR numpy array (any strides).
+            kind: ``"template"`` or ``"search"``.
+            device: where the stages run (the chain's device).
+            memory_format: of the returned tensor (``torch.channels_last`` for a channels-last tracker).
+
+        Returns:
+            1 x 3 x H x W float32 BGR 0-255 on ``device`` (the plain conversion when no stage runs).
+        """
+        stages = self.template_stages if kind == "template" else self.search_stages
+        src = patch_planes(patch, rgb=len(stages) > 0 and self.channel_order == "rgb", device=device)
+        if len(stages) == 0:  # the tracker's own conversion: BGR 0-255 float32
+            return src.float().contiguous(memory_format=memory_format)
+        y = self._run(stages, src.float().div_(255.0))
+        return y.contiguous(memory_format=memory_format)
+
+    def _planes(self) -> tuple[int, int, int]:
+        """Source plane of each output plane: BGR <-> RGB for ``rgb``, as they are for ``bgr``."""
+        return (2, 1, 0) if self.channel_order == "rgb" else (0, 1, 2)
+
+    def _run(self, stages: nn.ModuleList, x: torch.Tensor) -> torch.Tensor:
+        """The stages on ``x`` (RGB [0, 1]), back to BGR 0-255 float32 in one copy: each plane clamped
+        into its place in a new NCHW tensor (reversed for ``rgb``), then scaled in place."""
         with self._autocast(x.device):
             for stage in stages:
                 x = stage(x)
-        x = x.float().clamp_(0.0, 1.0)
-        if self.channel_order == "rgb":
-            x = x.flip(1)  # RGB -> BGR
-        return x * 255.0
+        x = x.float()
+        out = torch.empty(x.shape, dtype=torch.float32, device=x.device)
+        for c, s in enumerate(self._planes()):
+            torch.clamp(x[:, s], 0.0, 1.0, out=out[:, c])
+        return out.mul_(255.0)
 
     @torch.inference_mode()
     def intermediates(self, crop: torch.Tensor, kind: Kind = "search") -> list[tuple[str, torch.Tensor]]:

@@ -85,7 +85,8 @@ class WeightsWatch:
 
     def _state(self) -> tuple:
         tensors = list(self.module.parameters()) + list(self.module.buffers())
-        return tuple((id(t), t._version) for t in tensors)
+        # inference tensors (made under inference_mode) have no version counter; they cannot change outside it
+        return tuple((id(t), -1 if t.is_inference() else t._version) for t in tensors)
 
     def changed(self) -> bool:
         now = self._state()

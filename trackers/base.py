@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from nighttrack.chain import StageChain
+from nighttrack.chain import StageChain, patch_planes
 from nighttrack.checks import check_box
 from nighttrack.errors import InputContractError
 from nighttrack.io import to_bgr_uint8
@@ -90,13 +90,12 @@ class SiameseTracker:
     ) -> torch.Tensor:
         """Crop, then the chain: 1 x 3 x model_size^2 float32 tensor on the device, BGR 0-255."""
         patch = get_subwindow(frame, center, model_size, original_size, self._avg)
-        x = torch.from_numpy(np.ascontiguousarray(patch.transpose(2, 0, 1))[None].astype(np.float32))
-        x = x.to(self.device)
+        fmt = torch.channels_last if self.channels_last else torch.contiguous_format
         if self.preprocess is not None and not self.preprocess.empty:
-            x = self.preprocess(x, kind=kind)
-        if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
-        return x
+            # The chain converts the uint8 patch itself: one copy in, one out (see StageChain.run_patch).
+            return self.preprocess.run_patch(patch, kind, self.device, fmt)
+        # No chain: the same conversion (uint8 planes, then float32; on CUDA the uint8 planes travel).
+        return patch_planes(patch, device=self.device).float().contiguous(memory_format=fmt)
 
     # -- public API -------------------------------------------------------------------------------
     def init(self, frame: np.ndarray, box: Sequence[float]) -> None:

@@ -12,6 +12,14 @@ ms of each stage on a search crop and of the tracker step, so the user sees whic
 Emulated precisions (about 20x slower than fp32) are skipped unless ``--all-precisions``, and then timed
 with a fifth of the calls and frames.
 
+The tracker alone and the whole chain are then compared per frame, side by side in this process: passes
+over the same preloaded frames, interleaved (tracker pass, chain pass, ...), each an ``init`` (the
+template crop and its stages, once per sequence) and a ``track`` per frame (the search crop and its
+stages); per frame the median CPU time of the process (``time.process_time``, robust to other jobs on a
+shared machine) and wall time, the template's cost, the ratio chain / tracker, and the fps with 1 worker
+(measured, wall) and 1 and 2 workers *projected* from the CPU time per frame (workers are independent
+processes with 1 thread each on idle cores; the projection is not a measurement of 2 processes).
+
 With ``--backend onnxruntime`` the same measurements are made for the torch backend (fp32) and for the
 chain run through ONNX Runtime, in one run, and a table gives torch ms / ORT ms per stage, for the whole
 chain, the tracker network, the tracker step and the end-to-end fps (> 1: ONNX Runtime is faster).
@@ -201,6 +209,71 @@ def step_ms(tracker: Any, frames: list, box, warmup: int) -> float:
     return statistics.median(times) if times else float("nan")
 
 
+def per_frame(
+    trackers: dict[str, Any],
+    frames: list,
+    box,
+    passes: int,
+    warmup: int,
+    cores: int | None = None,
+    gpu: bool = False,
+) -> dict[str, Any]:
+    """Tracker alone vs chain per frame: ``passes`` interleaved passes over ``frames`` per tracker.
+
+    Each pass is ``init`` on the first frame then ``track`` on the others; the first ``warmup`` steps of
+    each pass are not counted. Per tracker: ``template_cpu_ms`` / ``template_wall_ms`` (median ``init``),
+    ``frame_cpu_ms`` / ``frame_wall_ms`` (median step), ``amortised_cpu_ms`` (the template's CPU time
+    spread over the pass plus the median step), ``fps_1_measured`` (1000 / wall per frame),
+    ``fps_1_projected`` and ``fps_2_projected`` (1000 / CPU per frame, times min(2, cores)). The ratios
+    (second tracker over the first) go to ``ratio``: ``frame_cpu``, ``frame_wall``, ``amortised_cpu``.
+    With ``gpu`` the host's CPU time is not the cost of a step: the projections use the wall time, and
+    one GPU is shared by the workers, so the 2-worker projection is left out (``None``).
+    """
+    samples = {n: {"init_cpu": [], "init_wall": [], "cpu": [], "wall": []} for n in trackers}
+    for _ in range(max(1, passes)):
+        for name, tracker in trackers.items():  # interleaved: drifting load hits both alike
+            rec = samples[name]
+            w, c = time.perf_counter(), time.process_time()
+            tracker.init(frames[0], box)
+            rec["init_wall"].append((time.perf_counter() - w) * 1000.0)
+            rec["init_cpu"].append((time.process_time() - c) * 1000.0)
+            for i, frame in enumerate(frames[1:]):
+                w, c = time.perf_counter(), time.process_time()
+                tracker.track(frame)
+                if i >= warmup:
+                    rec["wall"].append((time.perf_counter() - w) * 1000.0)
+                    rec["cpu"].append((time.process_time() - c) * 1000.0)
+    workers = min(2, cores or 2)
+    out: dict[str, Any] = {"passes": max(1, passes), "frames": len(frames), "gpu": gpu, "parts": {}}
+    for name, rec in samples.items():
+        med = {k: statistics.median(v) if v else float("nan") for k, v in rec.items()}
+        steps = max(1, len(frames) - 1)
+        out["parts"][name] = {
+            "template_cpu_ms": med["init_cpu"],
+            "template_wall_ms": med["init_wall"],
+            "frame_cpu_ms": med["cpu"],
+            "frame_wall_ms": med["wall"],
+            "amortised_cpu_ms": med["cpu"] + med["init_cpu"] / steps,
+            "fps_1_measured": 1000.0 / med["wall"],
+            "fps_1_projected": 1000.0 / (med["wall"] if gpu else med["cpu"]),
+            "fps_2_projected": None if gpu else workers * 1000.0 / med["cpu"],
+        }
+    names = list(out["parts"])
+    if len(names) == 2:
+        a, b = (out["parts"][n] for n in names)
+        out["ratio"] = {
+            key: b[f"{key}_ms"] / a[f"{key}_ms"] for key in ("frame_cpu", "frame_wall", "amortised_cpu")
+        }
+    return out
+
+
+def torch_device_type(device: str) -> str:
+    """``cpu`` or ``cuda`` for a device string."""
+    import torch
+
+    return torch.device(device).type
+
+
 def measure(
     spec,
     sequence,
@@ -243,6 +316,18 @@ def measure(
     bare = spec.replace(enhancer="none", denoiser="none").build_tracker() if chain is not None else tracker
     without = step_ms(bare, loaded, box, warmup) if chain is not None else with_chain
     result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
+    if chain is not None:
+        names = ("tracker alone", f"chain ({'+'.join(chain.names('search'))})")
+        passes = max(1, min(3, repeats))
+        result["per_frame"] = per_frame(
+            dict(zip(names, (bare, tracker))),
+            loaded,
+            box,
+            passes,
+            warmup,
+            result["machine"].get("cores"),
+            gpu=torch_device_type(spec.device) == "cuda",
+        )
     share = {name: row["search_ms"] / with_chain for name, row in result["stages"].items()}
     share["tracker"] = without / with_chain
     share["other"] = max(0.0, 1.0 - sum(share.values()))
@@ -327,7 +412,41 @@ def format_result(r: dict[str, Any]) -> str:
         f"end to end: {e['frames']} frames of {e['sequence']} at {e['fps']:.1f} fps "
         f"(tracker calls only: {e['tracker_fps']:.1f} fps)"
     )
+    if r.get("per_frame"):
+        lines += [""] + format_per_frame(r["per_frame"], r.get("machine", {}))
     return "\n".join(lines)
+
+
+def format_per_frame(p: dict[str, Any], machine: dict[str, Any]) -> list[str]:
+    """The tracker alone vs chain table of :func:`per_frame` (ms: 3 decimals; fps: 1)."""
+    cpu = machine.get("gpu") or machine.get("cpu_model", "this CPU")
+    lines = [
+        f"tracker alone vs chain per frame on {cpu}: template once (init), search crop every frame; "
+        f"{p['passes']} interleaved passes of {p['frames']} frames; CPU = process CPU time",
+    ]
+    header = (
+        f"{'part':<26}{'template CPU':>14}{'frame CPU':>12}{'frame wall':>12}{'amortised CPU':>15}"
+        f"{'fps 1w meas.':>14}{'fps 1w proj.':>14}{'fps 2w proj.':>14}"
+    )
+    lines += [header, "-" * len(header)]
+    for name, q in p["parts"].items():
+        lines.append(
+            f"{name:<26}{q['template_cpu_ms']:>14.3f}{q['frame_cpu_ms']:>12.3f}{q['frame_wall_ms']:>12.3f}"
+            f"{q['amortised_cpu_ms']:>15.3f}{q['fps_1_measured']:>14.1f}{q['fps_1_projected']:>14.1f}"
+            + (f"{q['fps_2_projected']:>14.1f}" if q["fps_2_projected"] is not None else f"{'-':>14}")
+        )
+    if "ratio" in p:
+        rt = p["ratio"]
+        lines.append(
+            f"{'ratio chain / tracker':<26}{'':>14}{rt['frame_cpu']:>11.2f}x{rt['frame_wall']:>11.2f}x"
+            f"{rt['amortised_cpu']:>14.2f}x"
+        )
+    lines.append(
+        "fps 1w meas.: 1000 / wall ms per frame in this process; proj.: 1000 / CPU ms per frame, times "
+        "the workers (independent processes, 1 thread each, on idle cores; projected, not measured)"
+        + ("; on a GPU from the wall time, one worker" if p.get("gpu") else "")
+    )
+    return lines
 
 
 def compare_backends(torch_r: dict[str, Any], ort_r: dict[str, Any]) -> dict[str, Any]:

@@ -350,8 +350,11 @@ class CGD(nn.Module):
         if zeros:
             return torch.zeros(sx, device=device), (torch.zeros(sk, device=device) if sk else None)
         g = self.generator
-        z_x = torch.randn(sx, generator=g, device=device)
-        z_k = torch.randn(sk, generator=g, device=device) if sk else None
+        # A seeded generator lives on the CPU (build_cgd's torch.Generator()): draw where it lives and move
+        # the latents, so a CUDA stage works and gives the same samples as the CPU one.
+        where = g.device if g is not None else device
+        z_x = torch.randn(sx, generator=g, device=where).to(device)
+        z_k = torch.randn(sk, generator=g, device=where).to(device) if sk else None
         return z_x, z_k
 
     def _check(self, x: torch.Tensor, name: str = "noisy") -> None:

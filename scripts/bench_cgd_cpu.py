@@ -1,0 +1,197 @@
+"""The small CGDenoiser on the CPU: where its time goes, and the speed of candidate redesigns.
+
+Everything runs in one process with 1 torch thread on one 1 x 3 x S x S search crop (287 by default),
+and is measured in **CPU time of this thread** (``time.thread_time``), as medians of ``--runs`` calls
+interleaved round by round (every candidate once per round): on a shared, loaded machine wall times
+drift with the load, the ratios of interleaved thread times much less. The header names the CPU.
+
+1. ``--profile``: the bundled ``small`` configuration at ``half`` resolution (the reference), its time per
+   module (forward hooks; nested modules include their children; hook overhead a few %).
+2. The candidates, each as ``get_config("small", **overrides)`` plus stage options (cgd.yaml is not
+   changed; a candidate that wins is trained first, then registered): ms per crop and the ratio
+   reference / candidate (> 1: faster). Random weights: speed does not depend on the weights; quality
+   (SynthDark val PSNR, tracking AUC) needs each candidate trained on halved pairs, listed under
+   ``train:`` for that. ``quarter`` is the ``half`` scheme with a factor 4 (averaging 4 x 4, correction
+   doubled twice), implemented here as a wrapper; ``stage.py`` gets it only if it wins after training.
+3. ``--official``: the official-size network (exact, the released architecture) at 256 x 256, the GPU
+   target, for scale.
+
+Usage: ``nice -n 19 .venv/bin/python scripts/bench_cgd_cpu.py [--runs 15] [--size 287] [--profile]
+[--compile] [--official] [--only NAME,...] [--json out.json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+
+from nighttrack.denoisers.stage import CGDStage, pad_reflect
+
+#: (name, CGDConfig overrides of ``small``, stage options, what it changes). ``ref`` is the bundled default.
+CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
+    ("ref", {}, {}, "small at half (the bundled default): dim 4, 2 heads, ffn 2.66"),
+    ("nchw", {}, {"channels_last": False}, "same network, NCHW memory format (maths unchanged)"),
+    ("kernels", {}, {"compile": "kernels"}, "same network, compiled LayerNorm + attention map"),
+    ("native", {}, {"resolution": "native"}, "small at the crop's own size (the previous default)"),
+    ("heads1", {"num_heads": 1}, {}, "one attention head"),
+    ("ffn1", {"ffn_expansion_factor": 1.0}, {}, "GDFN hidden width x1.0"),
+    ("ffn2", {"ffn_expansion_factor": 2.0}, {}, "GDFN hidden width x2.0"),
+    ("heads1-ffn1", {"num_heads": 1, "ffn_expansion_factor": 1.0}, {}, "both"),
+    ("dim3-heads1", {"dim": 3, "num_heads": 1}, {}, "dim 3 (condition 48 ch), one head"),
+    ("dim3-heads1-ffn1", {"dim": 3, "num_heads": 1, "ffn_expansion_factor": 1.0}, {}, "all three"),
+    ("quarter", {}, {"factor": 4}, "small at a quarter of the crop's size"),
+    ("quarter-heads1-ffn1", {"num_heads": 1, "ffn_expansion_factor": 1.0}, {"factor": 4}, "quarter + both"),
+]
+#: Only with ``--compile`` (about a minute of compilation per input size on a 2-core machine).
+COMPILED = [("network", {}, {"compile": "network"}, "same network, whole graph compiled, frozen weights")]
+
+
+class ReducedStage(torch.nn.Module):
+    """The ``half`` scheme with any power-of-two factor: average f x f, run, add the upsampled correction.
+
+    ``factor=2`` is exactly ``CGDStage(resolution="half")``'s maths (a test-free check: the script prints
+    the max difference to the stage for the reference).
+    """
+
+    def __init__(self, stage: CGDStage, factor: int):
+        super().__init__()
+        self.stage, self.factor = stage, factor
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h, w = x.shape[2], x.shape[3]
+        m = 4 * self.factor  # the network needs multiples of 4 at the reduced size
+        y = pad_reflect(x, -(-h // m) * m, -(-w // m) * m)
+        small = F.avg_pool2d(y, self.factor)
+        correction = self.stage._run(small) - small
+        y = y + F.interpolate(correction, scale_factor=self.factor, mode="bilinear", align_corners=False)
+        return y[:, :, :h, :w].clamp(0.0, 1.0)
+
+
+def build(overrides: dict[str, Any], options: dict[str, Any]) -> torch.nn.Module:
+    """A random-weights ``small`` stage with ``overrides`` (fp32; the PE is not built: inference only)."""
+    from nighttrack.denoisers import build_denoiser
+    from nighttrack.denoisers.config import get_config
+
+    options = dict(options)
+    factor = options.pop("factor", None)
+    cfg = get_config("small", with_pe=False, **overrides)
+    torch.manual_seed(0)
+    stage = build_denoiser("cgd", weights="random", config=cfg, precision="fp32", **options).eval()
+    return ReducedStage(stage, factor) if factor else stage
+
+
+def interleaved_ms(fns: dict[str, Callable[[], Any]], runs: int, warmup: int = 2) -> dict[str, float]:
+    """Median CPU ms of this thread per call of each function, calls interleaved round by round."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    times: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(runs):
+        for name, fn in fns.items():
+            tic = time.thread_time()
+            fn()
+            times[name].append((time.thread_time() - tic) * 1000.0)
+    return {name: statistics.median(t) for name, t in times.items()}
+
+
+def profile(stage: torch.nn.Module, x: torch.Tensor, runs: int) -> dict[str, float]:
+    """CPU ms per call of each module of ``stage.net`` down to the blocks' parts (forward hooks)."""
+    total: dict[str, float] = defaultdict(float)
+    start: dict[str, float] = {}
+    handles = []
+    for name, m in stage.net.named_modules():
+        depth = name.count(".")
+        if not name or depth > 4 or (depth > 2 and ".extract." not in name):
+            continue
+
+        def pre(_m, _i, n=name):
+            start[n] = time.thread_time()
+
+        def post(_m, _i, _o, n=name):
+            total[n] += time.thread_time() - start[n]
+
+        handles += [m.register_forward_pre_hook(pre), m.register_forward_hook(post)]
+    stage(x)
+    total.clear()
+    tic = time.thread_time()
+    for _ in range(runs):
+        stage(x)
+    whole = (time.thread_time() - tic) * 1000.0 / runs
+    for h in handles:
+        h.remove()
+    out = {"(whole stage, hooks on)": whole}
+    out.update({n: v * 1000.0 / runs for n, v in total.items()})
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=15)
+    ap.add_argument("--size", type=int, default=287)
+    ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--compile", action="store_true", help="also compile=network (slow to compile)")
+    ap.add_argument("--official", action="store_true", help="also the official network at 256 x 256")
+    ap.add_argument("--only", default=None, help="comma-separated candidate names (ref always)")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    from nighttrack.precision import cpu_info
+
+    info = cpu_info()
+    print(f"CPU: {info.model} ({info.label}); torch {torch.__version__}; 1 thread; CPU time of this thread")
+    x = torch.rand(1, 3, args.size, args.size, generator=torch.Generator().manual_seed(0))
+    result: dict[str, Any] = {"cpu": info.model, "capability": info.label, "size": args.size}
+    with torch.inference_mode():
+        if args.profile:
+            prof = profile(build({}, {}), x, max(3, args.runs // 2))
+            result["profile"] = prof
+            print(f"\nsmall at half, {args.size}: CPU ms per module (nested rows include their children)")
+            for name, ms in prof.items():
+                print(f"  {name:<44}{ms:>8.2f}")
+        chosen = CANDIDATES + (COMPILED if args.compile else [])
+        if args.only:
+            keep = {"ref", *args.only.split(",")}
+            chosen = [c for c in chosen if c[0] in keep]
+        stages = {name: build(o, s) for name, o, s, _ in chosen}
+        ref2 = ReducedStage(stages["ref"], 2)
+        diff = float((ref2(x) - stages["ref"](x)).abs().max())
+        print(f"\n(check: the factor-2 wrapper vs the stage's half: max |diff| {diff:.1e})")
+        ms = interleaved_ms({n: (lambda s=s: s(x)) for n, s in stages.items()}, args.runs)
+        params = {n: sum(p.numel() for p in (s.stage if isinstance(s, ReducedStage) else s).net.parameters())
+                  for n, s in stages.items()}  # fmt: skip
+        ref = ms["ref"]
+        print(f"\ncandidates on a {args.size} crop, medians of {args.runs} interleaved calls")
+        header = f"{'candidate':<22}{'ms':>9}{'ref / it':>10}{'params':>10}  what"
+        print(header + "\n" + "-" * (len(header) + 40))
+        rows = []
+        for name, overrides, options, what in chosen:
+            rows.append({"name": name, "ms": ms[name], "speedup": ref / ms[name], "params": params[name],
+                         "overrides": overrides, "options": options, "what": what})  # fmt: skip
+            print(f"{name:<22}{ms[name]:>9.2f}{ref / ms[name]:>9.2f}x{params[name]:>10,}  {what}")
+        result["candidates"] = rows
+        print("\ntrain: each candidate with its overrides on halved SynthDark pairs (quarter: 4x4-averaged);")
+        print("       then SynthDark val PSNR and the chain's tracking AUC complete this table.")
+        if args.official:
+            from nighttrack.denoisers import build_denoiser
+
+            off = build_denoiser("cgd", weights="random", config="official", precision="fp32").eval()
+            y = torch.rand(1, 3, 256, 256)
+            off_ms = interleaved_ms({"official": lambda: off(y)}, max(3, args.runs // 3), warmup=1)
+            result["official_256_ms"] = off_ms["official"]
+            print(f"\nofficial network at 256 x 256: {off_ms['official']:.1f} ms per image (CPU, 1 thread)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
