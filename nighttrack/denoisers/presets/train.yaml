@@ -17,7 +17,7 @@ official:
   val_every: 5000
   ckpt_every: 5000
   log_every: 100
-  precision: bf16
+  precision: auto
   seed: 100
   init: default
 cpu-small:
@@ -36,7 +36,7 @@ cpu-small:
   val_every: 200
   ckpt_every: 20
   log_every: 10
-  precision: bf16
+  precision: auto
   seed: 100
   init: identity
 cpu-chain:
