@@ -67,7 +67,8 @@ def _style(i: int) -> tuple[str, str]:
     return colours[i % len(colours)], LINESTYLES[(i // len(colours)) % len(LINESTYLES)]
 
 
-def _save(fig, stem: Path, formats: Iterable[str]) -> list[Path]:
+def save_figure(fig, stem: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
+    """Write ``fig`` as ``<stem>.<fmt>`` for each format, atomically; returns the paths."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
@@ -146,7 +147,7 @@ def plot_curves(
         out_stem: file path without extension; one file per format is written.
         title: appended to "<Kind> plots of OPE".
     """
-    return _save(curves_figure(evals, kind, title), out_stem, formats)
+    return save_figure(curves_figure(evals, kind, title), out_stem, formats)
 
 
 def plot_report(report: Report, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
@@ -188,7 +189,7 @@ def plot_scatter(evals: Mapping[str, TrackerEval], out_stem: Path, title: str,
     ax.set_title(f"Success vs precision {title}")
     ax.grid(visible=True, alpha=0.4)
     ax.margins(0.15)
-    return _save(fig, out_stem, formats)
+    return save_figure(fig, out_stem, formats)
 
 
 def comparison_figure(comp: Comparison, kind: str):
@@ -220,5 +221,5 @@ def plot_comparison(comp: Comparison, out_dir: Path, formats: Iterable[str] = PL
     """
     written = []
     for kind in _KINDS:
-        written += _save(comparison_figure(comp, kind), Path(out_dir) / f"compare_{kind}", formats)
+        written += save_figure(comparison_figure(comp, kind), Path(out_dir) / f"compare_{kind}", formats)
     return written

@@ -221,8 +221,7 @@ def plot_light_study(rows: list[dict], labels: dict[str, str], out_stem: Path, t
     from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 
-    from nighttrack.benchmarks.plots import DPI, FIGSIZE, PLOT_FORMATS
-    from nighttrack.io import atomic_open
+    from nighttrack.benchmarks.plots import FIGSIZE, save_figure
 
     colours = colormaps["tab10"].colors
     lights = [r["light"] for r in rows]
@@ -246,13 +245,7 @@ def plot_light_study(rows: list[dict], labels: dict[str, str], out_stem: Path, t
         ax.legend(loc="lower left", fontsize="small")
     if title:
         fig.suptitle(title)
-    written = []
-    for fmt in PLOT_FORMATS:
-        path = out_stem.with_name(f"{out_stem.name}.{fmt}")
-        with atomic_open(path, "wb") as f:
-            fig.savefig(f, format=fmt, dpi=DPI, bbox_inches="tight")
-        written.append(path)
-    return written
+    return save_figure(fig, out_stem)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
