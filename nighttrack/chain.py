@@ -102,12 +102,7 @@ class StageChain(nn.Module):
         stages = self.template_stages if kind == "template" else self.search_stages
         if len(stages) == 0:
             return crop
-        # One copy in: plane by plane into a new float32 tensor (reversed for RGB; a plane copy is several
-        # times faster than torch.flip), then in place. The caller's crop is never written to.
-        x = torch.empty(crop.shape, dtype=torch.float32, device=crop.device)
-        for c, s in enumerate(self._planes()):
-            x[:, c].copy_(crop[:, s])
-        return self._run(stages, x.div_(255.0).clamp_(0.0, 1.0))
+        return self._run(stages, self._to_stages(crop))
 
     @torch.inference_mode()
     def run_patch(
@@ -145,17 +140,30 @@ class StageChain(nn.Module):
         """Source plane of each output plane: BGR <-> RGB for ``rgb``, as they are for ``bgr``."""
         return (2, 1, 0) if self.channel_order == "rgb" else (0, 1, 2)
 
-    def _run(self, stages: nn.ModuleList, x: torch.Tensor) -> torch.Tensor:
-        """The stages on ``x`` (RGB [0, 1]), back to BGR 0-255 float32 in one copy: each plane clamped
-        into its place in a new NCHW tensor (reversed for ``rgb``), then scaled in place."""
-        with self._autocast(x.device):
-            for stage in stages:
-                x = stage(x)
+    def _to_stages(self, crop: torch.Tensor) -> torch.Tensor:
+        """A BGR 0-255 crop as the stages' input (RGB for ``rgb``, [0, 1]) in one copy: plane by plane into
+        a new float32 tensor (a plane copy is several times faster than torch.flip), then in place. The
+        caller's crop is never written to."""
+        x = torch.empty(crop.shape, dtype=torch.float32, device=crop.device)
+        for c, s in enumerate(self._planes()):
+            x[:, c].copy_(crop[:, s])
+        return x.div_(255.0).clamp_(0.0, 1.0)
+
+    def _to_bgr(self, x: torch.Tensor) -> torch.Tensor:
+        """A stage output (RGB for ``rgb``, [0, 1]) back to BGR 0-255 float32 in one copy: each plane
+        clamped into its place in a new NCHW tensor, then scaled in place."""
         x = x.float()
         out = torch.empty(x.shape, dtype=torch.float32, device=x.device)
         for c, s in enumerate(self._planes()):
             torch.clamp(x[:, s], 0.0, 1.0, out=out[:, c])
         return out.mul_(255.0)
+
+    def _run(self, stages: nn.ModuleList, x: torch.Tensor) -> torch.Tensor:
+        """The stages on ``x`` (RGB [0, 1]), back to BGR 0-255 float32."""
+        with self._autocast(x.device):
+            for stage in stages:
+                x = stage(x)
+        return self._to_bgr(x)
 
     @torch.inference_mode()
     def intermediates(self, crop: torch.Tensor, kind: Kind = "search") -> list[tuple[str, torch.Tensor]]:
@@ -169,14 +177,10 @@ class StageChain(nn.Module):
             ``[(stage name, output)]`` in order; each output 1 x 3 x S x S float32, BGR, 0-255, clamped.
         """
         stages = self.template_stages if kind == "template" else self.search_stages
-        x = (crop.float() / 255.0).to(next(iter(self.parameters()), crop).device)
-        if self.channel_order == "rgb":
-            x = x.flip(1)
-        x = x.clamp_(0.0, 1.0)
+        x = self._to_stages(crop.to(next(iter(self.parameters()), crop).device))
         out = []
         with self._autocast(x.device):
             for name, stage in zip(self.names(kind), stages):
                 x = stage(x)
-                y = x.float().clamp(0.0, 1.0)
-                out.append((name, (y.flip(1) if self.channel_order == "rgb" else y) * 255.0))
+                out.append((name, self._to_bgr(x)))
         return out

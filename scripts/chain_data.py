@@ -68,10 +68,10 @@ def enhancer_pairs(root: Path, out: Path, stride: int, size: int) -> int:
 
 def cgd_pairs(src: Path, out: Path, enhancer: str, weights: str | None, half: bool) -> int:
     """Enhance both crops of every pair of ``src`` (train and val) into ``out``; returns the count."""
-    import numpy as np
     import torch
     from nighttrack.benchmarks.synthdark import read_pairs
     from nighttrack.enhancers import build_enhancer
+    from nighttrack.enhancers.apply import bgr_to_tensor, tensor_to_bgr
 
     torch.set_num_threads(1)
     stage = build_enhancer(enhancer, weights=weights).eval()
@@ -81,17 +81,11 @@ def cgd_pairs(src: Path, out: Path, enhancer: str, weights: str | None, half: bo
             (out / split / sub).mkdir(parents=True, exist_ok=True)
         for noisy_path, clean_path in read_pairs(src, split):
             for sub, path in (("input_crops", noisy_path), ("target_crops", clean_path)):
-                img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-                x = (
-                    torch.from_numpy(np.ascontiguousarray(img[:, :, ::-1])).permute(2, 0, 1)[None].float()
-                    / 255
-                )
                 with torch.inference_mode():
-                    y = stage(x)
+                    y = stage(bgr_to_tensor(cv2.imread(str(path), cv2.IMREAD_COLOR)))
                     if half:
                         y = torch.nn.functional.avg_pool2d(y, 2)
-                rgb = (y[0].permute(1, 2, 0).clamp(0, 1).numpy() * 255 + 0.5).astype(np.uint8)
-                cv2.imwrite(str(out / split / sub / path.name), rgb[:, :, ::-1])
+                cv2.imwrite(str(out / split / sub / path.name), tensor_to_bgr(y))
             n += 1
     return n
 

@@ -38,12 +38,13 @@ def tracker_view(frame: np.ndarray) -> np.ndarray:
 
 def run_stages(crop: np.ndarray, stages) -> np.ndarray:
     """Apply a list of stages (RGB [0, 1] N x 3 x H x W) to a BGR uint8 crop; BGR uint8 out."""
-    x = torch.from_numpy(np.ascontiguousarray(crop[:, :, ::-1])).permute(2, 0, 1)[None].float() / 255
+    from nighttrack.enhancers.apply import bgr_to_tensor, tensor_to_bgr
+
+    x = bgr_to_tensor(crop)
     with torch.inference_mode():
         for stage in stages:
             x = stage(x)
-    rgb = (x[0].permute(1, 2, 0).clamp(0, 1).numpy() * 255 + 0.5).astype(np.uint8)
-    return np.ascontiguousarray(rgb[:, :, ::-1])
+    return tensor_to_bgr(x)
 
 
 def crop_numbers(img: np.ndarray) -> dict[str, float]:
