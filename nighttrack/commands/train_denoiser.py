@@ -35,6 +35,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ckpt-every", type=int, default=None, help="checkpoint interval (iterations)")
     parser.add_argument("--val-every", type=int, default=None, help="validation interval (iterations)")
     parser.add_argument("--val-limit", type=int, default=0, help="validate on the first N val pairs (0: all)")
+    parser.add_argument(
+        "--feature-tracker",
+        default=None,
+        metavar="TRACKER[/VARIANT]",
+        help="frozen tracker (its bundled weights) whose backbone maps the preset's feature term compares, "
+        "e.g. siamrpnpp/alex-narrow",
+    )
+    parser.add_argument(
+        "--feature-weight", type=float, default=None, help="override the preset's feature_weight"
+    )
     parser.add_argument("--device", default="cpu", help="cpu or cuda")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument(
@@ -51,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.denoisers.train import train
 
     torch.set_num_threads(args.threads)
+    features = tracker_features(args.feature_tracker, args.device) if args.feature_tracker else None
     result = train(
         args.name,
         args.data,
@@ -68,9 +79,32 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         ckpt_every=args.ckpt_every,
         val_every=args.val_every,
+        feature_weight=args.feature_weight,
+        features=features,
     )
     last = result.get("last") or {}
     print(f"trained {args.name}: {result['steps']} iterations; last {last}")
     if "weights" in result:
         print(f"inference weights: {result['weights']}")
     return 0
+
+
+def tracker_features(spec: str, device: str = "cpu"):
+    """``TRACKER[/VARIANT]`` -> a frozen function: RGB [0, 1] N x 3 x H x W -> the tracker's feature maps.
+
+    The tracker (with its bundled weights, eval mode, gradients off for its parameters) sees what it
+    sees in the chain: BGR 0-255 crops. Gradients still flow to the input, into the denoiser.
+    """
+    import torch
+
+    from nighttrack.trackers import build_tracker
+
+    name, _, variant = spec.partition("/")
+    net = build_tracker(name, variant=variant or None, device=device).net.eval()
+    for p in net.parameters():
+        p.requires_grad_(False)
+
+    def features(rgb: torch.Tensor):
+        return net.features(rgb.flip(1) * 255.0)
+
+    return features

@@ -62,6 +62,21 @@ def resize(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
     return F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=False)
 
 
+def halve(x: torch.Tensor) -> torch.Tensor:
+    """N x C x H x W (H, W even) -> N x C x H/2 x W/2 by 2 x 2 averaging (the ``half`` resolution's input)."""
+    return F.avg_pool2d(x, 2)
+
+
+def add_doubled_correction(x: torch.Tensor, small: torch.Tensor, small_out: torch.Tensor) -> torch.Tensor:
+    """``x`` plus the network's correction at half size (``small_out - small``), bilinearly doubled.
+
+    The ``half`` resolution's output before clamping; training through it (``resolution: half`` in a
+    training preset) uses the same function, so the weights learn what the stage does.
+    """
+    correction = small_out - small
+    return x + F.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)
+
+
 def official_pad_size(n: int) -> int:
     """The official wrapper's pad-to-8 rule: n if n % 8 == 0 else ((n + 8) // 8) * 8."""
     return n if n % 8 == 0 else ((n + 8) // 8) * 8
@@ -161,9 +176,8 @@ class CGDStage(Stage):
                 y = self._run(y)
         elif self.resolution == "half":
             y = pad_reflect(x, -(-h // 8) * 8, -(-w // 8) * 8)
-            small = F.avg_pool2d(y, 2)
-            correction = self._run(small) - small
-            y = y + F.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)
+            small = halve(y)
+            y = add_doubled_correction(y, small, self._run(small))
         else:
             y = self._run(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
         return y[:, :, :h, :w].clamp(0.0, 1.0).to(dtype).contiguous()

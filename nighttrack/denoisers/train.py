@@ -21,6 +21,7 @@ import logging
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -46,10 +47,15 @@ from ..training import (
 from ..weights import save_state_dict
 from .data import PairSampler, find_pairs
 from .metrics import psnr, ssim
+from .stage import add_doubled_correction, halve, pad_reflect
 
 log = logging.getLogger(__name__)
 
 LOSSES = ("cgd", "mse_sum", "l1")
+#: How the network sees a training patch (the stage's ``native`` and ``half`` resolutions).
+TRAIN_RESOLUTIONS = ("native", "half")
+#: A frozen feature network for the feature term: N x 3 x H x W RGB [0, 1] -> a map or a list of maps.
+Features = Callable[[torch.Tensor], "torch.Tensor | list[torch.Tensor]"]
 LOG_FIELDS = [
     "step",
     "lr",
@@ -59,6 +65,7 @@ LOG_FIELDS = [
     "grad_norm",
     "patch",
     "batch",
+    "feature",
     "sec_per_iter",
     "val_psnr",
     "val_ssim",
@@ -84,6 +91,12 @@ class TrainPreset:
         init: ``default`` (PyTorch's initialisation, as the official code) or ``identity`` (ours: the
             noise decoder's last conv and MKCR's integration start so that the output equals the input,
             so a short run starts at the noisy PSNR instead of below it).
+        resolution: ``native`` (the network sees the patch) or ``half`` (ours: the network sees the patch
+            halved and its doubled correction is added to the full patch, exactly as the stage's
+            ``half`` resolution runs it; the loss is taken at full size). Patches must then be even.
+        feature_weight: weight of the feature term (ours, 0: off): the summed squared difference between
+            a frozen feature network's maps of the output and of the clean patch (e.g. the tracker's
+            backbone, so the denoiser keeps what the tracker correlates; see :func:`train`'s ``features``).
     """
 
     name: str
@@ -103,6 +116,8 @@ class TrainPreset:
     precision: str
     seed: int
     init: str = "default"
+    resolution: str = "native"
+    feature_weight: float = 0.0
 
     def stage_at(self, step: int) -> tuple[int, int]:
         """(patch, batch) at ``step``."""
@@ -134,11 +149,15 @@ def get_train_preset(name: str, **overrides: Any) -> TrainPreset:
     values = {**presets[name], **{k: v for k, v in overrides.items() if v is not None}}
     fields = {f.name for f in dataclasses.fields(TrainPreset)} - {"name"}
     unknown = sorted(set(values) - fields)
-    missing = sorted(fields - set(values) - {"init"})
+    missing = sorted(fields - set(values) - {"init", "resolution", "feature_weight"})
     if unknown or missing:
         raise ConfigError(f"presets/train.yaml: preset '{name}': unknown {unknown}, missing {missing}")
     if values.get("init", "default") not in ("default", "identity"):
         raise ConfigError(f"presets/train.yaml: preset '{name}': init must be default or identity")
+    if values.get("resolution", "native") not in TRAIN_RESOLUTIONS:
+        raise ConfigError(
+            f"presets/train.yaml: preset '{name}': resolution must be one of {TRAIN_RESOLUTIONS}"
+        )
     if values["loss"] not in LOSSES:
         raise ConfigError(f"presets/train.yaml: preset '{name}': loss must be one of {LOSSES}")
     stages = tuple((float(f), int(p), int(b)) for f, p, b in values.pop("stages"))
@@ -219,15 +238,26 @@ class _TrainStep(nn.Module):
         return self.net(noisy), torch.zeros((), device=noisy.device)
 
 
+def _feature_distance(features: Features, pred: torch.Tensor, clean: torch.Tensor) -> torch.Tensor:
+    """Summed squared difference of the feature maps of ``pred`` and ``clean`` (the clean side detached)."""
+    with torch.no_grad():
+        target = features(clean)
+    out = features(pred)
+    if isinstance(out, torch.Tensor):
+        out, target = [out], [target]
+    return sum(((a.float() - b.float()) ** 2).sum() for a, b in zip(out, target, strict=True))
+
+
 def _generator(seed: int, step: int, rank: int) -> torch.Generator:
     return torch.Generator().manual_seed((seed * 1_000_003 + step * 7_919 + rank * 104_729) % (2**63))
 
 
 @torch.no_grad()
-def validate(net: nn.Module, pairs: list, device: torch.device, limit: int = 0) -> tuple[float, float]:
-    """Mean PSNR / SSIM of the network (prior-mean latents, native size) on validation pairs."""
+def validate(
+    net: nn.Module, pairs: list, device: torch.device, limit: int = 0, resolution: str = "native"
+) -> tuple[float, float]:
+    """Mean PSNR / SSIM of the network (prior-mean latents) on validation pairs, at ``resolution``."""
     from .data import load_pair, to_tensor
-    from .stage import pad_reflect
 
     was_training = net.training
     net.eval()
@@ -236,7 +266,13 @@ def validate(net: nn.Module, pairs: list, device: torch.device, limit: int = 0) 
         a, b = load_pair(noisy_path, clean_path)
         x, y = to_tensor(a)[None].to(device), to_tensor(b)[None].to(device)
         h, w = x.shape[2:]
-        out = net(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))[:, :, :h, :w].clamp(0, 1)
+        if resolution == "half":
+            full = pad_reflect(x, -(-h // 8) * 8, -(-w // 8) * 8)
+            small = halve(full)
+            out = add_doubled_correction(full, small, net(small))
+        else:
+            out = net(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
+        out = out[:, :, :h, :w].clamp(0, 1)
         ps.append(psnr(out, y))
         ss.append(ssim(out, y))
     net.train(was_training)
@@ -256,15 +292,23 @@ def train(
     progress: bool = True,
     command: str | None = None,
     stop_after: int | None = None,
+    features: Features | None = None,
     **overrides: Any,
 ) -> dict[str, Any]:
     """Train ``model`` on the pairs under ``data``; returns a summary (steps, last metrics, paths).
 
     ``overrides`` replace preset fields (``iters``, ``precision``, ``seed``, ``ckpt_every``, ...).
+    ``features``: the frozen feature network of the preset's feature term (required when its
+    ``feature_weight`` > 0; the CLI builds it from a tracker with ``--feature-tracker``).
     A checkpoint in ``out/checkpoints/last.pt`` is resumed unless ``resume=False``. ``stop_after``
     ends the run early at that step (checkpointed) without changing its schedule, as a kill would.
     """
     hp = get_train_preset(preset, **overrides)
+    if hp.feature_weight > 0 and features is None:
+        raise ConfigError(
+            f"training preset '{hp.name}': feature_weight {hp.feature_weight} needs a feature network "
+            "(--feature-tracker NAME)"
+        )
     dist = init_distributed(device)
     dev = torch.device(f"cuda:{dist.local_rank}" if device.startswith("cuda") else device)
     out = Path(out)
@@ -315,14 +359,24 @@ def train(
             group["lr"] = lr
         patch, batch = hp.stage_at(step)
         noisy, clean = (t.to(dev) for t in sampler.batch(step, patch, batch, rank=dist.rank))
+        if hp.resolution == "half":
+            noisy_in, clean_in = halve(noisy), halve(clean)
+        else:
+            noisy_in, clean_in = noisy, clean
         with autocast(dev, hp.precision):
-            pred, kl = step_module(clean, noisy, _generator(hp.seed, step, dist.rank))
+            pred, kl = step_module(clean_in, noisy_in, _generator(hp.seed, step, dist.rank))
         pred, kl = pred.float(), kl.float()
+        if hp.resolution == "half":
+            pred = add_doubled_correction(noisy, noisy_in, pred)
         if hp.loss == "l1":
             recon = (pred - clean).abs().mean()
         else:
             recon = ((pred - clean) ** 2).sum()
         loss = recon + (hp.kl_weight * kl if hp.loss == "cgd" else 0.0)
+        feature = torch.zeros(())
+        if hp.feature_weight > 0:
+            feature = _feature_distance(features, pred, clean)
+            loss = loss + hp.feature_weight * feature
         if not torch.isfinite(loss):
             raise FloatingPointError(f"step {step}: loss is {loss.item()} (lower lr or use fp32)")
         opt.zero_grad(set_to_none=True)
@@ -332,12 +386,13 @@ def train(
         opt.step()
         done = step + 1
         if dist.is_main and hp.val_every and val_pairs and (done % hp.val_every == 0 or done == hp.iters):
-            val_psnr, val_ssim = validate(net, val_pairs, dev, val_limit)
+            val_psnr, val_ssim = validate(net, val_pairs, dev, val_limit, hp.resolution)
             log.info("step %d: val PSNR %.3f dB, SSIM %.4f", done, val_psnr, val_ssim)
         if dist.is_main and (done % hp.log_every == 0 or done == hp.iters):
             now = time.perf_counter()
             last = dict(
-                step=done, lr=lr, loss=loss.item(), recon=recon.item(), kl=kl.item(), grad_norm=grad_norm,
+                step=done, lr=lr, loss=loss.item(), recon=recon.item(), kl=kl.item(),
+                feature=feature.item(), grad_norm=grad_norm,
                 patch=patch, batch=batch, sec_per_iter=(now - tick) / hp.log_every,
                 val_psnr=val_psnr, val_ssim=val_ssim,
             )  # fmt: skip

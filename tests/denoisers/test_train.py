@@ -151,3 +151,40 @@ def test_identity_init_starts_at_the_input():
         with torch.no_grad():
             assert torch.equal(net.eval()(x), x)
     assert get_train_preset("official").init == "default" and get_train_preset("cpu-small").init == "identity"
+
+
+def test_half_resolution_training_matches_the_stage_and_feature_term_needs_a_network(tmp_path):
+    """``resolution: half`` trains through the stage's own half path; the feature term is really used."""
+    from nighttrack.denoisers.stage import CGDStage
+    from nighttrack.denoisers.train import _feature_distance
+
+    root = make_pairs(tmp_path / "p", n=2, size=48)
+    with pytest.raises(ConfigError, match="needs a feature network"):
+        train("cgd", root, tmp_path / "x", preset="smoke", config="tiny", feature_weight=1.0, progress=False)
+    seen: list[tuple[int, ...]] = []
+
+    def features(rgb: torch.Tensor) -> torch.Tensor:  # a fixed edge map, gradients pass through
+        seen.append(tuple(rgb.shape))
+        return rgb[:, :, 1:, :] - rgb[:, :, :-1, :]
+
+    result = train(
+        "cgd", root, tmp_path / "half", preset="smoke", config="tiny", resolution="half",
+        feature_weight=2.0, features=features, iters=2, progress=False,
+    )  # fmt: skip
+    last = result["last"]
+    assert last["feature"] > 0 and np.isfinite(last["val_psnr"])
+    assert last["loss"] == pytest.approx(last["recon"] + 100.0 * last["kl"] + 2.0 * last["feature"], rel=1e-4)
+    assert seen[-1][2] == 48  # the feature network saw full-size patches, not the halved ones
+    # validation at half resolution is what the stage computes
+    from nighttrack.denoisers.data import load_pair, to_tensor
+    from nighttrack.denoisers.metrics import psnr
+    from nighttrack.denoisers.train import validate
+
+    net = result["model"].eval()
+    val = find_pairs(root, "val")
+    a, b = load_pair(*val[0])
+    x, y = to_tensor(a)[None], to_tensor(b)[None]
+    with torch.no_grad():
+        stage_out = CGDStage(net, resolution="half", precision="fp32", channels_last=False)(x)
+    assert validate(net, val, torch.device("cpu"), resolution="half")[0] == pytest.approx(psnr(stage_out, y))
+    assert float(_feature_distance(features, x, x)) == 0.0

@@ -59,6 +59,29 @@ cpu-chain:
   precision: auto
   seed: 100
   init: identity
+cpu-chain-task:
+  # cpu-chain trained for the tracker (issue 11): full-size enhanced scene pairs (scripts/chain_data.py
+  # cgd-pairs without --half), the network run at half size through the stage's half resolution, and a
+  # feature term on the daylight tracker's backbone maps (--feature-tracker siamrpnpp), weighted so that
+  # at the start it is about as large as the summed squared error.
+  iters: 1500
+  lr: 1.0e-3
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 1.0e-4
+  grad_clip: 0.01
+  flat_fraction: 0.3
+  kl_weight: 100.0
+  loss: cgd
+  stages: [[0.4, 128, 8], [0.6, 192, 4]]
+  val_every: 250
+  ckpt_every: 25
+  log_every: 10
+  precision: auto
+  seed: 100
+  init: identity
+  resolution: half
+  feature_weight: 1.0
 smoke:
   # Tests: a few iterations on tiny patches.
   iters: 4
