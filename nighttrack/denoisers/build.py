@@ -85,7 +85,7 @@ def build_cgd(
         mkcr, nrtc: the ablation switches (alternative to ``variant``).
         latent: ``mean`` (default, deterministic), ``sample`` or ``ensemble:K``.
         seed: seed of the private generator for ``sample`` / ``ensemble`` (None: torch's global RNG).
-        resolution: ``official``, ``native`` or ``half``; default: the configuration's own.
+        resolution: ``official``, ``native``, ``half`` or ``quarter``; default: the configuration's own.
         precision: ``auto`` (default; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA).
         official: reproduce every official quirk (random latents from the global RNG, height-only
             resize check) and the official resolution handling.

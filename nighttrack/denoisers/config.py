@@ -16,7 +16,9 @@ import yaml
 
 from ..errors import ConfigError, UnknownNameError
 
-RESOLUTIONS = ("official", "native", "half")
+RESOLUTIONS = ("official", "native", "half", "quarter")
+#: The reduced resolutions: the network runs at 1 / factor of the crop and adds its upsampled correction.
+REDUCTION = {"half": 2, "quarter": 4}
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,11 @@ Two resolution handlings:
   full-size crop; clamp, crop. About 4x cheaper than ``native``. What it removes is the noise below half
   the crop's Nyquist frequency: on calibrated night footage, after the camera's own noise reduction,
   that is the blotchy colour noise and the block steps, while the crop's fine detail passes untouched.
-  Weights for it are trained on pairs halved the same way.
+  Weights for it are trained on pairs halved the same way, or through this path itself (a training
+  preset's ``resolution: half``).
+* ``quarter`` (our extension): the same scheme with 4 x 4 averaging and the correction upsampled x4;
+  about 4x cheaper again. It removes only what lies below a quarter of the crop's Nyquist frequency,
+  which is the band the tracker's stride-8 features see most of.
 
 The official inference draws fresh N(0, I) latents from torch's global RNG on every call (quirk 1,
 ``stochastic-latents``); by default the latents are the prior mean (zeros) and the output is
@@ -36,7 +40,7 @@ from ..stage import Stage
 from ..training import autocast
 from .blocks import set_kernels
 from .cgd import CGD
-from .config import RESOLUTIONS
+from .config import REDUCTION, RESOLUTIONS
 
 #: The only input size of the official network.
 OFFICIAL_SIZE = 256
@@ -62,19 +66,24 @@ def resize(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
     return F.interpolate(x, size=(h, w), mode="bilinear", align_corners=False, antialias=False)
 
 
-def halve(x: torch.Tensor) -> torch.Tensor:
-    """N x C x H x W (H, W even) -> N x C x H/2 x W/2 by 2 x 2 averaging (the ``half`` resolution's input)."""
-    return F.avg_pool2d(x, 2)
+def reduce(x: torch.Tensor, factor: int) -> torch.Tensor:
+    """N x C x H x W (H, W multiples of ``factor``) -> N x C x H/f x W/f by f x f averaging.
+
+    The input of the reduced resolutions (``half``: f = 2, ``quarter``: f = 4).
+    """
+    return F.avg_pool2d(x, factor)
 
 
-def add_doubled_correction(x: torch.Tensor, small: torch.Tensor, small_out: torch.Tensor) -> torch.Tensor:
-    """``x`` plus the network's correction at half size (``small_out - small``), bilinearly doubled.
+def add_upsampled_correction(
+    x: torch.Tensor, small: torch.Tensor, small_out: torch.Tensor, factor: int
+) -> torch.Tensor:
+    """``x`` plus the network's correction at reduced size (``small_out - small``), bilinearly upsampled.
 
-    The ``half`` resolution's output before clamping; training through it (``resolution: half`` in a
-    training preset) uses the same function, so the weights learn what the stage does.
+    The reduced resolutions' output before clamping; training through it (``resolution: half`` or
+    ``quarter`` in a training preset) uses the same function, so the weights learn what the stage does.
     """
     correction = small_out - small
-    return x + F.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)
+    return x + F.interpolate(correction, scale_factor=factor, mode="bilinear", align_corners=False)
 
 
 def official_pad_size(n: int) -> int:
@@ -174,10 +183,11 @@ class CGDStage(Stage):
                 y = resize(self._run(resize(y, OFFICIAL_SIZE, OFFICIAL_SIZE)), ph, pw)
             else:
                 y = self._run(y)
-        elif self.resolution == "half":
-            y = pad_reflect(x, -(-h // 8) * 8, -(-w // 8) * 8)
-            small = halve(y)
-            y = add_doubled_correction(y, small, self._run(small))
+        elif self.resolution in REDUCTION:
+            f = REDUCTION[self.resolution]
+            y = pad_reflect(x, -(-h // (4 * f)) * 4 * f, -(-w // (4 * f)) * 4 * f)
+            small = reduce(y, f)
+            y = add_upsampled_correction(y, small, self._run(small), f)
         else:
             y = self._run(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
         return y[:, :, :h, :w].clamp(0.0, 1.0).to(dtype).contiguous()

@@ -45,15 +45,16 @@ from ..training import (
     seed_everything,
 )
 from ..weights import save_state_dict
+from .config import REDUCTION
 from .data import PairSampler, find_pairs
 from .metrics import psnr, ssim
-from .stage import add_doubled_correction, halve, pad_reflect
+from .stage import add_upsampled_correction, pad_reflect, reduce
 
 log = logging.getLogger(__name__)
 
 LOSSES = ("cgd", "mse_sum", "l1")
 #: How the network sees a training patch (the stage's ``native`` and ``half`` resolutions).
-TRAIN_RESOLUTIONS = ("native", "half")
+TRAIN_RESOLUTIONS = ("native", "half", "quarter")
 #: A frozen feature network for the feature term: N x 3 x H x W RGB [0, 1] -> a map or a list of maps.
 Features = Callable[[torch.Tensor], "torch.Tensor | list[torch.Tensor]"]
 LOG_FIELDS = [
@@ -91,9 +92,10 @@ class TrainPreset:
         init: ``default`` (PyTorch's initialisation, as the official code) or ``identity`` (ours: the
             noise decoder's last conv and MKCR's integration start so that the output equals the input,
             so a short run starts at the noisy PSNR instead of below it).
-        resolution: ``native`` (the network sees the patch) or ``half`` (ours: the network sees the patch
-            halved and its doubled correction is added to the full patch, exactly as the stage's
-            ``half`` resolution runs it; the loss is taken at full size). Patches must then be even.
+        resolution: ``native`` (the network sees the patch), ``half`` or ``quarter`` (ours: the network
+            sees the patch reduced 2x or 4x and its upsampled correction is added to the full patch,
+            exactly as the stage's resolution of that name runs it; the loss is taken at full size).
+            Patches must then be multiples of 4 x the factor.
         feature_weight: weight of the feature term (ours, 0: off): the summed squared difference between
             a frozen feature network's maps of the output and of the clean patch (e.g. the tracker's
             backbone, so the denoiser keeps what the tracker correlates; see :func:`train`'s ``features``).
@@ -266,10 +268,12 @@ def validate(
         a, b = load_pair(noisy_path, clean_path)
         x, y = to_tensor(a)[None].to(device), to_tensor(b)[None].to(device)
         h, w = x.shape[2:]
-        if resolution == "half":
-            full = pad_reflect(x, -(-h // 8) * 8, -(-w // 8) * 8)
-            small = halve(full)
-            out = add_doubled_correction(full, small, net(small))
+        factor = REDUCTION.get(resolution, 1)
+        if factor > 1:
+            m = 4 * factor
+            full = pad_reflect(x, -(-h // m) * m, -(-w // m) * m)
+            small = reduce(full, factor)
+            out = add_upsampled_correction(full, small, net(small), factor)
         else:
             out = net(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
         out = out[:, :, :h, :w].clamp(0, 1)
@@ -359,15 +363,16 @@ def train(
             group["lr"] = lr
         patch, batch = hp.stage_at(step)
         noisy, clean = (t.to(dev) for t in sampler.batch(step, patch, batch, rank=dist.rank))
-        if hp.resolution == "half":
-            noisy_in, clean_in = halve(noisy), halve(clean)
+        factor = REDUCTION.get(hp.resolution, 1)
+        if factor > 1:
+            noisy_in, clean_in = reduce(noisy, factor), reduce(clean, factor)
         else:
             noisy_in, clean_in = noisy, clean
         with autocast(dev, hp.precision):
             pred, kl = step_module(clean_in, noisy_in, _generator(hp.seed, step, dist.rank))
         pred, kl = pred.float(), kl.float()
-        if hp.resolution == "half":
-            pred = add_doubled_correction(noisy, noisy_in, pred)
+        if factor > 1:
+            pred = add_upsampled_correction(noisy, noisy_in, pred, factor)
         if hp.loss == "l1":
             recon = (pred - clean).abs().mean()
         else:

@@ -75,7 +75,21 @@ def test_half_resolution_adds_the_doubled_correction():
     with torch.no_grad():
         assert torch.allclose(stage(x), x, atol=1e-6)
     with pytest.raises(InputContractError, match="resolution"):
-        _tiny_stage(resolution="quarter")
+        _tiny_stage(resolution="eighth")
+
+
+def test_quarter_resolution_adds_the_correction_upsampled_4x():
+    stage = _tiny_stage(resolution="quarter", channels_last=False)
+    x = torch.rand(1, 3, 127, 61)
+    with torch.no_grad():
+        out = stage(x)
+        padded = pad_reflect(x, 128, 64)  # multiples of 16: the network needs 4 at a quarter of the size
+        small = torch.nn.functional.avg_pool2d(padded, 4)
+        correction = stage.net(small) - small
+        up = torch.nn.functional.interpolate(correction, scale_factor=4, mode="bilinear", align_corners=False)
+        direct = (padded + up)[:, :, :127, :61].clamp(0, 1)
+    assert out.shape == x.shape and torch.allclose(out, direct, atol=1e-5)
+    assert not torch.allclose(out, _tiny_stage(resolution="half", channels_last=False)(x), atol=1e-3)
 
 
 def test_latent_options_and_official_mode():
