@@ -43,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "e.g. siamrpnpp/alex-narrow",
     )
     parser.add_argument(
+        "--resolution",
+        default=None,
+        choices=["native", "half", "quarter"],
+        help="train through the stage's resolution of that name (default: the preset's)",
+    )
+    parser.add_argument(
         "--feature-weight", type=float, default=None, help="override the preset's feature_weight"
     )
     parser.add_argument("--device", default="cpu", help="cpu or cuda")
@@ -80,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
         ckpt_every=args.ckpt_every,
         val_every=args.val_every,
         feature_weight=args.feature_weight,
+        resolution=args.resolution,
         features=features,
     )
     last = result.get("last") or {}
