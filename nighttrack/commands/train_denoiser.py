@@ -43,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "e.g. siamrpnpp/alex-narrow",
     )
     parser.add_argument(
+        "--feature-tracker-weights",
+        default=None,
+        metavar="W",
+        help="the feature tracker's weights (path or registered name; default: its bundled weights)",
+    )
+    parser.add_argument(
         "--resolution",
         default=None,
         choices=["native", "half", "quarter"],
@@ -67,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.denoisers.train import train
 
     torch.set_num_threads(args.threads)
-    features = tracker_features(args.feature_tracker, args.device) if args.feature_tracker else None
+    features = None
+    if args.feature_tracker:
+        features = tracker_features(args.feature_tracker, args.device, args.feature_tracker_weights)
     result = train(
         args.name,
         args.data,
@@ -96,9 +104,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def tracker_features(spec: str, device: str = "cpu"):
+def tracker_features(spec: str, device: str = "cpu", weights: str | None = None):
     """``TRACKER[/VARIANT]`` -> a frozen function: RGB [0, 1] N x 3 x H x W -> the tracker's feature maps.
 
+    ``weights``: the tracker's checkpoint (path or registered name); ``None``: its default weights.
     The tracker (with its bundled weights, eval mode, gradients off for its parameters) sees what it
     sees in the chain: BGR 0-255 crops. Gradients still flow to the input, into the denoiser.
     """
@@ -107,11 +116,12 @@ def tracker_features(spec: str, device: str = "cpu"):
     from nighttrack.trackers import build_tracker
 
     name, _, variant = spec.partition("/")
-    net = build_tracker(name, variant=variant or None, device=device).net.eval()
+    net = build_tracker(name, variant=variant or None, weights=weights, device=device).net.eval()
     for p in net.parameters():
         p.requires_grad_(False)
 
     def features(rgb: torch.Tensor):
         return net.features(rgb.flip(1) * 255.0)
 
+    features.net = net  # type: ignore[attr-defined]  # the frozen network, for inspection
     return features

@@ -188,3 +188,16 @@ def test_half_resolution_training_matches_the_stage_and_feature_term_needs_a_net
         stage_out = CGDStage(net, resolution="half", precision="fp32", channels_last=False)(x)
     assert validate(net, val, torch.device("cpu"), resolution="half")[0] == pytest.approx(psnr(stage_out, y))
     assert float(_feature_distance(features, x, x)) == 0.0
+
+
+def test_tracker_features_are_frozen_and_pass_gradients_to_the_input():
+    """--feature-tracker: the tracker's own maps of BGR 0-255 crops; its weights get no gradient."""
+    from nighttrack.commands.train_denoiser import tracker_features
+
+    features = tracker_features("siamrpnpp/alex-narrow", weights="random")
+    x = torch.rand(2, 3, 96, 96, requires_grad=True)
+    maps = features(x)
+    maps.sum().backward()
+    assert maps.ndim == 4 and maps.shape[0] == 2
+    assert x.grad is not None and float(x.grad.abs().sum()) > 0
+    assert not any(p.requires_grad for p in features.net.parameters()) and not features.net.training
