@@ -4,8 +4,9 @@
 #      their night frames), 2,400 scene pairs (seed 202) for the denoiser, 12 validation sequences (seed 303);
 #   2. the daylight SiamRPN++ alex-narrow tracker;
 #   3. DCE++ (zero-reference, preset dce-night) on the night frames;
-#   4. CGD small, full / MKCR-only / NRTC-only, on the DCE++ output of the scene pairs halved
-#      (resolution=half), preset cpu-chain.
+#   4. CGD small, full / MKCR-only / NRTC-only, on the DCE++ output of the scene pairs (256 x 256),
+#      trained through the stage's quarter resolution with a feature term on the daylight tracker's
+#      backbone maps (preset cpu-chain-task).
 # Every step resumes from its checkpoint (or skips when its output exists): run it again after an
 # interruption. Outputs go to $RUNS (default runs/chain).
 #
@@ -61,12 +62,15 @@ $NT train enhancer dce --images "$RUNS/dce-images" --out "$RUNS/dce-night" --pre
 $PY scripts/eval_enhancers.py --pairs "$RUNS/enh-val-s303" --ours "$RUNS/dce-night/final.safetensors" \
   --out "$RUNS/dce-night/eval_synthdark_v9.json"
 
-# CGD on what the chain's denoiser sees: this DCE++'s output on the scene pairs, halved
-[ -d "$RUNS/cgd-pairs-dce-half" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
-  --enhancer dce --enhancer-weights "$RUNS/dce-night/final.safetensors" --half --out "$RUNS/cgd-pairs-dce-half"
+# CGD on what the chain's denoiser sees: this DCE++'s output on the scene pairs, at full size; the
+# network runs at a quarter of it (the stage's quarter resolution) and a feature term keeps what this
+# tracker correlates
+[ -d "$RUNS/cgd-pairs-dce-full" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
+  --enhancer dce --enhancer-weights "$RUNS/dce-night/final.safetensors" --out "$RUNS/cgd-pairs-dce-full"
 for variant in full mkcr nrtc; do
-  $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-half" --out "$RUNS/cgd-chain-$variant" --config small \
-    --variant "$variant" --preset cpu-chain --threads 1 --val-limit 60 --device "$DEVICE" --no-progress \
-    "${CGD_SET[@]}"
+  $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$RUNS/cgd-task-$variant" --config small \
+    --variant "$variant" --preset cpu-chain-task --resolution quarter --feature-weight 1 \
+    --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$RUNS/tracker-day/model.safetensors" \
+    --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
 done
-echo "done: $RUNS/tracker-day/model.safetensors $RUNS/dce-night/final.safetensors $RUNS/cgd-chain-*/model.safetensors"
+echo "done: $RUNS/tracker-day/model.safetensors $RUNS/dce-night/final.safetensors $RUNS/cgd-task-*/model.safetensors"

@@ -2,7 +2,8 @@
 
 ``cgd/official`` is the released checkpoint (not bundled: get it from the official repository).
 ``cgd/small``, ``cgd/small-mkcr`` and ``cgd/small-nrtc`` are our weights (the small configuration at
-``resolution=half``), trained on the chain's own pairs (our DCE++ on SynthDark v9 search regions) and
+``resolution=quarter``), trained for the tracker on the chain's own pairs (our DCE++ on SynthDark v9
+search regions, with a feature term on the daylight tracker's backbone) and
 bundled under ``nighttrack/denoisers/weights/`` (fp16 safetensors, inference keys only); see
 ``weights/README.md`` for the commands that trained them and what they measure.
 """

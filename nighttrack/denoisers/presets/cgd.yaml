@@ -12,8 +12,9 @@ official:
   resolution: official   # the network was trained on 256x256 patches: resize crops to 256
 small:
   # Our CPU configuration: a quarter of the width, one transformer block per stage, a narrower
-  # posterior estimator (training only). Runs at half the crop's size and adds its doubled correction
-  # (resolution half: about 4x cheaper than native; its bundled weights are trained on halved pairs).
+  # posterior estimator (training only). Runs at a quarter of the crop's size and adds its correction
+  # upsampled x4 (resolution quarter: about 16x fewer pixels than native); its bundled weights are
+  # trained through that path with a feature term on the daylight tracker (preset cpu-chain-task).
   dim: 4
   kernel_size: 3
   kernel_num: 20
@@ -24,7 +25,7 @@ small:
   pe_widths: [16, 16, 16, 32]
   pe_kernelize_width: 16
   pe_kernel_input: 64
-  resolution: half
+  resolution: quarter
 tiny:
   # For tests only: the smallest network with every module present.
   dim: 4
