@@ -18,9 +18,11 @@ Boxes are (x, y, w, h) floats in pixels, 0-based. The SynthDark generator lives 
 ``nighttrack.benchmarks.synthdark`` and is imported only when used.
 """
 
+from nighttrack.boxfile import parse_boxes, read_box_file
+from nighttrack.results import list_trackers, read_results, read_times, result_path, time_path, write_results
+
 from .audit import AuditReport, audit_benchmark
 from .benchmark import LAYOUTS, Benchmark, detect_layout, load_benchmark
-from .boxfile import parse_boxes, read_box_file
 from .catalog import BENCHMARKS, kind_of, known_kinds
 from .compare import Comparison, compare
 from .evaluation import TrackerEval, evaluate_tracker, match_length
@@ -35,7 +37,6 @@ from .ope import (
     score_sequences,
 )
 from .report import Report, report
-from .results import list_trackers, read_results, read_times, result_path, time_path, write_results
 from .rules import DEFAULT_RULE, Rule, get_rule, list_rules
 
 __all__ = [

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
+from nighttrack.results import list_result_sequences, read_results, read_times, tracker_dir
 
 from .benchmark import Benchmark
 from .ope import PRECISION_INDEX, Curves, rule_violation, score_sequences
-from .results import list_result_sequences, read_results, read_times, tracker_dir
 from .rules import Rule, get_rule
 
 log = logging.getLogger(__name__)

@@ -367,9 +367,8 @@ def recompute_thumbnails(
     through the chain rebuilt from the run's ``manifest.json``. With no run having stages, the raw crop
     alone. Runs whose chain cannot be rebuilt are left out with a warning; unreadable frames too."""
     from nighttrack.errors import NightTrackError
+    from nighttrack.results import tracker_dir
     from nighttrack.stage_tiles import compose_strip, search_crop, stage_crops
-
-    from .results import tracker_dir
 
     chains = {}
     for name in trackers:

@@ -26,11 +26,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nighttrack.boxfile import read_box_file, read_number_file
 from nighttrack.errors import InputContractError, MissingDataError, UnknownNameError
 from nighttrack.io import atomic_write_json
-
-from .boxfile import read_box_file, read_number_file
-from .results import TIME_SUFFIX, result_path, write_results
+from nighttrack.results import TIME_SUFFIX, result_path, write_results
 
 log = logging.getLogger(__name__)
 

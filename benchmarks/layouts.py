@@ -22,11 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from nighttrack.boxfile import read_box_file
 from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
 from nighttrack.io import IMAGE_EXTENSIONS
 from nighttrack.types import Sequence
-
-from .boxfile import read_box_file
 
 log = logging.getLogger(__name__)
 

@@ -20,10 +20,10 @@ from pathlib import Path
 
 from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
+from nighttrack.results import list_trackers
 
 from .benchmark import Benchmark, load_benchmark
 from .evaluation import TrackerEval, evaluate_tracker
-from .results import list_trackers
 from .rules import Rule, get_rule
 
 log = logging.getLogger(__name__)

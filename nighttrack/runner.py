@@ -233,7 +233,7 @@ def _is_complete(path: Path, n_frames: int) -> bool:
     """True when ``path`` is a readable results file with one box per frame."""
     if not path.is_file():
         return False
-    from nighttrack.benchmarks import read_results
+    from .results import read_results
 
     try:
         rows = read_results(path)
@@ -460,7 +460,7 @@ def run_benchmark(
     """
     from tqdm import tqdm
 
-    from nighttrack.benchmarks import result_path, write_results
+    from .results import result_path, write_results
 
     if executor not in ("serial", "process", "dask"):
         raise InputContractError(f"executor: expected serial, process or dask, got {executor!r}")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from nighttrack.benchmarks import read_results, read_times, result_path, time_path, write_results
-from nighttrack.benchmarks.boxfile import parse_boxes, read_number_file
 
+from nighttrack.boxfile import parse_boxes, read_number_file
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 
 EXPECTED = np.array([[1.0, 2.5, 3.0, 4.0], [np.nan, np.nan, np.nan, np.nan], [5.0, 6.0, 7.25, 8.0]])

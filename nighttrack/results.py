@@ -4,6 +4,9 @@ Each file holds one ``x,y,w,h`` line per frame, frame 0 included, boxes in pixel
 ``<sequence>_time.txt`` beside it holds one time in seconds per frame. Reading accepts the pysot,
 pytracking and got10k writers (comma, tab or whitespace; ``nan``; integer or float). got10k's
 ``times/<sequence>_time.txt`` sub-folder is also found.
+
+The format lives in the kernel because both sides use it: the runner writes these files and the
+benchmarks plug-in scores them (``nighttrack.benchmarks`` re-exports the public names).
 """
 
 from __future__ import annotations
@@ -14,10 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from nighttrack.errors import InputContractError, MissingDataError
-from nighttrack.io import atomic_write_text
-
 from .boxfile import format_boxes, read_box_file, read_number_file
+from .errors import InputContractError, MissingDataError
+from .io import atomic_write_text
 
 log = logging.getLogger(__name__)
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nighttrack.errors import DataFormatError, MissingDataError
+from .errors import DataFormatError, MissingDataError
 
 log = logging.getLogger(__name__)
 
