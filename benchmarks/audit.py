@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .benchmark import Benchmark
-from .report import text_table
+from .tables import text_table
 
 log = logging.getLogger(__name__)
 
@@ -264,3 +264,13 @@ def audit_benchmark(benchmark: Benchmark, check_images: bool = True, decode: boo
                     a.unreadable_images += 1
         audit.sequences.append(a)
     return audit
+
+
+def groundtruth_note(benchmark: Benchmark) -> str:
+    """One line: the GT rows on which the rule sets disagree (spec §8.6: print the audit with a report)."""
+    t = audit_benchmark(benchmark, check_images=False).totals()
+    return (
+        f"ground truth: {t['annotations']} rows, {t['nan_rows']} NaN, {t['zero_rows']} all-zero, "
+        f"{t['nonpositive_size']} with w or h <= 0, {t['nonpositive_origin']} with x or y <= 0 "
+        "(the rule sets differ only on these; see nighttrack audit)"
+    )

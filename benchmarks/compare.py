@@ -16,8 +16,9 @@ from nighttrack.io import atomic_write_json, atomic_write_text
 
 from .benchmark import Benchmark, load_benchmark
 from .evaluation import TrackerEval
-from .report import DECIMALS, Report, evaluate_all, text_table
+from .report import Report, evaluate_all
 from .rules import Rule, get_rule
+from .tables import DECIMALS, text_table
 
 #: Scores compared, with their table headers.
 SCORES = {"precision_20": "Prec.", "success_auc": "Succ.", "norm_precision_20": "Norm.P"}

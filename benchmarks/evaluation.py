@@ -18,6 +18,9 @@ from .rules import Rule, get_rule
 
 log = logging.getLogger(__name__)
 
+#: Pseudo-attribute name for the whole benchmark (as pysot names it): the scores over every sequence.
+ALL = "ALL"
+
 
 def match_length(
     pred: np.ndarray, n_gt: int, pad: bool = False, source: str = "results", fill: float = float("nan")

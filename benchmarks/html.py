@@ -27,7 +27,9 @@ from nighttrack.io import atomic_write_text
 
 from .benchmark import Benchmark
 from .compare import SCORES, Comparison
-from .report import ALL, DECIMALS, Report
+from .evaluation import ALL
+from .report import Report
+from .tables import DECIMALS
 
 log = logging.getLogger(__name__)
 

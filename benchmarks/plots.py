@@ -12,20 +12,38 @@ from __future__ import annotations
 import logging
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from nighttrack.io import atomic_open
 
+from .evaluation import ALL, TrackerEval
 from .ope import NORM_PRECISION_THRESHOLDS, PRECISION_INDEX, PRECISION_THRESHOLDS, SUCCESS_THRESHOLDS
 
-if TYPE_CHECKING:
-    from .compare import Comparison
-    from .evaluation import TrackerEval
-    from .report import Report
-
 log = logging.getLogger(__name__)
+
+
+# The report and the comparison call these plots, so this module names only what it reads of them (as
+# Protocols) instead of importing them: that import would close a circle.
+class ReportLike(Protocol):
+    """What :func:`plot_report` reads of a :class:`~nighttrack.benchmarks.report.Report`."""
+
+    benchmark: str
+    attribute_names: list[str]
+
+    def view(self, attribute: str = ALL) -> dict[str, TrackerEval]: ...
+
+
+class ComparisonLike(Protocol):
+    """What :func:`comparison_figure` reads of a :class:`~nighttrack.benchmarks.compare.Comparison`."""
+
+    base: str
+    stages: list[str]
+    evals: dict[str, TrackerEval]
+
+    def label(self, name: str) -> str: ...
+
 
 #: Image formats written for every plot.
 PLOT_FORMATS = ("png", "pdf")
@@ -150,14 +168,12 @@ def plot_curves(
     return save_figure(curves_figure(evals, kind, title), out_stem, formats)
 
 
-def plot_report(report: Report, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
+def plot_report(report: ReportLike, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
     """Success, precision and normalised precision plots for ``ALL`` and each reported attribute.
 
     Files: ``<out_dir>/{success,precision,norm_precision}_<ALL|attribute>.{png,pdf}`` and
     ``<out_dir>/scatter_ALL.{png,pdf}`` (success against precision).
     """
-    from .report import ALL
-
     written = []
     for attr in [ALL, *report.attribute_names]:
         view = report.view(attr)
@@ -192,7 +208,7 @@ def plot_scatter(evals: Mapping[str, TrackerEval], out_stem: Path, title: str,
     return save_figure(fig, out_stem, formats)
 
 
-def comparison_figure(comp: Comparison, kind: str):
+def comparison_figure(comp: ComparisonLike, kind: str):
     """The ``Figure`` of one comparison plot: base tracker dashed, each with-stage variant solid."""
     xs, _, _, _, loc = _KINDS[kind]
     base_ev = comp.evals[comp.base]
@@ -214,7 +230,7 @@ def comparison_figure(comp: Comparison, kind: str):
     return fig
 
 
-def plot_comparison(comp: Comparison, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
+def plot_comparison(comp: ComparisonLike, out_dir: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
     """Base tracker dashed, each with-stage variant solid; one plot per kind.
 
     Files: ``<out_dir>/compare_{success,precision,norm_precision}.{png,pdf}``.

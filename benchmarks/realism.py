@@ -50,7 +50,7 @@ import numpy as np
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS
 
-from .report import DECIMALS, text_table
+from .tables import DECIMALS, text_table
 
 log = logging.getLogger(__name__)
 

@@ -22,18 +22,16 @@ from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
 from nighttrack.results import list_trackers
 
+from .audit import groundtruth_note
 from .benchmark import Benchmark, load_benchmark
-from .evaluation import TrackerEval, evaluate_tracker
+from .evaluation import ALL, TrackerEval, evaluate_tracker
 from .rules import Rule, get_rule
+from .tables import DECIMALS, text_table
 
 log = logging.getLogger(__name__)
 
 #: Output formats of :func:`report` and their file names under ``out``.
 FORMATS = {"table": "report.txt", "csv": "report.csv", "json": "report.json", "latex": "report.tex"}
-#: Pseudo-attribute name for the whole benchmark (as pysot names it).
-ALL = "ALL"
-#: Decimals printed in tables (pysot's ``{:.3f}``).
-DECIMALS = 3
 
 
 def _f(value: float | None) -> str:
@@ -50,20 +48,6 @@ def _eval_dict(ev: TrackerEval) -> dict:
         "norm_precision_curve": ev.norm_precision_curve.tolist(),
         "frames": ev.frames,
     }
-
-
-def text_table(headers: Sequence[str], rows: Iterable[Sequence[str]], title: str = "") -> str:
-    """A pysot-style fixed-width text table with ``|`` separators."""
-    rows = [list(r) for r in rows]
-    widths = [max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(headers)]
-    line = "-" * (sum(widths) + 3 * len(widths) + 1)
-
-    def fmt(cells: Sequence[str]) -> str:
-        first = f"| {cells[0]:<{widths[0]}} |"
-        return first + "".join(f" {c:>{w}} |" for c, w in zip(cells[1:], widths[1:]))
-
-    out = ([title] if title else []) + [line, fmt(headers), line] + [fmt(r) for r in rows] + [line]
-    return "\n".join(out)
 
 
 def _latex_escape(text: str) -> str:
@@ -247,18 +231,6 @@ class Report:
             written += plot_report(self, out / "plots")
         self.files += written
         return written
-
-
-def groundtruth_note(benchmark: Benchmark) -> str:
-    """One line: the GT rows on which the rule sets disagree (spec §8.6: print the audit with a report)."""
-    from .audit import audit_benchmark
-
-    t = audit_benchmark(benchmark, check_images=False).totals()
-    return (
-        f"ground truth: {t['annotations']} rows, {t['nan_rows']} NaN, {t['zero_rows']} all-zero, "
-        f"{t['nonpositive_size']} with w or h <= 0, {t['nonpositive_origin']} with x or y <= 0 "
-        "(the rule sets differ only on these; see nighttrack audit)"
-    )
 
 
 def evaluate_all(
