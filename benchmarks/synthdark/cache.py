@@ -27,14 +27,16 @@ from typing import Any
 log = logging.getLogger(__name__)
 
 MANIFEST = "synthdark.json"
+#: The generator's version: bumped when the same seed would render different frames; a cached benchmark
+#: of another version is rebuilt. Kept here, with the manifest it is checked against, so that this check
+#: does not import the generator (which imports this module).
+GENERATOR_VERSION = 9
 #: Problems beyond this many are summarised as "... and N more".
 MAX_LISTED = 5
 
 
 def current_version() -> int:
-    """The generator version of this build (read when called: it changes with the generator)."""
-    from .generate import GENERATOR_VERSION
-
+    """The generator version of this build (read when called: a patched :data:`GENERATOR_VERSION` counts)."""
     return int(GENERATOR_VERSION)
 
 

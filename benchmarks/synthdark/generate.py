@@ -31,6 +31,7 @@ from nighttrack.io import atomic_dir, atomic_write_json, make_temp_dir
 from nighttrack.logs import PERSON
 
 from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
+from .cache import GENERATOR_VERSION, MANIFEST, remove_leftovers, summarise, verify_benchmark_cache
 from .camera import CameraModel, add_noise, encode_jpeg
 from .noise_params import sample_camera_params
 from .plan import SequencePlan, plan_sequence
@@ -49,9 +50,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-MANIFEST = "synthdark.json"
-#: Bumped when the same seed would render different frames; a cached benchmark of another version is rebuilt.
-GENERATOR_VERSION = 9
 #: Attempts to draw a sequence whose first frame shows the whole target unoccluded.
 _PLAN_ATTEMPTS = 20
 
@@ -228,8 +226,7 @@ def generate_benchmark(
 
 
 def _cache_problems(path: Path) -> list[str]:
-    from .cache import verify_benchmark_cache  # manifest, generator version, every file, leftovers
-
+    # the manifest, the generator version, every file, leftovers
     return verify_benchmark_cache(path, preset="mini", seed=0)
 
 
@@ -258,8 +255,6 @@ def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
             fcntl.flock(lock, fcntl.LOCK_EX)  # held by a process generating it: wait for that one
         except ImportError:  # pragma: no cover - not POSIX: no lock, the rename below still protects
             pass
-        from .cache import remove_leftovers, summarise
-
         remove_leftovers(path)  # we hold the lock: no generation of it is running
         problems = _cache_problems(path)
         if not problems:

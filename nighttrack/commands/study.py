@@ -97,7 +97,7 @@ class Scenes:
     def level_name(self, light: float) -> str:
         """Folder and benchmark name of one level, e.g. ``synthdark-mini-s0-n12-f150-light0.021-v8``
         (the generator version is part of it, so results of other frames never mix)."""
-        from nighttrack.benchmarks.synthdark.generate import GENERATOR_VERSION
+        from nighttrack.benchmarks.synthdark.cache import GENERATOR_VERSION
 
         return f"{self.tag}-light{light:g}-v{GENERATOR_VERSION}"
 
@@ -195,7 +195,7 @@ def _gain_cell(gain: dict) -> str:
 
 def format_study_table(rows: list[dict], labels: dict[str, str], title: str) -> str:
     """Text table: light, AUC and P@20 per chain (3 decimals), Δ % of the denoised chain (2) [CI (1)]."""
-    from nighttrack.benchmarks.report import text_table
+    from nighttrack.benchmarks.tables import text_table
 
     keys = [k for k, _ in CHAINS]
     ci = any(r["gain"]["auc"].get("low") is not None for r in rows)

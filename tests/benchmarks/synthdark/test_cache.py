@@ -82,13 +82,12 @@ def test_damaged_cache_is_regenerated(cached, caplog):
 
 def test_other_generator_version_is_a_problem(cached, monkeypatch):
     manifest = json.loads((cached / "synthdark.json").read_text())
-    manifest["version"] = gen.GENERATOR_VERSION + 1
+    version = cache.GENERATOR_VERSION
+    manifest["version"] = version + 1
     (cached / "synthdark.json").write_text(json.dumps(manifest))
     (problem,) = cache.verify_benchmark_cache(cached)
-    assert (
-        f"generator version {gen.GENERATOR_VERSION + 1}, this is version {gen.GENERATOR_VERSION}" in problem
-    )
-    monkeypatch.setattr(gen, "GENERATOR_VERSION", gen.GENERATOR_VERSION + 1)  # as if the generator changed
+    assert f"generator version {version + 1}, this is version {version}" in problem
+    monkeypatch.setattr(cache, "GENERATOR_VERSION", version + 1)  # as if the generator changed
     assert cache.verify_benchmark_cache(cached) == []
 
 
