@@ -45,6 +45,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from .digest import state_digest
 from .errors import InputContractError, MissingPackageError, NightTrackError
 
 log = logging.getLogger(__name__)
@@ -506,8 +507,6 @@ def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[s
 
     Returns its manifest entry. Raises :class:`ParityError` when a file differs by more than the tolerance.
     """
-    from .pipeline import state_digest
-
     if not net.calls:
         raise NotExportableError(f"{net.role} {net.name}: never called on a real frame; nothing to export")
     gen = torch.Generator().manual_seed(0)
@@ -682,7 +681,6 @@ def cache_key(torch_spec: Any, tracker: Any, opset: int, dynamic: bool) -> str:
     options and the exporter's versions."""
 
     from . import __version__
-    from .pipeline import state_digest
 
     onnx, _ = require_onnx()
     nets, _ = networks_of(tracker)
@@ -814,8 +812,6 @@ def attach(tracker: Any, folder: str | os.PathLike, torch_spec: Any | None = Non
     The stages and networks listed as skipped keep running in torch (a warning names each). With
     ``torch_spec``, the folder's chain and weights digests must match it.
     """
-    from .pipeline import state_digest
-
     folder = Path(folder)
     manifest = read_manifest(folder)
     if torch_spec is not None:

@@ -25,7 +25,6 @@ Example::
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import os
 from dataclasses import asdict, dataclass, field
@@ -34,6 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from .digest import state_digest
 from .errors import InputContractError
 from .precision import check_precision, precision_record, resolve_precision
 
@@ -46,27 +46,6 @@ BUILD_SEED = 0
 
 def _is_none(name: str | None) -> bool:
     return name is None or str(name).strip().lower() in ("none", "")
-
-
-def state_digest(module: Any) -> str | None:
-    """sha256 over a module's state_dict (keys, dtypes, shapes, bytes), or ``None`` without parameters.
-
-    It identifies the weights actually loaded, however they were resolved (path, registered name,
-    bundled default).
-    """
-    import torch
-
-    if not isinstance(module, torch.nn.Module):
-        return None
-    state = module.state_dict()
-    if not state:
-        return None
-    h = hashlib.sha256()
-    for key, value in state.items():
-        t = value.detach().cpu().reshape(-1).contiguous()
-        h.update(f"{key}:{t.dtype}:{tuple(value.shape)}".encode())
-        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
-    return h.hexdigest()
 
 
 def _file_digest(weights: str | None) -> str | None:

@@ -7,8 +7,9 @@ import pickle
 import pytest
 import torch
 
+from nighttrack.digest import state_digest
 from nighttrack.errors import InputContractError
-from nighttrack.pipeline import ChainSpec, state_digest
+from nighttrack.pipeline import ChainSpec
 from nighttrack.stage import Stage
 
 
