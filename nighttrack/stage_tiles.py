@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from .crop import context_size, get_subwindow, pad_colour
+
 #: pysot's search geometry defaults (SiamRPN++ / SiamCAR): crop side in px, template side, context.
 INSTANCE_SIZE = 255
 EXEMPLAR_SIZE = 127
@@ -51,8 +53,6 @@ def search_crop(frame: np.ndarray, box: Sequence[float], tracker: Any = None) ->
     The centre is pysot's ``x + (w - 1) / 2``; the window side is ``sqrt((w+p)(h+p)) * S / exemplar``
     with ``p = context * (w + h)``; outside the frame is the frame's average colour.
     """
-    from nighttrack.trackers.crop import context_size, get_subwindow, pad_colour
-
     instance, exemplar, context = tracker_geometry(tracker)
     x, y, w, h = (float(v) for v in box)
     centre = (x + (w - 1) / 2, y + (h - 1) / 2)

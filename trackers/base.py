@@ -17,12 +17,11 @@ from torch import nn
 
 from nighttrack.chain import StageChain, patch_planes
 from nighttrack.checks import check_box
+from nighttrack.crop import context_size, get_subwindow, pad_colour
 from nighttrack.errors import InputContractError
 from nighttrack.io import to_bgr_uint8
 from nighttrack.precision import PRECISIONS, autocast, check_precision, resolve_precision
 from nighttrack.types import Box, TrackResult
-
-from .crop import context_size, get_subwindow, pad_colour
 
 log = logging.getLogger(__name__)
 

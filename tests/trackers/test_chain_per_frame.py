@@ -75,7 +75,7 @@ def test_tracker_crop_without_a_chain_matches_the_float_conversion():
     tracker = build_tracker("siamrpnpp", variant="alex-narrow", weights="random")
     frames, boxes = synthetic_sequence(2)
     tracker.init(frames[0], boxes[0])
-    from nighttrack.trackers.crop import get_subwindow
+    from nighttrack.crop import get_subwindow
 
     patch = get_subwindow(frames[1], tracker.center, 287, 300, tracker._avg)
     x = tracker.crop(frames[1], tracker.center, 287, 300, "search")

@@ -7,9 +7,9 @@ import pytest
 import torch
 from nighttrack.trackers import build_tracker, list_trackers, list_variants
 from nighttrack.trackers.anchors import base_anchors, grid_anchors, hann_window
-from nighttrack.trackers.crop import get_subwindow, pad_colour
 from nighttrack.trackers.presets import load_variant
 
+from nighttrack.crop import get_subwindow, pad_colour
 from nighttrack.errors import ConfigError, InputContractError, UnknownNameError
 
 from .helpers import randomise, synthetic_sequence

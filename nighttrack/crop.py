@@ -4,6 +4,9 @@ A square window of ``original_size`` px centred at ``center`` (pixel-centre coor
 x + (w - 1) / 2 for a box) is cut from an H x W x 3 uint8 BGR frame; parts outside the frame are the
 average colour; the window is resized (bilinear) to ``model_size``. The result equals pysot's padded
 canvas crop without copying the whole frame.
+
+In the kernel because the trackers and the stage tiles (:mod:`nighttrack.stage_tiles`, which show the
+crop a tracker sees) both cut it.
 """
 
 from __future__ import annotations
