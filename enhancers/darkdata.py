@@ -2,15 +2,18 @@
 
 Used when SynthDark (``nighttrack.benchmarks.synthdark``) is not available: each daylight crop is
 linearised (gamma 2.2), multiplied by a random light level, given Poisson-Gaussian sensor noise,
-re-encoded and quantised to 8 bits. ``simulator="synthdark"`` uses SynthDark's ``simulate_night``
-instead. Both write ``<out>/dark/NAME.png`` and ``<out>/day/NAME.png`` (the daylight crop).
+re-encoded and quantised to 8 bits. Given a night simulator instead (SynthDark's ``simulate_night``,
+which the caller passes in: a plug-in does not import another), that one darkens the crops. Both write
+``<out>/dark/NAME.png`` and ``<out>/day/NAME.png`` (the daylight crop).
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -84,7 +87,14 @@ def random_crops(image: np.ndarray, count: int, size: int, rng: np.random.Genera
     return out
 
 
-def _synthdark_night(night, day: np.ndarray, light: float, rng: np.random.Generator) -> np.ndarray:
+#: A night simulator: ``(day BGR uint8, light level, rng) -> frame`` with the night image as ``.noisy``
+#: (the signature of ``nighttrack.benchmarks.synthdark.simulate_night``).
+NightSimulator = Callable[[np.ndarray, float, np.random.Generator], Any]
+
+
+def _synthdark_night(
+    night: NightSimulator, day: np.ndarray, light: float, rng: np.random.Generator
+) -> np.ndarray:
     """SynthDark's noisy night frame of ``day``.
 
     Work-around: SynthDark's highlight handling (``CameraModel.unprocess``) reads its grey mask from
@@ -101,7 +111,7 @@ def make_dark_set(
     crops_per_photo: int = 8,
     size: int = 256,
     seed: int = 0,
-    simulator: str = "simple",
+    simulator: str | NightSimulator = "simple",
 ) -> Path:
     """Write dark/day crop pairs of ``split`` (``train`` or ``val`` photos) to ``out``; returns ``out``.
 
@@ -111,17 +121,20 @@ def make_dark_set(
         crops_per_photo: random crops per photograph.
         size: crop side in pixels.
         seed: seeds crops and darkening.
-        simulator: ``simple`` (:func:`darken`) or ``synthdark`` (SynthDark's ``simulate_night``).
+        simulator: ``simple`` (:func:`darken`) or a :data:`NightSimulator`, such as
+            ``nighttrack.benchmarks.synthdark.simulate_night`` (``scripts/make_dark_images.py
+            --simulator synthdark`` passes it).
     """
     import cv2
 
     if split not in ("train", "val"):
         raise InputContractError(f"split: expected 'train' or 'val', got {split!r}")
-    if simulator not in ("simple", "synthdark"):
-        raise InputContractError(f"simulator: expected 'simple' or 'synthdark', got {simulator!r}")
-    night = None
-    if simulator == "synthdark":
-        from nighttrack.benchmarks.synthdark import simulate_night as night
+    if not callable(simulator) and simulator != "simple":
+        raise InputContractError(
+            f"simulator: expected 'simple' or a night simulator such as "
+            f"nighttrack.benchmarks.synthdark.simulate_night, got {simulator!r}"
+        )
+    night = simulator if callable(simulator) else None
     rng = np.random.default_rng(seed)
     names = TRAIN_PHOTOS if split == "train" else VAL_PHOTOS
     out = Path(out)

@@ -25,7 +25,10 @@ def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     from nighttrack.enhancers.darkdata import make_dark_set
 
-    out = make_dark_set(args.out, args.split, args.crops, args.size, args.seed, args.simulator)
+    simulator = args.simulator
+    if simulator == "synthdark":  # this script wires the two plug-ins; the enhancers do not import SynthDark
+        from nighttrack.benchmarks.synthdark import simulate_night as simulator
+    out = make_dark_set(args.out, args.split, args.crops, args.size, args.seed, simulator)
     print(out)
 
 

@@ -82,6 +82,24 @@ def test_darken_and_dark_set(tmp_path):
     assert len(list((out / "dark").glob("*.png"))) == len(list((out / "day").glob("*.png"))) == 3
 
 
+def test_dark_set_takes_the_night_simulator_from_the_caller(tmp_path):
+    # the enhancers do not import SynthDark: the caller passes its simulate_night (here a stand-in)
+    from types import SimpleNamespace
+
+    from nighttrack.errors import InputContractError
+
+    calls = []
+
+    def night(day, light, rng):
+        calls.append(light)
+        return SimpleNamespace(noisy=day // 8)
+
+    out = make_dark_set(tmp_path, "val", crops_per_photo=1, size=32, seed=0, simulator=night)
+    assert len(calls) == 3 and len(list((out / "dark").glob("*.png"))) == 3
+    with pytest.raises(InputContractError, match="simulator: expected 'simple' or a night simulator"):
+        make_dark_set(tmp_path, "val", simulator="synthdark")
+
+
 def test_extending_steps_resumes_but_other_changes_refuse(dark_images, tmp_path):
     from nighttrack.errors import InputContractError
 
