@@ -43,7 +43,7 @@ from .models import build_model
 from .presets import PRESET_DIR, load_variant, make_params
 from .targets import anchor_target, rpn_losses, training_anchors
 from .targets_car import car_locations, car_losses, car_target
-from .train_data import PairSampler, read_got10k_train
+from .train_data import PairSampler
 
 log = logging.getLogger(__name__)
 
@@ -114,20 +114,6 @@ def lr_at_epoch(cfg: TrainConfig, epoch: int) -> float:
     rest = max(1, cfg.epochs - cfg.warmup_epochs)
     lrs = np.logspace(math.log10(cfg.base_lr), math.log10(cfg.end_lr), rest)
     return float(lrs[min(epoch - cfg.warmup_epochs, rest - 1)])
-
-
-def load_training_sequences(paths: Seq[str | Path], skip_bad: bool = True) -> list[Sequence]:
-    """Sequences from each path: a GOT-10k ``train/`` folder, or any layout ``load_benchmark`` reads."""
-    out: list[Sequence] = []
-    for p in paths:
-        path = Path(p)
-        if path.is_dir() and any((d / "groundtruth.txt").is_file() for d in path.iterdir() if d.is_dir()):
-            out += read_got10k_train(path)
-        else:
-            from nighttrack.benchmarks import load_benchmark
-
-            out += load_benchmark(p, skip_bad=skip_bad).sequences
-    return out
 
 
 def _car_targets(boxes, negative, locations):

@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Iterable
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from nighttrack.precision import PRECISIONS
+
+if TYPE_CHECKING:
+    from nighttrack.types import Sequence
 
 HELP = "train SiamRPN++ (or SiamCAR) from scratch on sequence pairs (resumable)"
 DESCRIPTION = (
@@ -63,10 +69,29 @@ def _overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
+def load_training_sequences(paths: Iterable[str | Path], skip_bad: bool = True) -> list[Sequence]:
+    """Sequences from each path: a GOT-10k ``train/`` folder, or any layout ``load_benchmark`` reads.
+
+    Here in the app, not in the trackers plug-in: it joins the trackers' GOT-10k reader with the
+    benchmarks' readers, and plug-ins do not import each other.
+    """
+    from nighttrack.benchmarks import load_benchmark  # here: command modules import nothing heavy at the top
+    from nighttrack.trackers.train_data import read_got10k_train
+
+    out: list[Sequence] = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir() and any((d / "groundtruth.txt").is_file() for d in path.iterdir() if d.is_dir()):
+            out += read_got10k_train(path)
+        else:
+            out += load_benchmark(p, skip_bad=skip_bad).sequences
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from nighttrack.trackers.train import load_training_sequences, train
+    from nighttrack.trackers.train import train
 
     torch.set_num_threads(max(1, args.threads))
     sequences = load_training_sequences(args.data)

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 import torch
 from nighttrack.trackers.targets import anchor_target, rpn_losses, training_anchors
-from nighttrack.trackers.train import load_train_config, load_training_sequences, lr_at_epoch, train
+from nighttrack.trackers.train import load_train_config, lr_at_epoch, train
 from nighttrack.trackers.train_data import PairSampler, read_got10k_train
 
+from nighttrack.commands.train_tracker import load_training_sequences
 from nighttrack.errors import ConfigError, MissingDataError
 from nighttrack.types import Sequence
 from nighttrack.weights import load_state_dict_file
