@@ -31,10 +31,8 @@ def _write(root: Path, files: dict[str, str]) -> None:
 
 #: A tiny tree laid out like the project: two plug-in folders mapped into the package, and an app.
 TREE = {
-    "pyproject.toml": """
-        [tool.setuptools]
-        package-dir = { "nighttrack" = "nighttrack", "nighttrack.trackers" = "trackers", "nighttrack.enhancers" = "enhancers" }
-    """,
+    "pyproject.toml": '[tool.setuptools]\npackage-dir = { "nighttrack" = "nighttrack", '
+    '"nighttrack.trackers" = "trackers", "nighttrack.enhancers" = "enhancers" }\n',
     "nighttrack/__init__.py": "",
     "nighttrack/io.py": "import os\n",
     "nighttrack/pipe.py": """
@@ -47,7 +45,8 @@ TREE = {
             return build_tracker()
     """,
     "nighttrack/commands/__init__.py": "",
-    "nighttrack/commands/run.py": "from nighttrack.enhancers import dce\nfrom nighttrack.trackers import crop\n",
+    "nighttrack/commands/run.py": "from nighttrack.enhancers import dce\n"
+    "from nighttrack.trackers import crop\n",
     "trackers/__init__.py": "from nighttrack.io import os\n\n\ndef build_tracker():\n    return None\n",
     "trackers/crop.py": "from . import build_tracker\n",
     "trackers/data/not_a_package.py": "import nighttrack.commands\n",  # no __init__.py: not a module
