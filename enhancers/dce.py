@@ -20,8 +20,9 @@ import torch.nn.functional as F
 from torch import nn
 
 from nighttrack.errors import InputContractError
+from nighttrack.stage import PAD_MODES, pad_to_multiple
 
-from .base import PAD_MODES, LearnedEnhancer, pad_to_multiple
+from .base import LearnedEnhancer
 
 #: Feature width and number of curve iterations of the official network.
 NUMBER_F = 32

@@ -3,14 +3,45 @@
 A stage is an ``nn.Module`` mapping an N x 3 x H x W float tensor, **RGB in [0, 1]**, to the same shape
 and range, for any H and W: each stage pads, resizes and crops internally as its network needs.
 A learned stage exposes its network as ``.net`` (official state_dict keys and official forward).
+
+The helpers every stage family shares live here too: :func:`pad_to_multiple` (the one padding rule of the
+enhancers and the denoisers) and :class:`NetStage` (a fully convolutional network as a stage).
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .checks import check_image_tensor
+from .errors import InputContractError
+
+#: Padding modes of :func:`pad_to_multiple`.
+PAD_MODES = ("reflect", "replicate")
+
+
+def pad_to_multiple(x: torch.Tensor, multiple: int, mode: str = "reflect") -> tuple[torch.Tensor, int, int]:
+    """Pad the bottom and right of ``x`` (N x C x H x W) so that H and W are multiples of ``multiple``.
+
+    Nothing is padded on a side that is already a multiple (the CGDenoiser wrapper's rule). Reflect
+    padding needs a pad smaller than the side; when it is not, replicate padding is used for that call
+    (the official wrapper would fail there).
+
+    Returns:
+        The padded tensor and the original H and W (to crop back with ``out[..., :h, :w]``).
+    """
+    if multiple < 1:
+        raise InputContractError(f"pad multiple: expected an integer >= 1, got {multiple}")
+    if mode not in PAD_MODES:
+        raise InputContractError(f"pad_mode: expected one of {', '.join(PAD_MODES)}, got {mode!r}")
+    h, w = x.shape[-2:]
+    ph, pw = (-h) % multiple, (-w) % multiple
+    if ph == 0 and pw == 0:
+        return x, h, w
+    if mode == "reflect" and (ph >= h or pw >= w):
+        mode = "replicate"
+    return F.pad(x, (0, pw, 0, ph), mode=mode), h, w
 
 
 class Stage(nn.Module):
@@ -52,10 +83,25 @@ class Identity(Stage):
         return x
 
 
+class NetStage(Stage):
+    """A fully convolutional network as a stage: pad to ``multiple``, run, crop back, clamp to [0, 1].
+
+    Any input size; the network runs in float32 and the output keeps the input's dtype.
+    """
+
+    def __init__(self, net: nn.Module, name: str, multiple: int = 1, check_inputs: bool = True):
+        super().__init__(check_inputs=check_inputs)
+        self.net = net.eval()
+        self.name = name
+        self.multiple = multiple
+
+    def process(self, x: torch.Tensor) -> torch.Tensor:
+        padded, h, w = pad_to_multiple(x.float(), self.multiple)
+        return self.net(padded)[:, :, :h, :w].clamp(0, 1).to(x.dtype)
+
+
 def build_identity(weights: object = None, **options: object) -> Identity:
     """Builder for the registered ``none`` stage; ``weights`` must be ``None``."""
-    from .errors import InputContractError
-
     if weights is not None:
         raise InputContractError("stage 'none' takes no weights")
     return Identity(**options)  # type: ignore[arg-type]

@@ -33,7 +33,8 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 
-from nighttrack.denoisers.stage import CGDStage, pad_reflect
+from nighttrack.denoisers.stage import CGDStage
+from nighttrack.stage import pad_to_multiple
 
 #: (name, CGDConfig overrides of ``small``, stage options, what it changes). ``ref`` is the bundled default.
 CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
@@ -68,7 +69,7 @@ class ReducedStage(torch.nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[2], x.shape[3]
         m = 4 * self.factor  # the network needs multiples of 4 at the reduced size
-        y = pad_reflect(x, -(-h // m) * m, -(-w // m) * m)
+        y, _, _ = pad_to_multiple(x, m)
         small = F.avg_pool2d(y, self.factor)
         correction = self.stage._run(small) - small
         y = y + F.interpolate(correction, scale_factor=self.factor, mode="bilinear", align_corners=False)

@@ -77,7 +77,8 @@ def main() -> int:
 
     from nighttrack.denoisers import build_denoiser
     from nighttrack.denoisers.eager import reference_forward
-    from nighttrack.denoisers.stage import official_pad_size, pad_reflect, resize
+    from nighttrack.denoisers.stage import official_pad_size, resize
+    from nighttrack.stage import pad_to_multiple
 
     torch.manual_seed(args.seed)
     official = build_denoiser("cgd", weights=args.weights, config="official", resolution="official")
@@ -87,7 +88,7 @@ def main() -> int:
     def reference(x: torch.Tensor) -> torch.Tensor:
         h, w = x.shape[2:]
         ph, pw = official_pad_size(h), official_pad_size(w)
-        y = resize(pad_reflect(x, ph, pw), 256, 256)
+        y = resize(pad_to_multiple(x, 8)[0], 256, 256)  # to (ph, pw), the multiples of 8
         z_x, z_k = torch.zeros(1, 48, 64, 64), torch.zeros(1, 60, 3, 3)
         out = resize(reference_forward(state, cfg, y, z_x, z_k), ph, pw)
         return out[:, :, :h, :w].clamp(0, 1)

@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from ..stage import Stage
+from ..stage import NetStage
 from ..weights import load_weights
 
 
@@ -37,24 +37,6 @@ class DnCNN(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return x - self.model(x)
-
-
-class NetStage(Stage):
-    """A fully convolutional denoiser network as a stage (any size; output clamped to [0, 1])."""
-
-    def __init__(self, net: nn.Module, name: str, multiple: int = 1, check_inputs: bool = True):
-        super().__init__(check_inputs=check_inputs)
-        self.net = net.eval()
-        self.name = name
-        self.multiple = multiple
-
-    def process(self, x: torch.Tensor) -> torch.Tensor:
-        from .stage import pad_reflect
-
-        h, w = x.shape[2:]
-        m = self.multiple
-        y = self.net(pad_reflect(x.float(), -(-h // m) * m, -(-w // m) * m))
-        return y[:, :, :h, :w].clamp(0, 1).to(x.dtype)
 
 
 def build_dncnn(weights: str | os.PathLike | None = None, **options: Any) -> NetStage:

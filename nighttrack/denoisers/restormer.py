@@ -14,9 +14,9 @@ from typing import Any
 import torch
 from torch import nn
 
+from ..stage import NetStage
 from ..weights import load_weights
 from .blocks import TransformerBlock
-from .dncnn import NetStage
 
 
 def _level(dim: int, n: int, heads: int, ffn: float, bias: bool, norm: str) -> nn.Sequential:

@@ -32,7 +32,7 @@ from ..compiling import LazyCompiled, WeightsWatch
 from ..errors import InputContractError
 from ..precision import PRECISIONS as PRECISIONS  # re-exported: it was defined here
 from ..precision import check_precision
-from ..stage import Stage
+from ..stage import Stage, pad_to_multiple
 from ..training import autocast
 from .blocks import set_kernels
 from .cgd import CGD
@@ -44,15 +44,6 @@ OFFICIAL_SIZE = 256
 QUIRKS = ("stochastic-latents", "height-only-resize")
 #: ``compile`` options of the stage (see :class:`CGDStage`).
 COMPILE_MODES = ("none", "kernels", "network")
-
-
-def pad_reflect(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
-    """Pad bottom/right to h x w: reflection, or edge replication when the input is too small to reflect."""
-    ph, pw = h - x.shape[2], w - x.shape[3]
-    if ph == 0 and pw == 0:
-        return x
-    mode = "reflect" if ph < x.shape[2] and pw < x.shape[3] else "replicate"
-    return F.pad(x, (0, pw, 0, ph), mode=mode)
 
 
 def resize(x: torch.Tensor, h: int, w: int) -> torch.Tensor:
@@ -150,7 +141,7 @@ class CGDStage(Stage):
         x = x.float()
         if self.resolution == "official":
             ph, pw = official_pad_size(h), official_pad_size(w)
-            y = pad_reflect(x, ph, pw)
+            y, _, _ = pad_to_multiple(x, 8)  # to (ph, pw): official_pad_size is the multiple of 8
             if "height-only-resize" in self.quirks:
                 needs = ph != OFFICIAL_SIZE
             else:
@@ -160,10 +151,10 @@ class CGDStage(Stage):
             else:
                 y = self._run(y)
         elif self.resolution == "half":
-            y = pad_reflect(x, -(-h // 8) * 8, -(-w // 8) * 8)
+            y, _, _ = pad_to_multiple(x, 8)
             small = F.avg_pool2d(y, 2)
             correction = self._run(small) - small
             y = y + F.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)
         else:
-            y = self._run(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
+            y = self._run(pad_to_multiple(x, 4)[0])
         return y[:, :, :h, :w].clamp(0.0, 1.0).to(dtype).contiguous()

@@ -8,8 +8,9 @@ import torch
 from nighttrack.denoisers import DENOISERS, build_denoiser, list_denoisers
 from nighttrack.denoisers.cgd import CGD
 from nighttrack.denoisers.config import get_config
-from nighttrack.denoisers.stage import CGDStage, official_pad_size, pad_reflect, resize
+from nighttrack.denoisers.stage import CGDStage, official_pad_size, resize
 from nighttrack.errors import CheckpointMismatchError, ConfigError, InputContractError
+from nighttrack.stage import pad_to_multiple
 from nighttrack.weights import save_state_dict
 
 
@@ -31,7 +32,8 @@ def test_official_resolution_matches_manual_pipeline(size):
     x = torch.rand(1, 3, size, size)
     padded = official_pad_size(size)
     assert padded == {127: 128, 255: 256, 287: 288, 256: 256}[size]
-    y = pad_reflect(x, padded, padded)
+    y, _, _ = pad_to_multiple(x, 8)
+    assert y.shape[2:] == (padded, padded)
     with torch.no_grad():
         if padded != 256:
             expect = resize(stage.net(resize(y, 256, 256)), padded, padded)
@@ -48,7 +50,7 @@ def test_native_resolution_and_height_only_quirk():
     x = torch.rand(2, 3, 127, 61)
     with torch.no_grad():
         out = stage(x)
-        direct = stage.net(pad_reflect(x, 128, 64))[:, :, :127, :61].clamp(0, 1)
+        direct = stage.net(pad_to_multiple(x, 4)[0])[:, :, :127, :61].clamp(0, 1)
     assert torch.allclose(out, direct, atol=1e-5)
     fixed = _tiny_stage(resolution="official")
     quirk = _tiny_stage(resolution="official", quirks=("height-only-resize",))
@@ -63,7 +65,8 @@ def test_half_resolution_adds_the_doubled_correction():
     x = torch.rand(1, 3, 127, 61)
     with torch.no_grad():
         out = stage(x)
-        padded = pad_reflect(x, 128, 64)
+        padded, _, _ = pad_to_multiple(x, 8)
+        assert padded.shape[2:] == (128, 64)
         small = torch.nn.functional.avg_pool2d(padded, 2)
         correction = stage.net(small) - small
         up = torch.nn.functional.interpolate(correction, scale_factor=2, mode="bilinear", align_corners=False)

@@ -3,10 +3,10 @@ import shutil
 import pytest
 import torch
 from nighttrack.enhancers import WEIGHTS, build_enhancer
-from nighttrack.enhancers.base import pad_to_multiple
 from nighttrack.enhancers.dce import DCENet
 
 from nighttrack.errors import CheckpointMismatchError, InputContractError, MissingWeightsError
+from nighttrack.stage import pad_to_multiple
 from nighttrack.weights import save_state_dict, weights_dir
 from tests.conftest import shared_file
 from tests.enhancers.helpers import synthetic_dark
