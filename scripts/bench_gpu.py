@@ -8,7 +8,7 @@ which synchronises):
    ``--cgd-weights``: speed does not depend on them) on 1 x 3 x 256 x 256, as ``eager`` (our stage's
    network, channels-last), ``compile`` (``torch.compile``, default mode) and ``graphs``
    (``torch.compile(mode="reduce-overhead")``: CUDA graphs, which remove the launch overhead of the many
-   small kernels), in fp32, fp16 and bf16 (autocast); ms, fps and the ratio to eager fp32 in the same
+   small kernels), in fp32, bf16 and fp16 (autocast); ms, fps and the ratio to eager fp32 in the same
    process (the faithful reference). Paper: 30 fps on an RTX 3060; goal >= 60 fps.
 2. ``tracker step``: SiamRPN++ alex-narrow ``track()`` on synthetic 640 x 360 frames, per precision.
 3. ``chain``: the same with DCE++ and CGD (``small`` at ``half``, the bundled CPU chain, and ``official``),
@@ -30,8 +30,11 @@ from typing import Any
 import numpy as np
 import torch
 
-PRECISIONS = ("fp32", "fp16", "bf16")
-DTYPES = {"fp16": torch.float16, "bf16": torch.bfloat16}
+from nighttrack.precision import DTYPE_NAMES
+from nighttrack.precision import autocast as precision_autocast
+
+#: The precisions that compute (``auto`` resolves to one of them), as nighttrack.precision defines them.
+PRECISIONS = tuple(DTYPE_NAMES)
 
 
 def sync(device: str) -> None:
@@ -66,9 +69,8 @@ def _wall_ms(fn: Callable[[], Any]) -> float:
 
 
 def autocast(precision: str, device: str = "cuda"):
-    """Autocast for fp16 / bf16 on the device; a disabled one for fp32."""
-    kind = torch.device(device).type
-    return torch.autocast(kind, dtype=DTYPES.get(precision, torch.float32), enabled=precision != "fp32")
+    """Autocast for fp16 / bf16 on the device; none for fp32 (fp16 allowed on the CPU, as in the chain)."""
+    return precision_autocast(device, precision, cpu_fp16=True)
 
 
 def bench_cgd(
