@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nighttrack.errors import DataFormatError, MissingDataError, UnknownNameError
-from nighttrack.types import Sequence
+from nighttrack.types import TrackSequence
 
 from . import layouts
 from .catalog import BENCHMARKS, kind_of
@@ -22,7 +22,7 @@ LAYOUTS = ("data_seq", "sequences", "pysot_json", "per_sequence")
 
 @dataclass
 class Benchmark:
-    """A benchmark read from disk; frames are read lazily by each :class:`~nighttrack.types.Sequence`.
+    """A benchmark read from disk; frames are read lazily by each :class:`~nighttrack.types.TrackSequence`.
 
     Attributes:
         name: the benchmark's name (folder name or JSON stem); results live under ``<results>/<name>/``.
@@ -35,7 +35,7 @@ class Benchmark:
 
     name: str
     root: Path
-    sequences: list[Sequence]
+    sequences: list[TrackSequence]
     attribute_names: list[str] = field(default_factory=list)
     layout: str = ""
     kind: str | None = None
@@ -43,7 +43,7 @@ class Benchmark:
     def __post_init__(self) -> None:
         self._index = {s.name: s for s in self.sequences}
 
-    def __getitem__(self, key: str | int) -> Sequence:
+    def __getitem__(self, key: str | int) -> TrackSequence:
         if isinstance(key, int):
             return self.sequences[key]
         try:
@@ -57,11 +57,11 @@ class Benchmark:
     def __len__(self) -> int:
         return len(self.sequences)
 
-    def __iter__(self) -> Iterator[Sequence]:
+    def __iter__(self) -> Iterator[TrackSequence]:
         return iter(self.sequences)
 
     def names(self) -> list[str]:
-        """Sequence names, sorted."""
+        """TrackSequence names, sorted."""
         return [s.name for s in self.sequences]
 
     @property

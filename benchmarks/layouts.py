@@ -25,7 +25,7 @@ import numpy as np
 from nighttrack.boxfile import read_box_file
 from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
 from nighttrack.io import IMAGE_EXTENSIONS
-from nighttrack.types import Sequence
+from nighttrack.types import TrackSequence
 
 log = logging.getLogger(__name__)
 
@@ -109,7 +109,9 @@ def _attributes_for(root: Path, name: str, names: list[str]) -> dict[str, bool]:
     return {}
 
 
-def _guarded(items: list[str], build: Callable[[str], Sequence], skip_bad: bool) -> Iterator[Sequence]:
+def _guarded(
+    items: list[str], build: Callable[[str], TrackSequence], skip_bad: bool
+) -> Iterator[TrackSequence]:
     for item in items:
         try:
             yield build(item)
@@ -129,21 +131,23 @@ def read_data_seq(
     skip_bad: bool = False,
     images: str = "data_seq",
     anno: str = "anno",
-) -> list[Sequence]:
+) -> list[TrackSequence]:
     """``<root>/<images>/<seq>/*`` with ``<root>/<anno>/<seq>.txt`` (``data_seq`` and ``sequences``)."""
     image_root, anno_root = root / images, root / anno
 
-    def build(name: str) -> Sequence:
+    def build(name: str) -> TrackSequence:
         frames = list_frames(image_root / name)
         gt_path = anno_root / f"{name}.txt"
         gt = read_box_file(gt_path)
         _check_lengths(name, frames, gt, gt_path)
-        return Sequence(name, frames, gt, _attributes_for(root, name, attribute_names))
+        return TrackSequence(name, frames, gt, _attributes_for(root, name, attribute_names))
 
     return list(_guarded(_subdirs(image_root), build, skip_bad))
 
 
-def read_sequences_layout(root: Path, attribute_names: list[str], skip_bad: bool = False) -> list[Sequence]:
+def read_sequences_layout(
+    root: Path, attribute_names: list[str], skip_bad: bool = False
+) -> list[TrackSequence]:
     """UAVDark135 layout B: ``Sequences/<seq>/`` with ``anno_revise/<seq>.txt`` (else ``anno/``)."""
     anno = next((d for d in SEQUENCES_ANNO_DIRS if (root / d).is_dir()), None)
     if anno is None:
@@ -151,10 +155,10 @@ def read_sequences_layout(root: Path, attribute_names: list[str], skip_bad: bool
     return read_data_seq(root, attribute_names, skip_bad, images="Sequences", anno=anno)
 
 
-def read_per_sequence(root: Path, attribute_names: list[str], skip_bad: bool = False) -> list[Sequence]:
+def read_per_sequence(root: Path, attribute_names: list[str], skip_bad: bool = False) -> list[TrackSequence]:
     """UAVDark135 layout C: ``<seq>/imgs/`` + ``<seq>/groundtruth_rect.txt`` + ``<seq>/attributes.txt``."""
 
-    def build(name: str) -> Sequence:
+    def build(name: str) -> TrackSequence:
         folder = root / name
         image_dir = next((folder / d for d in PER_SEQUENCE_IMAGE_DIRS if (folder / d).is_dir()), None)
         if image_dir is None:
@@ -165,7 +169,7 @@ def read_per_sequence(root: Path, attribute_names: list[str], skip_bad: bool = F
         _check_lengths(name, frames, gt, gt_path)
         attr_path = folder / PER_SEQUENCE_ATTR
         attrs = read_attribute_flags(attr_path, attribute_names) if attr_path.is_file() else {}
-        return Sequence(name, frames, gt, attrs)
+        return TrackSequence(name, frames, gt, attrs)
 
     names = [n for n in _subdirs(root) if is_per_sequence_dir(root / n)]
     return list(_guarded(names, build, skip_bad))
@@ -191,7 +195,7 @@ def load_json_index(path: Path) -> dict:
 
 def read_pysot_json(
     path: Path, attribute_names: list[str], skip_bad: bool = False
-) -> tuple[list[Sequence], list[str]]:
+) -> tuple[list[TrackSequence], list[str]]:
     """A pysot-toolkit JSON index ``<name>.json``: image paths relative to its folder.
 
     Returns:
@@ -202,7 +206,7 @@ def read_pysot_json(
     root = path.parent
     seen: list[str] = list(attribute_names)
 
-    def build(name: str) -> Sequence:
+    def build(name: str) -> TrackSequence:
         record = data[name]
         where = f"{path}: sequence '{name}'"
         if not isinstance(record, dict):
@@ -227,7 +231,7 @@ def read_pysot_json(
         for a in attrs:
             if a not in seen:
                 seen.append(a)
-        return Sequence(name, frames, gt, {a: True for a in attrs})
+        return TrackSequence(name, frames, gt, {a: True for a in attrs})
 
     sequences = list(_guarded(sorted(data), build, skip_bad))
     for seq in sequences:  # every sequence knows every flag

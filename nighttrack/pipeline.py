@@ -315,7 +315,7 @@ class Pipeline:
         return self.spec.run_name
 
     def run(self, sequence) -> tuple[np.ndarray, np.ndarray]:
-        """Track one :class:`~nighttrack.types.Sequence`: N x 4 boxes (x, y, w, h, pixels) and N seconds."""
+        """Track one :class:`~nighttrack.types.TrackSequence`: N x 4 boxes (x, y, w, h, px) and N seconds."""
         from .runner import run_sequence
 
         return run_sequence(self.tracker, sequence)

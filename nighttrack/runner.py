@@ -35,7 +35,8 @@ import numpy as np
 
 from .checks import check_box
 from .errors import InputContractError, NightTrackError
-from .types import Sequence, Tracker
+from .types import Tracker
+from .types import TrackSequence as Sequence  # the body keeps its old name until the runner split
 
 log = logging.getLogger(__name__)
 

@@ -6,8 +6,7 @@ Conventions: frames are H x W x 3 uint8 **BGR** (as ``cv2.imread`` returns); box
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from collections.abc import Sequence as SequenceABC
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -29,7 +28,7 @@ class TrackResult:
 class Tracker(Protocol):
     """A single-object tracker. It does the maths; :mod:`nighttrack.runner` owns loop, timing and files."""
 
-    def init(self, frame: np.ndarray, box: SequenceABC[float]) -> None:
+    def init(self, frame: np.ndarray, box: Sequence[float]) -> None:
         """Start on ``frame`` (H x W x 3 uint8 BGR) with the target at ``box`` (x, y, w, h)."""
 
     def track(self, frame: np.ndarray) -> TrackResult:
@@ -37,8 +36,10 @@ class Tracker(Protocol):
 
 
 @dataclass
-class Sequence:
+class TrackSequence:
     """One benchmark sequence; frames are read lazily.
+
+    Named so as not to shadow :class:`collections.abc.Sequence` (it was ``Sequence``).
 
     Attributes:
         name: sequence name (the results file is ``<name>.txt``).

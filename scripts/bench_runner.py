@@ -21,7 +21,7 @@ import torch
 
 from nighttrack.pipeline import ChainSpec
 from nighttrack.runner import run_benchmark
-from nighttrack.types import Sequence
+from nighttrack.types import TrackSequence
 
 SIZE = (240, 320)  # frame height, width (px)
 SIDE = 24  # target side (px)
@@ -45,13 +45,13 @@ class Render:
         return frame
 
 
-def sequences(count: int, frames: int) -> list[Sequence]:
+def sequences(count: int, frames: int) -> list[TrackSequence]:
     out = []
     for k in range(count):
         render = Render(1.0 + 0.5 * k)
         gt = np.array([render.box(i) for i in range(frames)])
         out.append(
-            Sequence(f"seq{k}", [Path(f"seq{k}/{i:05d}.png") for i in range(frames)], gt, loader=render)
+            TrackSequence(f"seq{k}", [Path(f"seq{k}/{i:05d}.png") for i in range(frames)], gt, loader=render)
         )
     return out
 

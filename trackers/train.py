@@ -14,7 +14,7 @@ import dataclasses
 import logging
 import math
 import time
-from collections.abc import Sequence as Seq
+from collections.abc import TrackSequence as Seq
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -36,7 +36,7 @@ from nighttrack.training import (
     seed_everything,
     set_generator_state,
 )
-from nighttrack.types import Sequence
+from nighttrack.types import TrackSequence
 from nighttrack.weights import save_state_dict
 
 from .models import build_model
@@ -131,7 +131,7 @@ def _targets(boxes, negative, anchors, cfg, rng):
 
 
 def train(
-    sequences: Seq[Sequence],
+    sequences: Seq[TrackSequence],
     out_dir: str | Path,
     variant: str = "alex-narrow",
     config: str = "siamrpnpp-cpu",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence as Seq
+from collections.abc import TrackSequence as Seq
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +22,7 @@ import numpy as np
 
 from nighttrack.errors import DataFormatError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS
-from nighttrack.types import Sequence
+from nighttrack.types import TrackSequence
 
 log = logging.getLogger(__name__)
 
@@ -35,14 +35,14 @@ class Pair:
     negative: bool
 
 
-def valid_frames(seq: Sequence) -> np.ndarray:
+def valid_frames(seq: TrackSequence) -> np.ndarray:
     """Indices of frames whose box is finite with w, h > 0."""
     gt = np.asarray(seq.groundtruth, np.float64)
     ok = np.isfinite(gt).all(axis=1) & (gt[:, 2] > 0) & (gt[:, 3] > 0)
     return np.flatnonzero(ok)
 
 
-def read_got10k_train(root: str | Path) -> list[Sequence]:
+def read_got10k_train(root: str | Path) -> list[TrackSequence]:
     """GOT-10k's train layout: ``<root>/<seq>/*.jpg`` + ``groundtruth.txt`` (x,y,w,h per line, commas)."""
     root = Path(root)
     if not root.is_dir():
@@ -59,7 +59,7 @@ def read_got10k_train(root: str | Path) -> list[Sequence]:
             raise DataFormatError(f"{gt_file}: not comma-separated x,y,w,h lines ({exc})") from exc
         if gt.shape[1] != 4 or len(gt) != len(frames):
             raise DataFormatError(f"{gt_file}: {len(gt)} boxes for {len(frames)} frames (or not 4 columns)")
-        out.append(Sequence(d.name, frames, gt))
+        out.append(TrackSequence(d.name, frames, gt))
     if not out:
         raise MissingDataError(f"{root}: no <seq>/groundtruth.txt sequences")
     return out
@@ -80,13 +80,13 @@ class PairSampler:
     """Samples :class:`Pair` objects from sequences; deterministic given its generator state.
 
     Args:
-        sequences: training sequences (frames read lazily with ``Sequence.frame``).
+        sequences: training sequences (frames read lazily with ``TrackSequence.frame``).
         cfg: a :class:`~nighttrack.trackers.train.TrainConfig`.
         color_pca: 3 x 3 colour matrix (RGB rows).
         seed: generator seed (each DDP rank passes seed + rank).
     """
 
-    def __init__(self, sequences: Seq[Sequence], cfg, color_pca, seed: int = 0):
+    def __init__(self, sequences: Seq[TrackSequence], cfg, color_pca, seed: int = 0):
         self.sequences = [s for s in sequences if len(valid_frames(s)) > 0]
         if not self.sequences:
             raise MissingDataError("no training sequence has a valid box")

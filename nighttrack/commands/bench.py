@@ -289,7 +289,7 @@ def measure(
     the header; see :func:`machine_info` and :func:`time_precisions`; ``precisions=False`` skips the
     per-precision timings, as for the onnxruntime backend, which runs fp32 graphs)."""
     from nighttrack.runner import run_sequence
-    from nighttrack.types import Sequence
+    from nighttrack.types import TrackSequence
 
     tracker = spec.build_tracker()
     spec = spec.resolved(tracker)
@@ -307,7 +307,7 @@ def measure(
     }
     result.update(time_stages(chain, sizes, spec.device, repeats, warmup))
     n = max(2, min(frames, len(sequence)))
-    short = Sequence(
+    short = TrackSequence(
         sequence.name, sequence.frames[:n], sequence.groundtruth[:n], sequence.attributes, sequence.loader
     )
     loaded = [short.frame(i) for i in range(n)]

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from nighttrack.precision import PRECISIONS
 
 if TYPE_CHECKING:
-    from nighttrack.types import Sequence
+    from nighttrack.types import TrackSequence
 
 HELP = "train SiamRPN++ (or SiamCAR) from scratch on sequence pairs (resumable)"
 DESCRIPTION = (
@@ -69,7 +69,7 @@ def _overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
-def load_training_sequences(paths: Iterable[str | Path], skip_bad: bool = True) -> list[Sequence]:
+def load_training_sequences(paths: Iterable[str | Path], skip_bad: bool = True) -> list[TrackSequence]:
     """Sequences from each path: a GOT-10k ``train/`` folder, or any layout ``load_benchmark`` reads.
 
     Here in the app, not in the trackers plug-in: it joins the trackers' GOT-10k reader with the
@@ -78,7 +78,7 @@ def load_training_sequences(paths: Iterable[str | Path], skip_bad: bool = True) 
     from nighttrack.benchmarks import load_benchmark  # here: command modules import nothing heavy at the top
     from nighttrack.trackers.train_data import read_got10k_train
 
-    out: list[Sequence] = []
+    out: list[TrackSequence] = []
     for p in paths:
         path = Path(p)
         if path.is_dir() and any((d / "groundtruth.txt").is_file() for d in path.iterdir() if d.is_dir()):

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nighttrack.types import Sequence, TrackResult
+from nighttrack.types import TrackResult, TrackSequence
 
 H, W, SIDE = 48, 64, 10
 
@@ -40,14 +40,14 @@ class IndexLoader:
         return render(int(Path(path).stem), self.speed)
 
 
-def memory_sequence(name: str, n: int = 8, speed: float = 2.0) -> Sequence:
+def memory_sequence(name: str, n: int = 8, speed: float = 2.0) -> TrackSequence:
     """A sequence rendered in memory, ``n`` frames."""
     gt = np.array([square_box(i, speed) for i in range(n)], dtype=np.float64)
     frames = [Path(name) / f"{i:05d}.png" for i in range(n)]
-    return Sequence(name, frames, gt, loader=IndexLoader(speed))
+    return TrackSequence(name, frames, gt, loader=IndexLoader(speed))
 
 
-def file_sequence(root: Path, name: str, n: int = 6, speed: float = 2.0) -> Sequence:
+def file_sequence(root: Path, name: str, n: int = 6, speed: float = 2.0) -> TrackSequence:
     """The same sequence written as PNG files under ``root/name``, read with the default loader."""
     import cv2
 
@@ -59,7 +59,7 @@ def file_sequence(root: Path, name: str, n: int = 6, speed: float = 2.0) -> Sequ
         cv2.imwrite(str(path), render(i, speed))
         frames.append(path)
     gt = np.array([square_box(i, speed) for i in range(n)], dtype=np.float64)
-    return Sequence(name, frames, gt)
+    return TrackSequence(name, frames, gt)
 
 
 class CentroidTracker:

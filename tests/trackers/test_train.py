@@ -14,7 +14,7 @@ from nighttrack.trackers.train_data import PairSampler, read_got10k_train
 
 from nighttrack.commands.train_tracker import load_training_sequences
 from nighttrack.errors import ConfigError, MissingDataError
-from nighttrack.types import Sequence
+from nighttrack.types import TrackSequence
 from nighttrack.weights import load_state_dict_file
 
 from .helpers import synthetic_sequence
@@ -26,7 +26,7 @@ def _memory_sequence(n=8, seed=0):
     frames, boxes = synthetic_sequence(n, size=(200, 150), start=(50, 40), step=(6, 3), seed=seed)
     paths = [Path(f"mem{seed}/{i}.png") for i in range(n)]
     table = dict(zip(paths, frames))
-    return Sequence(f"mem{seed}", paths, np.array(boxes), loader=table.__getitem__)
+    return TrackSequence(f"mem{seed}", paths, np.array(boxes), loader=table.__getitem__)
 
 
 def test_training_anchors_grid():
