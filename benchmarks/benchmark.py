@@ -117,10 +117,10 @@ def _resolve_name(name: str) -> Path | Benchmark | None:
     if name in BENCHMARKS:
         target = BENCHMARKS.get(name)
         return target() if callable(target) else Path(target)
-    home = os.environ.get("NIGHTTRACK_HOME")
-    if home and (Path(home) / "benchmarks" / name).exists():
-        return Path(home) / "benchmarks" / name
-    return None
+    from nighttrack.weights import nighttrack_home  # $NIGHTTRACK_HOME with its default, as everywhere
+
+    folder = nighttrack_home() / "benchmarks" / name
+    return folder if folder.exists() else None
 
 
 def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> Benchmark:
@@ -129,7 +129,7 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
     Args:
         path_or_name: a path (layout detected, see :func:`detect_layout`) or a name registered in
             :data:`~nighttrack.benchmarks.BENCHMARKS` (e.g. ``"synthdark-mini"``) or a folder under
-            ``$NIGHTTRACK_HOME/benchmarks/``.
+            ``<nighttrack home>/benchmarks/`` (``$NIGHTTRACK_HOME``, default ``~/.cache/nighttrack``).
         skip_bad: log a warning and skip a sequence that cannot be read (missing or malformed annotation,
             empty folder) instead of raising.
 

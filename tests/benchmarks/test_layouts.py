@@ -191,6 +191,14 @@ def test_name_under_nighttrack_home(tmp_path, monkeypatch):
     assert load_benchmark("mybench").names() == ["s"]
 
 
+def test_name_under_the_default_nighttrack_home(tmp_path, monkeypatch):
+    # without $NIGHTTRACK_HOME the names resolve under its default, ~/.cache/nighttrack, as the weights do
+    monkeypatch.delenv("NIGHTTRACK_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path))
+    make_data_seq(tmp_path / ".cache" / "nighttrack" / "benchmarks" / "mybench", {"s": 2})
+    assert load_benchmark("mybench").names() == ["s"]
+
+
 def test_declared_attribute_names(tmp_path):
     root = tmp_path / "mybench"
     make_data_seq(root, {"s1": 2, "s2": 2}, attributes={"s1": "1,0", "s2": "0,1"})
