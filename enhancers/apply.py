@@ -10,32 +10,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nighttrack.checks import check_frame
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_bytes, read_image
 from nighttrack.precision import autocast
+from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
 
 log = logging.getLogger(__name__)
 
 VIDEO_EXTENSIONS = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
 #: FourCC per output video extension (OpenCV's built-in encoders).
 FOURCC = {".avi": "MJPG", ".mp4": "mp4v", ".m4v": "mp4v", ".mov": "mp4v", ".mkv": "MJPG", ".webm": "MJPG"}
-
-
-def bgr_to_tensor(frame: np.ndarray) -> torch.Tensor:
-    """H x W x 3 uint8 BGR -> 1 x 3 x H x W float RGB in [0, 1]."""
-    check_frame(frame)
-    return (
-        torch.from_numpy(np.ascontiguousarray(frame[:, :, ::-1].transpose(2, 0, 1))).float().div_(255.0)[None]
-    )
-
-
-def tensor_to_bgr(x: torch.Tensor) -> np.ndarray:
-    """1 x 3 x H x W float RGB in [0, 1] -> H x W x 3 uint8 BGR (rounded, clamped)."""
-    arr = (
-        x[0].detach().float().clamp(0, 1).mul(255.0).add_(0.5).to(torch.uint8).permute(1, 2, 0).cpu().numpy()
-    )
-    return np.ascontiguousarray(arr[:, :, ::-1])
 
 
 def enhance_frame(stage: torch.nn.Module, frame: np.ndarray, precision: str = "auto") -> np.ndarray:

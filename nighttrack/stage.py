@@ -4,18 +4,37 @@ A stage is an ``nn.Module`` mapping an N x 3 x H x W float tensor, **RGB in [0, 
 and range, for any H and W: each stage pads, resizes and crops internally as its network needs.
 A learned stage exposes its network as ``.net`` (official state_dict keys and official forward).
 
-The helpers every stage family shares live here too: :func:`pad_to_multiple` (the one padding rule of the
+The helpers every stage family shares live here too: :func:`bgr_to_tensor` and :func:`tensor_to_bgr`
+(a frame in and out of the stage contract), :func:`pad_to_multiple` (the one padding rule of the
 enhancers and the denoisers) and :class:`NetStage` (a fully convolutional network as a stage).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .checks import check_image_tensor
+from .checks import check_frame, check_image_tensor
 from .errors import InputContractError
+
+
+def bgr_to_tensor(frame: np.ndarray) -> torch.Tensor:
+    """H x W x 3 uint8 BGR -> 1 x 3 x H x W float RGB in [0, 1] (a stage's input)."""
+    check_frame(frame)
+    return (
+        torch.from_numpy(np.ascontiguousarray(frame[:, :, ::-1].transpose(2, 0, 1))).float().div_(255.0)[None]
+    )
+
+
+def tensor_to_bgr(x: torch.Tensor) -> np.ndarray:
+    """1 x 3 x H x W float RGB in [0, 1] (a stage's output) -> H x W x 3 uint8 BGR (rounded, clamped)."""
+    arr = (
+        x[0].detach().float().clamp(0, 1).mul(255.0).add_(0.5).to(torch.uint8).permute(1, 2, 0).cpu().numpy()
+    )
+    return np.ascontiguousarray(arr[:, :, ::-1])
+
 
 #: Padding modes of :func:`pad_to_multiple`.
 PAD_MODES = ("reflect", "replicate")

@@ -71,7 +71,8 @@ def cgd_pairs(src: Path, out: Path, enhancer: str, weights: str | None, half: bo
     import torch
     from nighttrack.benchmarks.synthdark import read_pairs
     from nighttrack.enhancers import build_enhancer
-    from nighttrack.enhancers.apply import bgr_to_tensor, tensor_to_bgr
+
+    from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
 
     torch.set_num_threads(1)
     stage = build_enhancer(enhancer, weights=weights).eval()

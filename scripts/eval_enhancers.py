@@ -47,10 +47,10 @@ def main() -> None:
     logging.basicConfig(level=logging.WARNING)
 
     from nighttrack.enhancers import build_enhancer
-    from nighttrack.enhancers.apply import bgr_to_tensor
     from skimage.metrics import structural_similarity
 
     from nighttrack.io import atomic_write_json, read_image
+    from nighttrack.stage import bgr_to_tensor
 
     root = Path(args.pairs)
     names = sorted(p.name for p in (root / "dark").glob("*.png"))

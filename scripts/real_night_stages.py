@@ -38,7 +38,7 @@ def tracker_view(frame: np.ndarray) -> np.ndarray:
 
 def run_stages(crop: np.ndarray, stages) -> np.ndarray:
     """Apply a list of stages (RGB [0, 1] N x 3 x H x W) to a BGR uint8 crop; BGR uint8 out."""
-    from nighttrack.enhancers.apply import bgr_to_tensor, tensor_to_bgr
+    from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
 
     x = bgr_to_tensor(crop)
     with torch.inference_mode():

@@ -23,6 +23,7 @@ import torch
 
 from ..errors import DataFormatError, MissingDataError
 from ..io import IMAGE_EXTENSIONS, read_image
+from ..stage import bgr_to_tensor
 
 log = logging.getLogger(__name__)
 
@@ -68,17 +69,6 @@ def find_pairs(root: str | Path, split: str = "train", required: bool = True) ->
     if not noisy:
         raise MissingDataError(f"{noisy_dir}: no images")
     return [(noisy[k], clean[k]) for k in sorted(noisy)]
-
-
-def to_tensor(image_bgr: np.ndarray) -> torch.Tensor:
-    """H x W x 3 uint8 BGR -> 3 x H x W float RGB in [0, 1]."""
-    return torch.from_numpy(np.ascontiguousarray(image_bgr[:, :, ::-1].transpose(2, 0, 1))).float() / 255.0
-
-
-def to_bgr_uint8(x: torch.Tensor) -> np.ndarray:
-    """3 x H x W float RGB [0, 1] -> H x W x 3 uint8 BGR (rounded)."""
-    a = (x.detach().float().clamp(0, 1) * 255.0 + 0.5).to(torch.uint8).cpu().numpy()
-    return np.ascontiguousarray(a.transpose(1, 2, 0)[:, :, ::-1])
 
 
 def dihedral(a: np.ndarray, k: int) -> np.ndarray:
@@ -137,6 +127,6 @@ class PairSampler:
             y, x = int(rng.integers(h - patch + 1)), int(rng.integers(w - patch + 1))
             a, b = a[y : y + patch, x : x + patch], b[y : y + patch, x : x + patch]
             k = int(rng.integers(8)) if self.augment else 0
-            noisy.append(to_tensor(dihedral(a, k)))
-            clean.append(to_tensor(dihedral(b, k)))
+            noisy.append(bgr_to_tensor(dihedral(a, k))[0])
+            clean.append(bgr_to_tensor(dihedral(b, k))[0])
         return torch.stack(noisy), torch.stack(clean)

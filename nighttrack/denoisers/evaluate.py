@@ -11,7 +11,8 @@ from typing import Any
 
 import torch
 
-from .data import find_pairs, load_pair, to_tensor
+from ..stage import bgr_to_tensor
+from .data import find_pairs, load_pair
 from .metrics import psnr, ssim
 
 log = logging.getLogger(__name__)
@@ -39,7 +40,7 @@ def load_split(
     out = []
     for a, b in pairs[: limit or None]:
         n, c = load_pair(a, b)
-        out.append((to_tensor(n)[None], to_tensor(c)[None]))
+        out.append((bgr_to_tensor(n), bgr_to_tensor(c)))
     return out
 
 

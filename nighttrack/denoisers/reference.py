@@ -14,8 +14,7 @@ import torch
 import yaml
 
 from ..errors import ConfigError, InputContractError
-from ..stage import Stage
-from .data import to_bgr_uint8, to_tensor
+from ..stage import Stage, bgr_to_tensor, tensor_to_bgr
 
 
 @lru_cache(maxsize=1)
@@ -46,7 +45,7 @@ class OpenCVStage(Stage):
         raise NotImplementedError
 
     def process(self, x: torch.Tensor) -> torch.Tensor:
-        out = [to_tensor(self._denoise_bgr(to_bgr_uint8(img))) for img in x]
+        out = [bgr_to_tensor(self._denoise_bgr(tensor_to_bgr(img[None])))[0] for img in x]
         return torch.stack(out).to(device=x.device, dtype=x.dtype)
 
     def extra_repr(self) -> str:

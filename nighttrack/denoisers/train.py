@@ -226,15 +226,15 @@ def _generator(seed: int, step: int, rank: int) -> torch.Generator:
 @torch.no_grad()
 def validate(net: nn.Module, pairs: list, device: torch.device, limit: int = 0) -> tuple[float, float]:
     """Mean PSNR / SSIM of the network (prior-mean latents, native size) on validation pairs."""
-    from ..stage import pad_to_multiple
-    from .data import load_pair, to_tensor
+    from ..stage import bgr_to_tensor, pad_to_multiple
+    from .data import load_pair
 
     was_training = net.training
     net.eval()
     ps, ss = [], []
     for noisy_path, clean_path in pairs[: limit or None]:
         a, b = load_pair(noisy_path, clean_path)
-        x, y = to_tensor(a)[None].to(device), to_tensor(b)[None].to(device)
+        x, y = bgr_to_tensor(a).to(device), bgr_to_tensor(b).to(device)
         h, w = x.shape[2:]
         out = net(pad_to_multiple(x, 4)[0])[:, :, :h, :w].clamp(0, 1)
         ps.append(psnr(out, y))

@@ -1,0 +1,42 @@
+"""The helpers of the stage module that the enhancers and the denoisers share."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from nighttrack.errors import InputContractError
+from nighttrack.stage import NetStage, bgr_to_tensor, pad_to_multiple, tensor_to_bgr
+
+
+def test_frame_tensor_round_trip_is_exact():
+    frame = np.random.default_rng(0).integers(0, 256, (5, 7, 3), dtype=np.uint8)
+    x = bgr_to_tensor(frame)
+    assert x.shape == (1, 3, 5, 7) and x.dtype == torch.float32
+    assert float(x[0, 0, 1, 2]) == pytest.approx(frame[1, 2, 2] / 255.0)  # RGB: red is BGR's last
+    assert np.array_equal(tensor_to_bgr(x), frame)
+    with pytest.raises(InputContractError, match="H x W x 3"):
+        bgr_to_tensor(frame[:, :, 0])
+
+
+def test_pad_to_multiple_pads_bottom_right_only_where_needed():
+    x = torch.rand(1, 3, 5, 8)
+    y, h, w = pad_to_multiple(x, 4)
+    assert y.shape == (1, 3, 8, 8) and (h, w) == (5, 8)
+    assert torch.equal(y[..., :5, :], x) and torch.equal(y[..., 5, :], x[..., 3, :])  # reflected
+    assert pad_to_multiple(x, 1)[0] is x
+
+
+def test_net_stage_crops_back_and_clamps():
+    class Shift(nn.Module):
+        def forward(self, x):
+            assert x.shape[-2] % 8 == 0 and x.shape[-1] % 8 == 0  # it sees the padded input
+            return x + 0.5
+
+    stage = NetStage(Shift(), "shift", multiple=8)
+    x = torch.rand(2, 3, 13, 10, dtype=torch.float64)
+    out = stage(x)
+    assert out.shape == x.shape and out.dtype == torch.float64
+    assert torch.allclose(out, (x + 0.5).clamp(0, 1))
