@@ -14,7 +14,7 @@ import dataclasses
 import logging
 import math
 import time
-from collections.abc import TrackSequence as Seq
+from collections.abc import Sequence as Seq
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path

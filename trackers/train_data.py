@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import TrackSequence as Seq
+from collections.abc import Sequence as Seq
 from dataclasses import dataclass
 from pathlib import Path
 
