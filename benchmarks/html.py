@@ -27,7 +27,9 @@ from nighttrack.io import atomic_write_text
 
 from .benchmark import Benchmark
 from .compare import SCORES, Comparison
-from .report import ALL, DECIMALS, Report
+from .evaluation import ALL
+from .report import Report
+from .tables import DECIMALS
 
 log = logging.getLogger(__name__)
 
@@ -367,9 +369,8 @@ def recompute_thumbnails(
     through the chain rebuilt from the run's ``manifest.json``. With no run having stages, the raw crop
     alone. Runs whose chain cannot be rebuilt are left out with a warning; unreadable frames too."""
     from nighttrack.errors import NightTrackError
+    from nighttrack.results import tracker_dir
     from nighttrack.stage_tiles import compose_strip, search_crop, stage_crops
-
-    from .results import tracker_dir
 
     chains = {}
     for name in trackers:

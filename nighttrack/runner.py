@@ -35,7 +35,8 @@ import numpy as np
 
 from .checks import check_box
 from .errors import InputContractError, NightTrackError
-from .types import Sequence, Tracker
+from .types import Tracker
+from .types import TrackSequence as Sequence  # the body keeps its old name until the runner split
 
 log = logging.getLogger(__name__)
 
@@ -233,7 +234,7 @@ def _is_complete(path: Path, n_frames: int) -> bool:
     """True when ``path`` is a readable results file with one box per frame."""
     if not path.is_file():
         return False
-    from nighttrack.benchmarks import read_results
+    from .results import read_results
 
     try:
         rows = read_results(path)
@@ -460,7 +461,7 @@ def run_benchmark(
     """
     from tqdm import tqdm
 
-    from nighttrack.benchmarks import result_path, write_results
+    from .results import result_path, write_results
 
     if executor not in ("serial", "process", "dask"):
         raise InputContractError(f"executor: expected serial, process or dask, got {executor!r}")

@@ -34,6 +34,7 @@ from torch import nn
 
 from ..errors import ConfigError, InputContractError, UnknownNameError
 from ..io import atomic_write_json
+from ..stage import pad_to_multiple
 from ..training import (
     CSVLog,
     autocast,
@@ -48,7 +49,7 @@ from ..weights import save_state_dict
 from .config import REDUCTION
 from .data import PairSampler, find_pairs
 from .metrics import psnr, ssim
-from .stage import add_upsampled_correction, pad_reflect, reduce
+from .stage import add_upsampled_correction, reduce
 
 log = logging.getLogger(__name__)
 
@@ -259,23 +260,23 @@ def validate(
     net: nn.Module, pairs: list, device: torch.device, limit: int = 0, resolution: str = "native"
 ) -> tuple[float, float]:
     """Mean PSNR / SSIM of the network (prior-mean latents) on validation pairs, at ``resolution``."""
-    from .data import load_pair, to_tensor
+    from ..stage import bgr_to_tensor
+    from .data import load_pair
 
     was_training = net.training
     net.eval()
     ps, ss = [], []
     for noisy_path, clean_path in pairs[: limit or None]:
         a, b = load_pair(noisy_path, clean_path)
-        x, y = to_tensor(a)[None].to(device), to_tensor(b)[None].to(device)
+        x, y = bgr_to_tensor(a).to(device), bgr_to_tensor(b).to(device)
         h, w = x.shape[2:]
         factor = REDUCTION.get(resolution, 1)
         if factor > 1:
-            m = 4 * factor
-            full = pad_reflect(x, -(-h // m) * m, -(-w // m) * m)
+            full = pad_to_multiple(x, 4 * factor)[0]
             small = reduce(full, factor)
             out = add_upsampled_correction(full, small, net(small), factor)
         else:
-            out = net(pad_reflect(x, -(-h // 4) * 4, -(-w // 4) * 4))
+            out = net(pad_to_multiple(x, 4)[0])
         out = out[:, :, :h, :w].clamp(0, 1)
         ps.append(psnr(out, y))
         ss.append(ssim(out, y))

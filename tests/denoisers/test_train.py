@@ -176,14 +176,15 @@ def test_half_resolution_training_matches_the_stage_and_feature_term_needs_a_net
     assert last["loss"] == pytest.approx(last["recon"] + 100.0 * last["kl"] + 2.0 * last["feature"], rel=1e-4)
     assert seen[-1][2] == 48  # the feature network saw full-size patches, not the halved ones
     # validation at half resolution is what the stage computes
-    from nighttrack.denoisers.data import load_pair, to_tensor
+    from nighttrack.denoisers.data import load_pair
     from nighttrack.denoisers.metrics import psnr
     from nighttrack.denoisers.train import validate
+    from nighttrack.stage import bgr_to_tensor
 
     net = result["model"].eval()
     val = find_pairs(root, "val")
     a, b = load_pair(*val[0])
-    x, y = to_tensor(a)[None], to_tensor(b)[None]
+    x, y = bgr_to_tensor(a), bgr_to_tensor(b)
     with torch.no_grad():
         stage_out = CGDStage(net, resolution="half", precision="fp32", channels_last=False)(x)
     assert validate(net, val, torch.device("cpu"), resolution="half")[0] == pytest.approx(psnr(stage_out, y))
