@@ -8,6 +8,16 @@ differently (``official_order``: it denoises the template before enhancing it, b
 crop first); the default is the paper's order on both, enhance then denoise.
 
 ``channel_order="bgr"`` reproduces the official quirk of feeding BGR crops to networks trained on RGB.
+
+This module is the chain's one home: :func:`build_chain` orders an enhancer and a denoiser into a
+:class:`StageChain` by one of :data:`STAGE_ORDERS` (trackers.md §4.3):
+
+* ``paper`` (default): enhance then denoise, on template and search crops.
+* ``cgdenoiser-siamrpn`` (official quirk, CGDenoiser ``siamrpn_pipeline.py``): the template is denoised
+  then enhanced, the search crop enhanced then denoised.
+* ``cgdenoiser-other`` (official, the other CGDenoiser pipelines): denoise then enhance on both.
+
+Which official order a tracker uses is data in its family table (``official_order``), not code here.
 """
 
 from __future__ import annotations
@@ -19,10 +29,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from .errors import InputContractError
+from .errors import InputContractError, UnknownNameError
 from .precision import Precision, autocast, check_precision
 
 Kind = Literal["template", "search"]
+#: The stage orders :func:`build_chain` knows (see the module docstring).
+STAGE_ORDERS = ("paper", "cgdenoiser-siamrpn", "cgdenoiser-other")
 
 
 def patch_planes(patch: np.ndarray, rgb: bool = False, device: torch.device | str = "cpu") -> torch.Tensor:
@@ -184,3 +196,34 @@ class StageChain(nn.Module):
                 x = stage(x)
                 out.append((name, self._to_bgr(x)))
         return out
+
+
+def build_chain(
+    enhancer: nn.Module | None = None,
+    denoiser: nn.Module | None = None,
+    stage_order: str = "paper",
+    channel_order: Literal["rgb", "bgr"] = "rgb",
+    precision: Precision = "auto",
+) -> StageChain:
+    """A :class:`StageChain` for the template and search crops from an enhancer and/or a denoiser.
+
+    Args:
+        enhancer, denoiser: the stages (``None``: not in the chain).
+        stage_order: one of :data:`STAGE_ORDERS`.
+        channel_order: ``rgb`` (default) or ``bgr`` (the official quirk).
+        precision: one of :data:`nighttrack.precision.PRECISIONS` (``auto`` resolved when the chain runs).
+
+    Raises:
+        UnknownNameError: an unknown ``stage_order`` (the message lists the valid ones).
+    """
+    if stage_order not in STAGE_ORDERS:
+        raise UnknownNameError("stage order", stage_order, STAGE_ORDERS)
+    e = [enhancer] if enhancer is not None else []
+    d = [denoiser] if denoiser is not None else []
+    if stage_order == "paper":
+        template, search = e + d, e + d
+    elif stage_order == "cgdenoiser-siamrpn":
+        template, search = d + e, e + d
+    else:
+        template, search = d + e, d + e
+    return StageChain(template, search, channel_order=channel_order, precision=precision)

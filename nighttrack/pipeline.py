@@ -228,10 +228,10 @@ class ChainSpec:
     def build_chain(self, stages: tuple[Any, Any] | None = None):
         """The :class:`~nighttrack.chain.StageChain` for this spec (``None`` when it has no stage).
 
-        Built by ``nighttrack.trackers.build_chain``; ``order="official"`` maps to its
+        Built by :func:`nighttrack.chain.build_chain`; ``order="official"`` maps to its
         ``cgdenoiser-siamrpn`` order for SiamRPN++ and ``cgdenoiser-other`` for the other trackers.
         """
-        from nighttrack.trackers import build_chain
+        from .chain import build_chain
 
         enhancer, denoiser = self.build_stages() if stages is None else stages
         if enhancer is None and denoiser is None:

@@ -5,11 +5,11 @@ Public API::
     build_tracker(name, variant=None, weights=None, preprocess=None, device="cpu", precision="auto",
                   preset=None, **hyper) -> tracker   # .net, .init(frame, box), .track(frame)
     TRACKERS, list_trackers(), list_variants(name), list_presets(name, variant)
-    build_chain(enhancer=None, denoiser=None, stage_order="paper", channel_order="rgb") -> StageChain
 
 Frames are H x W x 3 uint8 BGR, boxes (x, y, w, h) px 0-based. ``hyper`` overrides any field of the
 variant's params (``penalty_k=0.2``, ``instance_size=255``) and takes ``official=True`` (reproduce the
 official quirks) and ``fast=True`` (inference-optimised network: BN folded, channels-last).
+The crop chain (:func:`nighttrack.chain.build_chain`) lives in the kernel.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from typing import Any
 
 from nighttrack.registry import Registry
 
-from .chain_order import STAGE_ORDERS, build_chain
 from .presets import list_presets, list_variants
 
 TRACKERS = Registry("tracker")
@@ -76,9 +75,7 @@ def list_trackers() -> list[str]:
 
 
 __all__ = [
-    "STAGE_ORDERS",
     "TRACKERS",
-    "build_chain",
     "build_tracker",
     "list_presets",
     "list_trackers",

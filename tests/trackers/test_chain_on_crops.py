@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from nighttrack.trackers import build_chain, build_tracker
+from nighttrack.trackers import build_tracker
 
+from nighttrack.chain import build_chain
 from nighttrack.errors import UnknownNameError
 from nighttrack.stage import Stage
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from nighttrack.trackers import build_chain, build_tracker
+from nighttrack.trackers import build_tracker
 
-from nighttrack.chain import StageChain
+from nighttrack.chain import StageChain, build_chain
 from nighttrack.errors import InputContractError
 from nighttrack.stage import Stage
 
