@@ -336,7 +336,7 @@ def run_chain(folder: Path):
     when there is no manifest or the run has no stage."""
     import dataclasses
 
-    from nighttrack.pipeline import ChainSpec
+    from nighttrack.pipeline import RunSpec
 
     path = folder / "manifest.json"
     if not path.is_file():
@@ -344,8 +344,8 @@ def run_chain(folder: Path):
     record = json.loads(path.read_text(encoding="utf-8")).get("chain") or {}
     if not record.get("search_stages"):
         return None
-    names = {f.name for f in dataclasses.fields(ChainSpec)}
-    spec = ChainSpec(**{k: v for k, v in record.items() if k in names}).replace(device="cpu")
+    names = {f.name for f in dataclasses.fields(RunSpec)}
+    spec = RunSpec(**{k: v for k, v in record.items() if k in names}).replace(device="cpu")
     return spec.build_chain()
 
 

@@ -592,7 +592,7 @@ def export_chain(
     dynamic: bool = False,
     tracker: Any = None,
 ) -> dict[str, Any]:
-    """Export every network of the chain ``spec`` (a :class:`~nighttrack.pipeline.ChainSpec`) to ``out``.
+    """Export every network of the chain ``spec`` (a :class:`~nighttrack.pipeline.RunSpec`) to ``out``.
 
     Each file is checked with ONNX Runtime against torch (max abs difference <= :data:`TOLERANCE` on a
     real frame's crops and on random inputs). Networks that cannot be exported are listed under

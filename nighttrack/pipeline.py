@@ -1,9 +1,9 @@
-"""The chain by names: enhancer -> denoiser -> Siamese tracker, and a small Python API around it.
+"""A run by names: enhancer -> denoiser -> Siamese tracker, and a small Python API around it.
 
-:class:`ChainSpec` holds everything that defines a chain as plain names and options (picklable and
+:class:`RunSpec` holds everything that defines a run as plain names and options (picklable and
 JSON-serialisable); calling it builds a fresh tracker whose ``preprocess`` is the
-:class:`~nighttrack.chain.StageChain` of the enhancer and denoiser. It is the tracker factory that
-:func:`nighttrack.runner.run_benchmark` sends to worker processes.
+:class:`~nighttrack.chain.StageChain` of the enhancer and denoiser ("the chain" means only those
+stages). It is the tracker factory that :func:`nighttrack.runner.run_benchmark` sends to worker processes.
 
 Stage order (``order``):
 
@@ -81,8 +81,8 @@ def _file_digest(weights: str | None) -> str | None:
 
 
 @dataclass
-class ChainSpec:
-    """A chain by names; ``spec()`` builds a fresh tracker with its preprocessing chain.
+class RunSpec:
+    """A run by names (tracker, stages, modes); ``spec()`` builds a fresh tracker with its stage chain.
 
     Attributes:
         tracker: tracker name (``siamrpnpp``, ``siamcar``, ``identity``); see ``nighttrack.trackers``.
@@ -141,7 +141,7 @@ class ChainSpec:
         self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
 
     # -- names --------------------------------------------------------------------------------------
-    def resolved(self, tracker: Any = None) -> ChainSpec:
+    def resolved(self, tracker: Any = None) -> RunSpec:
         """A copy whose ``variant`` is the one the tracker really uses (its ``variant`` attribute) when
         this spec leaves it to the default; the tracker is built unless given."""
         if self.variant is not None:
@@ -189,11 +189,11 @@ class ChainSpec:
         """True when the chain has an enhancer or a denoiser."""
         return not (_is_none(self.enhancer) and _is_none(self.denoiser))
 
-    def replace(self, **changes: Any) -> ChainSpec:
+    def replace(self, **changes: Any) -> RunSpec:
         """A copy with some fields changed (e.g. ``denoiser="none"`` for the without-denoiser run)."""
         values = asdict(self)
         values.update(changes)
-        return ChainSpec(**values)
+        return RunSpec(**values)
 
     # -- building -----------------------------------------------------------------------------------
     def check_device(self) -> None:
@@ -319,14 +319,14 @@ class ChainSpec:
 
 
 class Pipeline:
-    """A built chain: run sequences and score them in a few lines.
+    """A built run: the tracker with its stage chain; run sequences and score them in a few lines.
 
     Attributes:
-        spec: the :class:`ChainSpec`.
+        spec: the :class:`RunSpec`.
         tracker: the tracker (with the stage chain as its ``preprocess``).
     """
 
-    def __init__(self, spec: ChainSpec):
+    def __init__(self, spec: RunSpec):
         self.tracker = spec.build_tracker()
         self.spec = spec.resolved(self.tracker)
 
@@ -366,6 +366,6 @@ def build_pipeline(
     denoiser: str = "none",
     **options: Any,
 ) -> Pipeline:
-    """Build the chain by names; ``options`` are the other :class:`ChainSpec` fields
+    """Build a run by names; ``options`` are the other :class:`RunSpec` fields
     (``variant``, ``*_weights``, ``*_options``, ``order``, ``channel_order``, ``device``, ``precision``)."""
-    return Pipeline(ChainSpec(tracker=tracker, enhancer=enhancer, denoiser=denoiser, **options))
+    return Pipeline(RunSpec(tracker=tracker, enhancer=enhancer, denoiser=denoiser, **options))

@@ -15,7 +15,7 @@ The tracker does the maths (``init``/``track``); this module owns everything aro
   with the same thread count, and with the global random generators seeded from the sequence name.
 
 A *tracker factory* is a picklable callable with no arguments that returns a fresh tracker, e.g. a
-:class:`nighttrack.pipeline.ChainSpec`. Workers build it once per process and reuse it across sequences
+:class:`nighttrack.pipeline.RunSpec`. Workers build it once per process and reuse it across sequences
 (``init`` resets the tracker's state).
 """
 
@@ -432,7 +432,7 @@ def run_benchmark(
     """Run ``factory()``'s tracker over ``sequences`` and write pysot results files.
 
     Args:
-        factory: picklable zero-argument callable returning a fresh tracker (e.g. a ``ChainSpec``).
+        factory: picklable zero-argument callable returning a fresh tracker (e.g. a ``RunSpec``).
         sequences: the sequences (e.g. ``benchmark.sequences``); names must be unique.
         results_root: results folder; files go to ``<results_root>/<benchmark_name>/<run_name>/``.
         benchmark_name: benchmark name in the layout.

@@ -126,7 +126,7 @@ def step_ms(tracker: Any, frames: list[np.ndarray], box, warmup: int, device: st
 
 def bench_chain(device: str, frames: int, warmup: int) -> list[dict[str, Any]]:
     """Tracker step alone and with the chains, per precision (bundled weights where they exist)."""
-    from nighttrack.pipeline import ChainSpec
+    from nighttrack.pipeline import RunSpec
 
     seq, box = frames_and_box(frames)
     chains = {
@@ -145,9 +145,7 @@ def bench_chain(device: str, frames: int, warmup: int) -> list[dict[str, Any]]:
         for part, fields in chains.items():
             row: dict[str, Any] = {"part": part, "mode": "eager", "precision": precision}
             try:
-                spec = ChainSpec(
-                    tracker="siamrpnpp", variant="alex-narrow", device=device, precision=precision
-                )
+                spec = RunSpec(tracker="siamrpnpp", variant="alex-narrow", device=device, precision=precision)
                 tracker = spec.replace(**fields).build_tracker()
                 row["ms"] = step_ms(tracker, seq, box, warmup, device)
                 base = row["ms"] if part == "tracker step" else base

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nighttrack.pipeline import ChainSpec
+from nighttrack.pipeline import RunSpec
 from nighttrack.runner import run_benchmark
 from nighttrack.types import Sequence
 
@@ -67,7 +67,7 @@ def main() -> None:
     parser.add_argument("--dask", action="store_true", help="also time executor='dask' (LocalCluster)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    spec = ChainSpec(tracker=args.tracker, variant=args.variant)
+    spec = RunSpec(tracker=args.tracker, variant=args.variant)
     seqs = sequences(args.sequences, args.frames)
     executors = ["serial", "process"] + (["dask"] if args.dask else [])
     walls: dict[str, list[float]] = {e: [] for e in executors}

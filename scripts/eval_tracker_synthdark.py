@@ -1,6 +1,6 @@
 """OPE table of a tracker on a SynthDark benchmark: day frames, night frames, night + enhancer, + denoiser.
 
-Runs the chain (through the public ``nighttrack.pipeline.ChainSpec`` and ``nighttrack.runner``) on the
+Runs the chain (through the public ``nighttrack.pipeline.RunSpec`` and ``nighttrack.runner``) on the
 benchmark's night sequences (``<root>``) and on its day copy (``<root>/day``), writes pysot results files
 under ``--results`` and prints one Markdown row per condition (success AUC, precision at 20 px,
 normalised precision, fps of the tracker step), 3 decimals. Conditions whose stage is not available
@@ -38,7 +38,7 @@ def main() -> None:
     from nighttrack.benchmarks import evaluate_tracker, load_benchmark
 
     from nighttrack.errors import NightTrackError
-    from nighttrack.pipeline import ChainSpec
+    from nighttrack.pipeline import RunSpec
     from nighttrack.runner import run_benchmark
 
     root = Path(args.benchmark)
@@ -49,7 +49,7 @@ def main() -> None:
         bench = load_benchmark(root / "day" if parts[0] == "day" else root)
         enhancer = "dce" if "dce" in parts else "none"
         denoiser = "cgd" if "cgd" in parts else "none"
-        spec = ChainSpec(
+        spec = RunSpec(
             tracker=args.tracker,
             variant=args.variant,
             tracker_weights=args.tracker_weights,

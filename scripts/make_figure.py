@@ -42,7 +42,7 @@ def main() -> None:
     from nighttrack.benchmarks.synthdark import default_benchmark
 
     from nighttrack.commands.track import stage_strip
-    from nighttrack.pipeline import ChainSpec
+    from nighttrack.pipeline import RunSpec
 
     benchmark = load_benchmark(args.benchmark or default_benchmark())
     if args.sequences:
@@ -52,7 +52,7 @@ def main() -> None:
     rep = report(
         args.results, benchmark, trackers=args.trackers, rule=args.rule, skip_bad=bool(args.sequences)
     )
-    spec = ChainSpec(tracker=args.tracker, enhancer=args.enhancer, denoiser=args.denoiser)
+    spec = RunSpec(tracker=args.tracker, enhancer=args.enhancer, denoiser=args.denoiser)
     chain = spec.build_chain()
     seq = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]
     index = min(args.frame, len(seq) - 1)

@@ -22,9 +22,9 @@ from typing import Any
 from .chain_options import (
     add_benchmark_argument,
     add_chain_arguments,
-    chain_spec,
     load_benchmark_arg,
     parse_options,
+    run_spec,
 )
 from .eval import add_run_arguments, run_chain
 
@@ -57,7 +57,7 @@ class AblationRow:
     Attributes:
         key: ``day``, ``raw``, ``base``, ``mkcr``, ``nrtc`` or ``full``.
         label: the text in the table.
-        spec: the chain (:class:`~nighttrack.pipeline.ChainSpec`).
+        spec: the chain (:class:`~nighttrack.pipeline.RunSpec`).
         run_name: the results folder name.
         day: run on the benchmark's daylight copy (``<root>/day``) instead of the night frames.
     """
@@ -291,7 +291,7 @@ def run(args: argparse.Namespace) -> int:
     if args.bootstrap < 0:
         raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     torch.set_num_threads(max(1, args.threads))
-    base = chain_spec(args, denoiser="none")
+    base = run_spec(args, denoiser="none")
     benchmark = load_benchmark_arg(args)
     if args.sequences:
         from .eval import select_sequences

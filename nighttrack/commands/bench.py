@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .chain_options import add_benchmark_argument, add_chain_arguments, chain_spec, load_benchmark_arg
+from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 
 HELP = "time each stage, the chain, the tracker step and the end-to-end fps (JSON output)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -493,7 +493,7 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.io import atomic_write_json
 
     torch.set_num_threads(max(1, args.threads))
-    spec = chain_spec(args)
+    spec = run_spec(args)
     benchmark = load_benchmark_arg(args)
     sequence = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]
     sizes = (args.frames, args.repeats, args.warmup, args.template_size, args.search_size)

@@ -1,4 +1,4 @@
-"""Command-line options shared by ``eval``, ``ablate``, ``bench`` and ``track``: the chain by names.
+"""Command-line options shared by ``eval``, ``ablate``, ``bench`` and ``track``: the run by names.
 
 Not a command itself (it is not in the CLI's table); imports nothing heavy.
 """
@@ -85,9 +85,9 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
     )
 
 
-def chain_spec(args: argparse.Namespace, **changes: Any):
-    """The :class:`~nighttrack.pipeline.ChainSpec` the parsed arguments describe."""
-    from nighttrack.pipeline import ChainSpec
+def run_spec(args: argparse.Namespace, **changes: Any):
+    """The :class:`~nighttrack.pipeline.RunSpec` the parsed arguments describe."""
+    from nighttrack.pipeline import RunSpec
 
     values = dict(
         tracker=args.tracker,
@@ -111,7 +111,7 @@ def chain_spec(args: argparse.Namespace, **changes: Any):
     if values["onnx_dir"] is not None and values["backend"] == "torch":
         raise InputContractError("--onnx-dir: only with --backend onnxruntime")
     values.update(changes)
-    return ChainSpec(**values)
+    return RunSpec(**values)
 
 
 def add_benchmark_argument(parser: argparse.ArgumentParser) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from nighttrack.errors import NightTrackError
 
-from .chain_options import add_benchmark_argument, add_chain_arguments, chain_spec, load_benchmark_arg
+from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 
 HELP = "run a chain (enhancer -> denoiser -> tracker) over a benchmark and report OPE scores"
 DESCRIPTION = (
@@ -178,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(max(1, args.threads))
-    spec = chain_spec(args)
+    spec = run_spec(args)
     benchmark = load_benchmark_arg(args)
     if args.sequences:
         benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))

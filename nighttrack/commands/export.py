@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .chain_options import add_chain_arguments, chain_spec
+from .chain_options import add_chain_arguments, run_spec
 
 HELP = "export the chain's networks to ONNX (checked with ONNX Runtime against torch) with a manifest"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
 
     require_onnx("nighttrack export")
     torch.set_num_threads(max(1, args.threads))
-    spec = chain_spec(args, backend="torch", onnx_dir=None)
+    spec = run_spec(args, backend="torch", onnx_dir=None)
     manifest = export_chain(spec, args.out, opset=args.opset or DEFAULT_OPSET, dynamic=args.dynamic)
     print(format_manifest(manifest, args.out))
     print(f"wrote {args.out / 'manifest.json'}; run it with --backend onnxruntime --onnx-dir {args.out}")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .chain_options import add_chain_arguments, chain_spec
+from .chain_options import add_chain_arguments, run_spec
 
 HELP = "studies on SynthDark: 'study light' (AUC and P@20 against the light level, raw / enhanced / denoised)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -304,7 +304,7 @@ def run_light(args: argparse.Namespace) -> int:
     levels = check_levels(args.levels if args.levels else default_levels())
     scenes = Scenes(args.scene_preset, args.sequences, args.frames, args.seed, parse_size(args.size))
     torch.set_num_threads(max(1, args.threads))
-    spec = chain_spec(args)
+    spec = run_spec(args)
     first = spec.build_tracker()  # bad names and weights fail here, before any rendering
     spec = spec.resolved(first)
     chains = study_specs(spec)

@@ -15,7 +15,7 @@ import math
 import time
 from pathlib import Path
 
-from .chain_options import add_chain_arguments, chain_spec
+from .chain_options import add_chain_arguments, run_spec
 
 HELP = "track one target in a video file, image folder, camera index or stream URL"
 DESCRIPTION = __doc__.split("\n\n")[0] if __doc__ else HELP
@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(max(1, args.threads))
     init_box = parse_init(args.init)
-    spec = chain_spec(args)
+    spec = run_spec(args)
     tracker = spec.build_tracker()
     chain = getattr(tracker, "preprocess", None)
     if chain is None and args.show_stages and spec.has_stages:

@@ -100,7 +100,7 @@ def test_track_folder_with_unreadable_frame_and_stage_strip(tmp_path, capsys):
 def test_stage_strip_layout_on_a_1080p_frame():
     """Equal tiles of the tracker's actual crop, raw at the stages' scale, under an unscaled frame."""
     from nighttrack.commands.track import annotate, stage_strip
-    from nighttrack.pipeline import ChainSpec
+    from nighttrack.pipeline import RunSpec
     from nighttrack.stage_tiles import compose_strip, search_crop, stage_crops, strip_tile_side
 
     assert strip_tile_side(1920, 1080, 3) == 255  # the crop's own size: never upscaled
@@ -108,7 +108,7 @@ def test_stage_strip_layout_on_a_1080p_frame():
     assert strip_tile_side(300, 1000, 4) == (300 - 3 * GAP) // 4  # no wider than the frame
     frame = np.random.default_rng(0).integers(0, 40, (1080, 1920, 3), dtype=np.uint8)
     box = (900.0, 500.0, 60.0, 40.0)
-    chain = ChainSpec(tracker="identity", enhancer="gamma").build_chain()
+    chain = RunSpec(tracker="identity", enhancer="gamma").build_chain()
     strip = stage_strip(frame, box, chain)
     assert strip.shape == (LABEL_HEIGHT + 255, 2 * 255 + GAP, 3)
     crops = stage_crops(search_crop(frame, box), chain)

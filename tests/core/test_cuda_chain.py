@@ -24,9 +24,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _spec(device: str):
-    from nighttrack.pipeline import ChainSpec
+    from nighttrack.pipeline import RunSpec
 
-    return ChainSpec(
+    return RunSpec(
         tracker="siamrpnpp",
         variant="alex-narrow",
         tracker_weights="random",

@@ -18,7 +18,7 @@ pytest.importorskip("nighttrack.trackers")
 
 from nighttrack import onnx_backend as ob  # noqa: E402
 from nighttrack.errors import MissingPackageError  # noqa: E402
-from nighttrack.pipeline import ChainSpec  # noqa: E402
+from nighttrack.pipeline import RunSpec  # noqa: E402
 
 TINY = dict(
     tracker="siamrpnpp",
@@ -42,7 +42,7 @@ def _cache(tmp_path, monkeypatch):
 def exported(tmp_path_factory):
     """One export of the tiny chain (enhancer, denoiser, template and track branches), shared."""
     out = tmp_path_factory.mktemp("export")
-    return out, ob.export_chain(ChainSpec(**TINY), out)
+    return out, ob.export_chain(RunSpec(**TINY), out)
 
 
 def test_export_writes_every_network_within_tolerance(exported):
@@ -70,7 +70,7 @@ def test_ort_chain_gives_the_torch_boxes(exported, tmp_path):
 
     out, _ = exported
     seq = load_benchmark(make_benchmark(tmp_path, sequences=1, frames=4)).sequences[0]
-    spec = ChainSpec(**TINY)
+    spec = RunSpec(**TINY)
     torch_boxes, _ = run_sequence(spec.build_tracker(), seq)
     ort_spec = spec.replace(backend="onnxruntime", onnx_dir=str(out))
     tracker = ort_spec.build_tracker()
@@ -87,7 +87,7 @@ def test_sampled_latent_is_an_input_and_matches_torch(tmp_path):
     from nighttrack.denoisers import build_denoiser
 
     stage = build_denoiser("cgd", weights="random", config="tiny", latent="sample", seed=3).eval()
-    tracker = ChainSpec(tracker="siamrpnpp", variant="alex-narrow", tracker_weights="random",
+    tracker = RunSpec(tracker="siamrpnpp", variant="alex-narrow", tracker_weights="random",
                         precision="fp32").build_tracker()  # fmt: skip
     net = ob.Network("denoiser", "cgd", stage.net, "forward", sampled=True)
     import torch
@@ -146,7 +146,7 @@ def test_missing_packages_give_one_line(monkeypatch):
 
     monkeypatch.setattr(builtins, "__import__", no_onnx)
     with pytest.raises(MissingPackageError) as info:
-        ChainSpec(tracker="siamrpnpp", backend="onnxruntime")
+        RunSpec(tracker="siamrpnpp", backend="onnxruntime")
     text = str(info.value)
     assert "\n" not in text and "pip install 'nighttrack[onnx]'" in text
 

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from nighttrack.errors import InputContractError
-from nighttrack.pipeline import ChainSpec, state_digest
+from nighttrack.pipeline import RunSpec, state_digest
 from nighttrack.stage import Stage
 
 
@@ -54,20 +54,20 @@ def _crop(value: float = 0.6) -> torch.Tensor:
     ],
 )
 def test_run_names(fields, expected):
-    assert ChainSpec(**fields).run_name == expected
+    assert RunSpec(**fields).run_name == expected
 
 
 def test_bad_modes_are_one_line_errors():
     with pytest.raises(InputContractError, match="order"):
-        ChainSpec(order="reverse")
+        RunSpec(order="reverse")
     with pytest.raises(InputContractError, match="channel_order"):
-        ChainSpec(channel_order="rbg")
+        RunSpec(channel_order="rbg")
     with pytest.raises(InputContractError, match="precision"):
-        ChainSpec(precision="int8")
+        RunSpec(precision="int8")
 
 
 def test_replace_and_pickle():
-    spec = ChainSpec(tracker="siamrpnpp", variant="alex", enhancer="dce", denoiser="cgd")
+    spec = RunSpec(tracker="siamrpnpp", variant="alex", enhancer="dce", denoiser="cgd")
     assert spec.replace(denoiser="none").run_name == "siamrpnpp-alex+dce"
     assert spec.denoiser == "cgd"  # the original is unchanged
     assert pickle.loads(pickle.dumps(spec)) == spec
@@ -83,7 +83,7 @@ def test_replace_and_pickle():
     ],
 )
 def test_stage_orders(tracker, order, template, search):
-    spec = ChainSpec(tracker=tracker, variant="x", enhancer="double", denoiser="square", order=order)
+    spec = RunSpec(tracker=tracker, variant="x", enhancer="double", denoiser="square", order=order)
     chain = spec.build_chain(stages=(Double(), Square()))
     assert chain.names("template") == template and chain.names("search") == search
     # numerically: 0.6 -> enhance (1.0) -> denoise (1.0), or denoise (0.36) -> enhance (0.72)
@@ -93,14 +93,14 @@ def test_stage_orders(tracker, order, template, search):
 
 
 def test_chain_with_one_stage_and_none():
-    spec = ChainSpec(tracker="siamrpnpp", variant="x", enhancer="double")
+    spec = RunSpec(tracker="siamrpnpp", variant="x", enhancer="double")
     chain = spec.build_chain(stages=(Double(), None))
     assert chain.names("template") == ["double"] == chain.names("search")
-    assert ChainSpec(tracker="siamrpnpp").build_chain(stages=(None, None)) is None
+    assert RunSpec(tracker="siamrpnpp").build_chain(stages=(None, None)) is None
 
 
 def test_bgr_channel_order_reaches_the_chain():
-    chain = ChainSpec(enhancer="double", channel_order="bgr").build_chain(stages=(Double(), None))
+    chain = RunSpec(enhancer="double", channel_order="bgr").build_chain(stages=(Double(), None))
     assert chain.channel_order == "bgr"
 
 
@@ -122,7 +122,7 @@ def test_describe_records_stages_and_digests(tmp_path):
 
     weights = tmp_path / "w.pth"
     weights.write_bytes(b"abc")
-    spec = ChainSpec(
+    spec = RunSpec(
         tracker="siamrpnpp", variant="x", enhancer="double", denoiser="square", tracker_weights=str(weights)
     )
     record = spec.describe(FakeTracker(spec.build_chain(stages=(Double(), Square()))))
@@ -142,6 +142,6 @@ def test_unavailable_or_bad_device_is_a_one_line_error():
     if torch.cuda.is_available():
         pytest.skip("this machine has CUDA")
     with pytest.raises(InputContractError, match="CUDA is not available"):
-        ChainSpec(enhancer="gamma", device="cuda").build_stages()
+        RunSpec(enhancer="gamma", device="cuda").build_stages()
     with pytest.raises(InputContractError, match="device"):
-        ChainSpec(device="gpu0").check_device()
+        RunSpec(device="gpu0").check_device()

@@ -13,7 +13,7 @@ from torch import nn
 from nighttrack import precision as P
 from nighttrack.chain import StageChain
 from nighttrack.errors import InputContractError
-from nighttrack.pipeline import ChainSpec
+from nighttrack.pipeline import RunSpec
 from nighttrack.runner import write_manifest
 
 AMX_CPUINFO = """processor\t: 0
@@ -169,7 +169,7 @@ def test_chain_auto_runs_bf16_on_amx_and_fp32_on_avx2(monkeypatch):
 
 def test_spec_run_name_and_manifest_record_follow_the_resolved_precision(monkeypatch, tmp_path):
     use_cpu(monkeypatch, "AVX2")
-    spec = ChainSpec(tracker="identity")
+    spec = RunSpec(tracker="identity")
     assert spec.precision == "auto" and spec.resolved_precision == "fp32" and spec.run_name == "identity"
     record = spec.describe()
     assert record["precision"] == "fp32"  # the numbers come from fp32: the same chain as a fp32 run
@@ -184,7 +184,7 @@ def test_spec_run_name_and_manifest_record_follow_the_resolved_precision(monkeyp
         run, {**record, "precision_record": {**record["precision_record"], "cpu_capability": "AMX"}}
     )
     use_cpu(monkeypatch, "AMX")
-    amx = ChainSpec(tracker="identity")
+    amx = RunSpec(tracker="identity")
     assert amx.resolved_precision == "bf16" and amx.run_name == "identity_bf16"
     # ... but one that runs in another precision is not
     with pytest.raises(InputContractError, match="precision"):
