@@ -614,7 +614,7 @@ def export_chain(
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     if tracker is None:
         tracker = torch_spec.build_tracker()
-    torch_spec = torch_spec.resolved(tracker)
+    torch_spec = torch_spec.resolved()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     nets, skipped = networks_of(tracker)
@@ -859,7 +859,7 @@ def build_tracker(spec: Any) -> Any:
     require_onnx()
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     tracker = torch_spec.build_tracker()
-    torch_spec = torch_spec.resolved(tracker)
+    torch_spec = torch_spec.resolved()
     folder = Path(spec.onnx_dir) if spec.onnx_dir else cached_export(torch_spec, tracker)
     return attach(tracker, folder, torch_spec)
 

@@ -141,14 +141,14 @@ class RunSpec:
         self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
 
     # -- names --------------------------------------------------------------------------------------
-    def resolved(self, tracker: Any = None) -> RunSpec:
-        """A copy whose ``variant`` is the one the tracker really uses (its ``variant`` attribute) when
-        this spec leaves it to the default; the tracker is built unless given."""
+    def resolved(self) -> RunSpec:
+        """A copy whose ``variant`` is the tracker family's default variant when this spec leaves it to
+        the default (read from the family table's presets; nothing is built)."""
         if self.variant is not None:
             return self
-        if tracker is None:
-            tracker = self.build_tracker()
-        variant = getattr(tracker, "variant", None)
+        from nighttrack.trackers import default_variant
+
+        variant = default_variant(self.tracker)
         return self.replace(variant=str(variant)) if variant else self
 
     @property
@@ -228,8 +228,9 @@ class RunSpec:
     def build_chain(self, stages: tuple[Any, Any] | None = None):
         """The :class:`~nighttrack.chain.StageChain` for this spec (``None`` when it has no stage).
 
-        Built by :func:`nighttrack.chain.build_chain`; ``order="official"`` maps to its
-        ``cgdenoiser-siamrpn`` order for SiamRPN++ and ``cgdenoiser-other`` for the other trackers.
+        Built by :func:`nighttrack.chain.build_chain`; ``order="official"`` maps to the tracker's
+        ``official_order`` in its family table (``cgdenoiser-siamrpn`` for SiamRPN++,
+        ``cgdenoiser-other`` for the other trackers).
         """
         from .chain import build_chain
 
@@ -237,8 +238,9 @@ class RunSpec:
         if enhancer is None and denoiser is None:
             return None
         if self.order == "official":
-            siamrpn = self.tracker.lower().startswith("siamrpn")
-            stage_order = "cgdenoiser-siamrpn" if siamrpn else "cgdenoiser-other"
+            from nighttrack.trackers import official_order
+
+            stage_order = official_order(self.tracker)  # data in the tracker's family table
         else:
             stage_order = "paper"
         return build_chain(
@@ -328,7 +330,7 @@ class Pipeline:
 
     def __init__(self, spec: RunSpec):
         self.tracker = spec.build_tracker()
-        self.spec = spec.resolved(self.tracker)
+        self.spec = spec.resolved()
 
     @property
     def name(self) -> str:

@@ -10,6 +10,9 @@
   and wrapper prefixes (``module.``, ``_orig_mod.``); :func:`load_strict` loads with ``strict=True``
   after checking keys *and* shapes, and raises :class:`CheckpointMismatchError` naming the missing,
   unexpected and mis-shaped keys.
+* :func:`load_weights` is the one loader of every plug-in family: ``weights=`` resolved against the
+  family's table entry (:class:`nighttrack.registry.Entry`: registered weights, default weights), read,
+  unwrapped, passed through the family's checkpoint filter hook, loaded strictly.
 """
 
 from __future__ import annotations
@@ -19,9 +22,9 @@ import logging
 import os
 import urllib.request
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -29,12 +32,24 @@ from .errors import CheckpointError, CheckpointMismatchError, MissingWeightsErro
 from .io import atomic_write_bytes
 from .logs import ONCE
 
+if TYPE_CHECKING:
+    from .registry import Entry
+
 log = logging.getLogger(__name__)
 
 #: Container keys that official code wraps a state_dict in, tried in this order.
 CONTAINER_KEYS = ("state_dict", "params", "params_ema", "model", "net", "network")
 #: Prefixes added by DataParallel/DDP and torch.compile.
 WRAPPER_PREFIXES = ("module.", "_orig_mod.")
+#: ``weights=RANDOM`` asks for the random initialisation even where default weights exist.
+RANDOM = "random"
+#: Every spelling of :data:`RANDOM` (``scratch``: the CGD trainer's word for it).
+RANDOM_NAMES = (RANDOM, "scratch")
+
+
+def is_random(weights: object) -> bool:
+    """True when ``weights`` asks for a random initialisation (:data:`RANDOM_NAMES`)."""
+    return isinstance(weights, str) and weights in RANDOM_NAMES
 
 
 @dataclass(frozen=True)
@@ -47,11 +62,15 @@ class WeightsSpec:
         url: where a user gets it (an official release page or direct link); ``""`` for bundled files.
         sha256: hex digest of the file; ``""`` when unknown (then no check is possible).
         license: licence of the weights, e.g. ``"CC BY-NC 4.0"``.
-        container: how the state_dict is wrapped (``"bare"``, ``"params"``, ``"state_dict"``, ...).
         bundled: path of a file shipped inside the package, relative to the ``nighttrack`` package folder
             of the plug-in that registers it (``package``), or ``""``.
         package: the package holding ``bundled`` (e.g. ``"nighttrack.enhancers"``).
-        notes: anything a user must know (origin commit, what it was trained on).
+        notes: anything a user must know (origin commit, what it was trained on, its container).
+        architecture: what the weights were trained as, for families that read it before building the
+            network (CGD: ``{"config": "small", "mkcr": True, "nrtc": False}``); empty otherwise.
+
+    The container a file comes in (bare, ``{'params': ...}``, a pysot snapshot) is recognised by
+    :func:`unwrap_state_dict` whatever it is, so it is not recorded here.
     """
 
     name: str
@@ -59,10 +78,10 @@ class WeightsSpec:
     url: str = ""
     sha256: str = ""
     license: str = ""
-    container: str = "bare"
     bundled: str = ""
     package: str = ""
     notes: str = ""
+    architecture: Mapping[str, Any] = field(default_factory=dict, hash=False)
 
 
 def nighttrack_home() -> Path:
@@ -297,22 +316,95 @@ def load_strict(
     module.load_state_dict(state, strict=True)
 
 
-def load_weights(
-    module: torch.nn.Module,
-    weights: str | os.PathLike | None,
-    table: Mapping[str, WeightsSpec],
-    kind: str,
-    default: str | None = None,
-    drop: Iterable[str] = (),
+def resolve_family_weights(
+    weights: str | os.PathLike | None, family: Entry, variant: str | None = None
 ) -> Path | None:
-    """Resolve, read, unwrap and strictly load ``weights`` into ``module``; returns the file used."""
+    """The file ``weights=`` means for a plug-in family, or ``None`` for a random initialisation.
+
+    ``weights`` is a path, a name registered in ``family.weights``, :data:`RANDOM`, or ``None`` for the
+    family's default (of ``variant`` where it depends on it). No default, :data:`RANDOM`, and a bundled
+    default missing from this build (logged) give ``None``; an explicit ``weights`` that is missing raises.
+
+    Raises:
+        MissingWeightsError / UnknownNameError: see :func:`resolve_weights`.
+    """
+    kind = family.label
+    if is_random(weights):
+        log.info("%s: random initialisation (weights=%r)", kind, weights)
+        return None
+    default = family.default_for(variant) if weights is None else None
+    table = family.weights_table()
+    if weights is None and default is not None:
+        spec = table[default]
+        if spec.bundled and _bundled_path(spec) is None:
+            log.warning(
+                "%s: bundled weights %s are not in this build; random init", kind, spec.bundled, extra=ONCE
+            )
+            return None
     path = resolve_weights(weights, table, kind, default)
     if path is None:
-        return None
-    state = unwrap_state_dict(load_state_dict_file(path), source=str(path))
-    load_strict(module, state, source=str(path), drop=drop)
-    log.info("%s: loaded %s", kind, path, extra=ONCE)
+        log.warning("%s: no weights given; the network is randomly initialised", kind, extra=ONCE)
     return path
+
+
+def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
+    """The flat state_dict of a checkpoint file, whatever its container (:func:`unwrap_state_dict`)."""
+    return unwrap_state_dict(load_state_dict_file(path), source=str(path))
+
+
+def load_state(
+    net: torch.nn.Module, state: Mapping[str, torch.Tensor], family: Entry, source: str, hint: str = ""
+) -> None:
+    """Run the family's checkpoint filter on ``state`` (if it has one), then :func:`load_strict`."""
+    if family.filter is not None:
+        from .registry import resolve
+
+        state = resolve(family.filter)(dict(state), net, source)
+    load_strict(net, state, source=source, hint=hint or f"expected a {family.label} checkpoint")
+
+
+def load_weights(
+    net: torch.nn.Module,
+    weights: str | os.PathLike | None,
+    family: Entry,
+    variant: str | None = None,
+) -> Path | None:
+    """The one loader of every plug-in family: resolve, read, unwrap, filter and strictly load.
+
+    Args:
+        net: the network, with the official state_dict keys.
+        weights: a path, a registered name of ``family``, :data:`RANDOM`, or ``None`` for the default.
+        family: the plug-in's family table entry (registered weights, default, filter hook).
+        variant: for families whose default weights depend on the variant (trackers, CGD).
+
+    Returns:
+        The file loaded, or ``None`` (random initialisation, logged).
+
+    Raises:
+        MissingWeightsError, UnknownNameError, CheckpointError, CheckpointMismatchError.
+    """
+    path = resolve_family_weights(weights, family, variant)
+    if path is None:
+        return None
+    load_state(net, read_state_dict(path), family, str(path))
+    log.info("%s: loaded %s", family.label, path, extra=ONCE)
+    return path
+
+
+def fill_batchnorm_counters(
+    state: dict[str, torch.Tensor], net: torch.nn.Module, source: str
+) -> dict[str, torch.Tensor]:
+    """Checkpoint filter: BatchNorm ``num_batches_tracked`` counters the file lacks (pysot files do; they
+    are not used at inference) are set to 0, logged."""
+    own = net.state_dict()
+    filled = [k for k in own if k.endswith("num_batches_tracked") and k not in state]
+    if filled:
+        log.info(
+            "%s: %d BatchNorm num_batches_tracked counters not in the file; set to 0", source, len(filled)
+        )
+        for k in filled:
+            state[k] = torch.zeros_like(own[k])
+    return state
 
 
 def save_state_dict(

@@ -16,19 +16,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from nighttrack.registry import Registry
-
-from .presets import list_presets, list_variants
-
-TRACKERS = Registry("tracker")
-TRACKERS.add(
-    "siamrpnpp",
-    "nighttrack.trackers.factory:build_siamrpnpp",
-    help="SiamRPN++ (pysot)",
-    aliases=("siamrpn++", "siamrpn"),
-)
-TRACKERS.add("siamcar", "nighttrack.trackers.factory:build_siamcar", help="SiamCAR (ResNet-50, CAR head)")
-TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
+from .family import TRACKERS, WEIGHTS
+from .presets import default_variant, list_presets, list_variants
 
 
 def build_tracker(
@@ -47,7 +36,7 @@ def build_tracker(
         name: tracker family.
         variant: configuration (``list_variants(name)``); default: the family's default
             (``siamrpnpp``: ``alex-narrow`` with our bundled SynthDark weights; ``siamcar``: ``r50``).
-        weights: checkpoint path or registered name (``WEIGHTS``); ``None``: the variant's default
+        weights: checkpoint path or registered name (``WEIGHTS``, the family table's); ``None``: the default
             (bundled for ``alex-narrow``; random init, logged, for the official variants);
             ``"random"``: random initialisation in every case.
         preprocess: a :class:`nighttrack.chain.StageChain` for the template / search crops.
@@ -57,8 +46,9 @@ def build_tracker(
         preset: a named override set (``list_presets(name, variant)``), e.g. ``sct``, ``cgdenoiser``.
         **hyper: params overrides, plus ``official`` and ``fast`` (bool).
     """
-    return TRACKERS.build(
-        name,
+    entry = TRACKERS.entry(name)
+    return entry.resolve()(
+        entry,
         variant=variant,
         weights=weights,
         preprocess=preprocess,
@@ -74,10 +64,18 @@ def list_trackers() -> list[str]:
     return TRACKERS.names()
 
 
+def official_order(name: str) -> str:
+    """The stage order of the official CGDenoiser pipeline for tracker ``name`` (its table row's)."""
+    return TRACKERS.entry(name).official_order
+
+
 __all__ = [
     "TRACKERS",
+    "WEIGHTS",
     "build_tracker",
+    "default_variant",
     "list_presets",
     "list_trackers",
     "list_variants",
+    "official_order",
 ]

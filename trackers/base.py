@@ -39,6 +39,8 @@ class SiameseTracker:
             ``"bf16"`` (autocast) or ``"fp16"`` (autocast, CUDA only); see :mod:`nighttrack.precision`.
             ``resolved_precision`` is the one that runs.
         official: reproduce the official quirks named in the docs (see ``docs/trackers.md``).
+        variant, preset: the configuration and preset names it was built from (for records).
+        channels_last: crops in channels-last memory format (what the ``fast`` network expects).
     """
 
     name = "siamese"
@@ -50,6 +52,9 @@ class SiameseTracker:
         device: str | torch.device = "cpu",
         precision: str = "auto",
         official: bool = False,
+        variant: str | None = None,
+        preset: str | None = None,
+        channels_last: bool = False,
     ):
         check_precision(precision, allowed=PRECISIONS)
         self.device = torch.device(device)
@@ -62,7 +67,9 @@ class SiameseTracker:
         self.preprocess = preprocess.to(self.device).eval() if preprocess is not None else None
         self.precision = precision
         self.official = official
-        self.channels_last = False
+        self.variant = variant
+        self.preset = preset
+        self.channels_last = channels_last
         self._shape: tuple[int, int] | None = None
         self._warned: set[str] = set()
 

@@ -124,8 +124,3 @@ class SiamCARModel(nn.Module):
 
     def forward(self, z: torch.Tensor, x: torch.Tensor) -> dict[str, torch.Tensor]:
         return self.track(x, self.template(z))
-
-
-def build_model(config: ModelConfig) -> nn.Module:
-    """The network of ``config``: a :class:`SiamCARModel` for head ``car``, else :class:`SiamRPNModel`."""
-    return SiamCARModel(config) if config.head == "car" else SiamRPNModel(config)

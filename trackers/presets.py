@@ -1,6 +1,7 @@
 """Typed hyperparameter presets, read from the YAML files in ``presets/`` (package data).
 
-Each tracker family has one file with ``variants``; each variant has a ``model`` (architecture,
+Each tracker family has one file (its table row's ``presets``) with ``variants``; each variant has a
+``model`` (architecture,
 :class:`~nighttrack.trackers.models.ModelConfig`), a ``track`` block (test-time hyperparameters, a
 :class:`RPNParams` or :class:`CARParams`) and named ``presets`` (small overrides per paper / benchmark).
 Unknown keys raise :class:`~nighttrack.errors.ConfigError`; unknown names raise ``UnknownNameError``.
@@ -83,9 +84,6 @@ class CARParams:
     window_lr: float = 0.3
 
 
-PARAMS = {"siamrpnpp": RPNParams, "siamcar": CARParams}
-
-
 @dataclass(frozen=True)
 class Variant:
     """One configuration: architecture, test-time parameters and where they came from."""
@@ -127,9 +125,22 @@ def make_params(cls: type, data: dict[str, Any], source: str) -> Any:
     return cls(**out)
 
 
-@cache
+def _family(tracker: str):
+    """The table entry of a tracker with presets; ``UnknownNameError`` for the others."""
+    from .family import TRACKERS
+
+    with_presets = [e.name for e in TRACKERS.entries() if e.presets]
+    if tracker not in TRACKERS or not TRACKERS.entry(tracker).presets:
+        raise UnknownNameError("tracker family", tracker, with_presets)
+    return TRACKERS.entry(tracker)
+
+
 def _read(tracker: str) -> dict[str, Any]:
-    path = PRESET_DIR / f"{tracker}.yaml"
+    return _read_file(_family(tracker).preset_path())
+
+
+@cache
+def _read_file(path: Path) -> dict[str, Any]:
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
@@ -141,13 +152,18 @@ def _read(tracker: str) -> dict[str, Any]:
 
 def list_variants(tracker: str) -> list[str]:
     """Variant names of ``tracker`` (``siamrpnpp``: alex, mobilev2, r50, alex-narrow; ``siamcar``: r50)."""
-    if tracker not in PARAMS:
+    try:
+        return sorted(_read(tracker)["variants"])
+    except UnknownNameError:
         return []
-    return sorted(_read(tracker)["variants"])
 
 
-def default_variant(tracker: str) -> str:
-    return str(_read(tracker)["default_variant"])
+def default_variant(tracker: str) -> str | None:
+    """The variant ``tracker`` builds when none is named (``None`` for a tracker without variants)."""
+    try:
+        return str(_read(tracker)["default_variant"])
+    except UnknownNameError:
+        return None
 
 
 def list_presets(tracker: str, variant: str) -> list[str]:
@@ -174,8 +190,8 @@ def load_variant(
         UnknownNameError: unknown tracker, variant or preset.
         ConfigError: an override or YAML key that the params dataclass does not have, or a bad type.
     """
-    if tracker not in PARAMS:
-        raise UnknownNameError("tracker family", tracker, PARAMS)
+    entry = _family(tracker)
+    tracker = entry.name
     variant = variant or default_variant(tracker)
     data = _variant_data(tracker, variant)
     source = f"{tracker}.yaml:{variant}"
@@ -188,5 +204,5 @@ def load_variant(
             raise UnknownNameError(f"{tracker}/{variant} preset", preset, presets)
         track.update(presets[preset] or {})
     track.update(overrides or {})
-    params = make_params(PARAMS[tracker], track, f"{source} (preset {preset}, options)")
+    params = make_params(entry.options_class(), track, f"{source} (preset {preset}, options)")
     return Variant(tracker, variant, model, params, str(preset), data.get("help", ""))

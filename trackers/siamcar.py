@@ -8,6 +8,8 @@ NumPy 2 ``ndarray.ptp`` crash (``np.ptp`` is used).
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 import torch.nn.functional as F
@@ -34,14 +36,23 @@ class SiamCARTracker(SiameseTracker):
         net: a :class:`~nighttrack.trackers.models.SiamCARModel`.
         params: test-time hyperparameters incl. the per-dataset ``lr``, ``penalty_k``, ``window_lr``.
         official: reproduce the quirks listed in the module docstring.
+        names: ``variant``, ``preset``, ``channels_last`` (see
+            :class:`~nighttrack.trackers.base.SiameseTracker`).
     """
 
     name = "siamcar"
 
     def __init__(
-        self, net, params: CARParams, preprocess=None, device="cpu", precision="auto", official=False
+        self,
+        net,
+        params: CARParams,
+        preprocess=None,
+        device="cpu",
+        precision="auto",
+        official=False,
+        **names: Any,
     ):
-        super().__init__(net, preprocess, device, precision, official)
+        super().__init__(net, preprocess, device, precision, official, **names)
         derived = (params.instance_size - params.exemplar_size) // params.stride + 1 + CAR_BASE_SIZE
         self.score_size = params.score_size if official else derived
         self.params = params

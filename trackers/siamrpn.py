@@ -7,6 +7,8 @@ the best anchor, update the centre fully and the size with lr = penalty * score 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -62,15 +64,23 @@ class SiamRPNTracker(SiameseTracker):
         official: also reproduce ``half_pixel`` (the returned x, y are cx - w / 2 while the centre
             came in as x + (w - 1) / 2, trackers.md §3.3) and ``avg_truncate``; the default returns
             cx - (w - 1) / 2 so a still target keeps its box.
-        preprocess, device, precision: see :class:`~nighttrack.trackers.base.SiameseTracker`.
+        preprocess, device, precision, names (``variant``, ``preset``, ``channels_last``): see
+            :class:`~nighttrack.trackers.base.SiameseTracker`.
     """
 
     name = "siamrpnpp"
 
     def __init__(
-        self, net, params: RPNParams, preprocess=None, device="cpu", precision="auto", official=False
+        self,
+        net,
+        params: RPNParams,
+        preprocess=None,
+        device="cpu",
+        precision="auto",
+        official=False,
+        **names: Any,
     ):
-        super().__init__(net, preprocess, device, precision, official)
+        super().__init__(net, preprocess, device, precision, official, **names)
         self.params = params
         self.score_size = params.score_size
         self.anchors = grid_anchors(self.score_size, params.stride, params.ratios, params.scales)

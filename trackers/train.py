@@ -39,7 +39,7 @@ from nighttrack.training import (
 from nighttrack.types import Sequence
 from nighttrack.weights import save_state_dict
 
-from .models import build_model
+from .factory import build_network
 from .presets import PRESET_DIR, load_variant, make_params
 from .targets import anchor_target, rpn_losses, training_anchors
 from .targets_car import car_locations, car_losses, car_target
@@ -182,7 +182,7 @@ def train(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     seed_everything(seed + dist.rank)
-    net = build_model(spec.model).to(device)
+    net = build_network(family, spec.model).to(device)
     model: torch.nn.Module = net
     if dist.enabled:
         model = torch.nn.parallel.DistributedDataParallel(net)

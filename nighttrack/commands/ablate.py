@@ -301,7 +301,7 @@ def run(args: argparse.Namespace) -> int:
     weights = parse_options(args.variant_weights, "--variant-weights")
     weights = {k: str(v) for k, v in weights.items()}
     first = base.build_tracker()
-    base = base.resolved(first)
+    base = base.resolved()
     rows = ablation_specs(base, weights, args.tag, day=day is not None)
     failed = 0
     for row in rows:

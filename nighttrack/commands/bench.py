@@ -292,7 +292,7 @@ def measure(
     from nighttrack.types import Sequence
 
     tracker = spec.build_tracker()
-    spec = spec.resolved(tracker)
+    spec = spec.resolved()
     chain = getattr(tracker, "preprocess", None)
     sizes = crop_sizes(tracker, template, search)
     result: dict[str, Any] = {

@@ -183,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
     if args.sequences:
         benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
     tracker = spec.build_tracker()  # bad names and weights fail here, before any work
-    spec = spec.resolved(tracker)
+    spec = spec.resolved()
     run_name = args.name or spec.run_name
     failed = 0
     if args.baselines:

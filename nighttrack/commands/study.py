@@ -306,7 +306,7 @@ def run_light(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
     spec = run_spec(args)
     first = spec.build_tracker()  # bad names and weights fail here, before any rendering
-    spec = spec.resolved(first)
+    spec = spec.resolved()
     chains = study_specs(spec)
     trackers = {key: first if key == "denoised" else chain.build_tracker() for key, _, chain in chains}
     labels = {key: label for key, label, _ in chains}

@@ -3,6 +3,7 @@ import torch
 from torch import nn
 
 from nighttrack.errors import CheckpointError, CheckpointMismatchError, MissingWeightsError, UnknownNameError
+from nighttrack.registry import Entry
 from nighttrack.weights import (
     WeightsSpec,
     load_state_dict_file,
@@ -34,9 +35,33 @@ def test_containers_unwrap_and_load_strictly(tmp_path, wrap):
     src, dst = _net(), nn.Sequential(nn.Conv2d(3, 4, 3), nn.ReLU(), nn.Conv2d(4, 2, 1))
     path = tmp_path / "ck.pth"
     torch.save(wrap(src.state_dict()), path)
-    load_weights(dst, path, {}, "test")
+    load_weights(dst, path, Entry("test", "nighttrack.stage:Identity"))
     for a, b in zip(src.state_dict().values(), dst.state_dict().values()):
         assert torch.equal(a, b)
+
+
+def _drop_second(state, net, source):
+    """A family filter hook for the test: the file has an extra layer the network does not."""
+    return {k: v for k, v in state.items() if not k.startswith("2.")}
+
+
+def test_one_loader_with_a_family_filter_hook_random_and_default(tmp_path):
+    src = _net()
+    path = save_state_dict(src, tmp_path / "three.pth")
+    small = nn.Sequential(nn.Conv2d(3, 4, 3))
+    plain = Entry("plain", "nighttrack.stage:Identity", kind="test")
+    with pytest.raises(CheckpointMismatchError, match="unexpected 2: 2.weight"):
+        load_weights(small, path, plain)
+    hooked = Entry("hooked", "nighttrack.stage:Identity", kind="test", filter=_drop_second)
+    assert load_weights(small, path, hooked) == path
+    assert torch.equal(small[0].weight, src[0].weight)
+    spec = WeightsSpec("hooked/file", "three.pth")
+    with_default = Entry("d", "x:y", kind="test", weights=(spec,), default_weights={"v": "hooked/file"})
+    assert with_default.default_for("v") == "hooked/file" and with_default.default_for(None) is None
+    before = small[0].weight.clone()
+    assert load_weights(small, "random", with_default, variant="v") is None  # RANDOM: nothing loaded
+    assert load_weights(small, None, plain) is None  # no default: random init, logged
+    assert torch.equal(small[0].weight, before)
 
 
 def test_safetensors_and_half(tmp_path):

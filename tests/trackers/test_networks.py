@@ -6,13 +6,13 @@ from pathlib import Path
 
 import pytest
 import torch
-from nighttrack.trackers.models import build_model
+from nighttrack.trackers import TRACKERS
+from nighttrack.trackers.factory import build_network
 from nighttrack.trackers.presets import load_variant
-from nighttrack.trackers.pretrained import load_tracker_weights
 from nighttrack.trackers.xcorr import xcorr_depthwise, xcorr_depthwise_loops
 
 from nighttrack.errors import CheckpointMismatchError, MissingWeightsError
-from nighttrack.weights import load_state_dict_file, save_state_dict
+from nighttrack.weights import load_state_dict_file, load_weights, save_state_dict
 
 # (family, variant): (entries, of which num_batches_tracked, parameters)  -- trackers.md §2.9
 COUNTS = {
@@ -78,7 +78,7 @@ _CACHE: dict = {}
 
 def _net(family: str, variant: str):
     if (family, variant) not in _CACHE:
-        _CACHE[(family, variant)] = build_model(load_variant(family, variant).model).eval()
+        _CACHE[(family, variant)] = build_network(family, load_variant(family, variant).model).eval()
     return _CACHE[(family, variant)]
 
 
@@ -173,8 +173,8 @@ def test_strict_load_of_official_containers(tmp_path, container, key):
             }
         path = tmp_path / "checkpoint_e20.pth"
         torch.save(wrapped, path)
-    fresh = build_model(load_variant(*key).model)
-    assert load_tracker_weights(fresh, path, "test") == path
+    fresh = build_network(key[0], load_variant(*key).model)
+    assert load_weights(fresh, path, TRACKERS.entry(key[0])) == path
     got = fresh.state_dict()
     for k, v in state.items():
         if "num_batches" in k and container == "no_counters":
@@ -185,14 +185,16 @@ def test_strict_load_of_official_containers(tmp_path, container, key):
 def test_wrong_configuration_is_a_clear_mismatch(tmp_path):
     path = save_state_dict(_official_state(_net("siamrpnpp", "alex")), tmp_path / "alex.pth")
     with pytest.raises(CheckpointMismatchError, match="missing .*backbone.layer0"):
-        load_tracker_weights(
-            build_model(load_variant("siamrpnpp", "mobilev2").model), path, "siamrpnpp mobilev2"
+        load_weights(
+            build_network("siamrpnpp", load_variant("siamrpnpp", "mobilev2").model),
+            path,
+            TRACKERS.entry("siamrpnpp"),
         )
 
 
 def test_missing_official_weights_say_where_to_get_them():
     with pytest.raises(MissingWeightsError, match="MODEL_ZOO"):
-        load_tracker_weights(_net("siamrpnpp", "alex"), "siamrpnpp/alex-pysot", "siamrpnpp alex")
+        load_weights(_net("siamrpnpp", "alex"), "siamrpnpp/alex-pysot", TRACKERS.entry("siamrpnpp"))
 
 
 def test_siamcar_snapshot_round_trip(tmp_path):
@@ -202,14 +204,13 @@ def test_siamcar_snapshot_round_trip(tmp_path):
         {"epoch": 20, "state_dict": state, "optimizer": {"state": {}, "param_groups": []}},
         tmp_path / "checkpoint_e20.pth",
     )
-    fresh = build_model(load_variant("siamcar", "r50").model)
-    load_tracker_weights(fresh, tmp_path / "checkpoint_e20.pth", "siamcar")
+    fresh = build_network("siamcar", load_variant("siamcar", "r50").model)
+    load_weights(fresh, tmp_path / "checkpoint_e20.pth", TRACKERS.entry("siamcar"))
     assert torch.equal(fresh.state_dict()["down.weight"], state["down.weight"])
 
 
 def test_bundled_weights_are_the_default_of_siamrpnpp():
-    from nighttrack.trackers import build_tracker
-    from nighttrack.trackers.pretrained import WEIGHTS
+    from nighttrack.trackers import WEIGHTS, build_tracker
 
     spec = WEIGHTS["siamrpnpp/alex-narrow-day"]
     path = Path(__file__).resolve().parents[2] / "trackers" / spec.bundled

@@ -1,0 +1,126 @@
+"""The tracker family table: one row per tracker, holding everything about it as data.
+
+Each row (:class:`TrackerEntry`) names its builder, its params dataclass (the test-time
+hyperparameters, defaults written once there), its preset file (variants: architecture and the
+per-variant / per-paper overrides), its network and tracker classes, its registered weights and the
+default weights per variant, its checkpoint filter, and the stage order of its official CGDenoiser
+pipeline (``official_order``, one of :data:`nighttrack.chain.STAGE_ORDERS`).
+
+Official files are never downloaded: a missing one gets an error saying where to get it and where
+to put it. See ``docs/extending.md`` to add a tracker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from nighttrack.registry import Entry, Lazy, Registry
+from nighttrack.weights import WeightsSpec
+
+PYSOT_ZOO = "https://github.com/STVIR/pysot/blob/master/MODEL_ZOO.md"
+SIAMCAR_ZOO = "https://github.com/ohhhyeahhh/SiamCAR#2-test"
+_PKG = "nighttrack.trackers"
+
+
+@dataclass(frozen=True)
+class TrackerEntry(Entry):
+    """A tracker row: the :class:`~nighttrack.registry.Entry` fields plus what a Siamese tracker needs.
+
+    Attributes:
+        network: the network class (lazy), built from the variant's ``model`` block
+            (:class:`~nighttrack.trackers.models.ModelConfig`).
+        tracker: the tracker class (lazy): the maths, called as
+            ``tracker(net, params, preprocess, device, precision, official, variant=, preset=,
+            channels_last=)``.
+        official_order: the stage order of the official CGDenoiser pipeline for this tracker, used by
+            ``RunSpec(order="official")``.
+    """
+
+    network: Lazy | None = None
+    tracker: Lazy | None = None
+    official_order: str = "cgdenoiser-other"
+
+
+TRACKERS = Registry("tracker", TrackerEntry)
+
+TRACKERS.add(
+    "siamrpnpp",
+    "nighttrack.trackers.factory:build_siamese",
+    help="SiamRPN++ (pysot)",
+    aliases=("siamrpn++", "siamrpn"),
+    options="nighttrack.trackers.presets:RPNParams",
+    presets="presets/siamrpnpp.yaml",
+    package=_PKG,
+    network="nighttrack.trackers.models:SiamRPNModel",
+    tracker="nighttrack.trackers.siamrpn:SiamRPNTracker",
+    filter="nighttrack.weights:fill_batchnorm_counters",
+    # CGDenoiser siamrpn_pipeline.py denoises the template before enhancing it (trackers.md §4.3)
+    official_order="cgdenoiser-siamrpn",
+    default_weights={"alex-narrow": "siamrpnpp/alex-narrow-day"},
+    weights=(
+        WeightsSpec(
+            "siamrpnpp/alex-pysot",
+            "siamrpn_alex_dwxcorr.pth",
+            PYSOT_ZOO,
+            license="CC BY-SA 3.0",
+            notes="experiments/siamrpn_alex_dwxcorr/model.pth",
+        ),
+        WeightsSpec(
+            "siamrpnpp/mobilev2-pysot",
+            "siamrpn_mobilev2_l234_dwxcorr.pth",
+            PYSOT_ZOO,
+            license="CC BY-SA 3.0",
+            notes="experiments/siamrpn_mobilev2_l234_dwxcorr/model.pth (CGDenoiser ships it too)",
+        ),
+        WeightsSpec(
+            "siamrpnpp/r50-pysot",
+            "siamrpn_r50_l234_dwxcorr.pth",
+            PYSOT_ZOO,
+            license="CC BY-SA 3.0",
+            notes="experiments/siamrpn_r50_l234_dwxcorr/model.pth",
+        ),
+        WeightsSpec(
+            "siamrpnpp/alex-narrow-day",
+            "siamrpnpp_alex_narrow_day.safetensors",
+            bundled="weights/siamrpnpp_alex_narrow_day.safetensors",
+            package=_PKG,
+            sha256="6734a2a7e10bc72f88b99ed222719c396353bfb9f3a5c489c4782b79e5af69e6",
+            license="Apache-2.0",
+            notes="ours: trained on SynthDark day frames only "
+            "(the paper's setting: a daylight tracker at night)",
+        ),
+        WeightsSpec(
+            "siamrpnpp/alex-narrow-synthdark",
+            "siamrpnpp_alex_narrow_synthdark.safetensors",
+            bundled="weights/siamrpnpp_alex_narrow_synthdark.safetensors",
+            package=_PKG,
+            license="Apache-2.0",
+            notes="ours: trained on SynthDark v1 night and day frames on a 2-core CPU (docs/trackers.md)",
+        ),
+    ),
+)
+TRACKERS.add(
+    "siamcar",
+    "nighttrack.trackers.factory:build_siamese",
+    help="SiamCAR (ResNet-50, CAR head)",
+    options="nighttrack.trackers.presets:CARParams",
+    presets="presets/siamcar.yaml",
+    package=_PKG,
+    network="nighttrack.trackers.models:SiamCARModel",
+    tracker="nighttrack.trackers.siamcar:SiamCARTracker",
+    filter="nighttrack.weights:fill_batchnorm_counters",
+    official_order="cgdenoiser-other",
+    weights=(
+        WeightsSpec(
+            "siamcar/r50-general",
+            "siamcar_general_model.pth",
+            SIAMCAR_ZOO,
+            notes="SiamCAR general_model (VID, YTBB, DET, COCO, GOT-10k), used for OTB and UAV123; "
+            "a {'state_dict': ...} snapshot",
+        ),
+    ),
+)
+TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
+
+#: Every registered tracker checkpoint, name -> spec.
+WEIGHTS: dict[str, WeightsSpec] = TRACKERS.weights()
