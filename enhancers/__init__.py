@@ -14,27 +14,9 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from nighttrack.registry import Registry
 from nighttrack.stage import Stage
 
-from .weights import DEFAULT_WEIGHTS, WEIGHTS
-
-ENHANCERS = Registry("enhancer")
-ENHANCERS.add("none", "nighttrack.enhancers.builders:build_none", help="no enhancement")
-ENHANCERS.add(
-    "dce",
-    "nighttrack.enhancers.builders:build_dce",
-    help="Zero-DCE++ (bundled weights)",
-    aliases=("dce++", "zerodce++"),
-)
-ENHANCERS.add("sct", "nighttrack.enhancers.builders:build_sct", help="SCT, spatial-channel Transformer U-Net")
-ENHANCERS.add("darklighter", "nighttrack.enhancers.builders:build_darklighter", help="DarkLighter (ME-Net)")
-ENHANCERS.add(
-    "gamma", "nighttrack.enhancers.builders:build_gamma", help="gamma, fixed or adaptive to the crop"
-)
-ENHANCERS.add(
-    "clahe", "nighttrack.enhancers.builders:build_clahe", help="CLAHE on the Lab lightness (OpenCV)"
-)
+from .family import DEFAULT_WEIGHTS, ENHANCERS, WEIGHTS
 
 
 def build_enhancer(name: str, weights: str | os.PathLike | None = None, **options: Any) -> Stage:
@@ -45,9 +27,9 @@ def build_enhancer(name: str, weights: str | os.PathLike | None = None, **option
         weights: a checkpoint path or a registered name (see ``WEIGHTS``); ``None`` uses the default
             (bundled ``dce/night`` for ``dce``, random initialisation for ``sct``/``darklighter``);
             ``"random"`` forces a random initialisation.
-        **options: stage options overriding presets/stages.yaml (e.g. ``scale_factor=1`` for ``dce``,
-            ``official=True`` for ``sct``, ``mode="fixed", gamma=0.4`` for ``gamma``), plus
-            ``check_inputs`` (default True).
+        **options: fields of the stage's options dataclass, whose defaults are the stage's (e.g.
+            ``scale_factor=1`` for ``dce``, ``official=True`` for ``sct``, ``mode="fixed", gamma=0.4``
+            for ``gamma``), plus ``check_inputs`` (default True).
 
     Returns:
         The stage in eval mode, mapping N x 3 x H x W RGB [0, 1] to the same.
@@ -57,7 +39,7 @@ def build_enhancer(name: str, weights: str | os.PathLike | None = None, **option
         ConfigError: unknown option or wrong type.
         MissingWeightsError / CheckpointMismatchError: weights not found or not matching.
     """
-    return ENHANCERS.build(name, weights, **options)
+    return ENHANCERS.build_with_entry(name, weights, **options)
 
 
 def list_enhancers() -> list[str]:

@@ -1,23 +1,19 @@
-"""Builders behind the ``ENHANCERS`` registry: options from presets/stages.yaml, then weights."""
+"""The builders the enhancer family table names: options from the row's options dataclass, then weights.
+
+Each is called as ``builder(entry, weights, stage=..., **options)`` (the row and its ``kwargs``; see
+:class:`nighttrack.registry.Entry`).
+"""
 
 from __future__ import annotations
 
-import logging
 import os
 from typing import Any
 
+from nighttrack.config import from_mapping
 from nighttrack.errors import InputContractError
-from nighttrack.logs import ONCE
+from nighttrack.registry import Entry, resolve
 from nighttrack.stage import Identity, Stage
 from nighttrack.weights import load_weights
-
-from .presets import load_preset
-from .weights import DEFAULT_WEIGHTS, WEIGHTS
-
-log = logging.getLogger(__name__)
-
-#: ``weights=RANDOM`` asks for a randomly initialised network even where bundled weights exist.
-RANDOM = "random"
 
 
 def _split(options: dict[str, Any]) -> tuple[dict[str, Any], bool]:
@@ -26,68 +22,34 @@ def _split(options: dict[str, Any]) -> tuple[dict[str, Any], bool]:
     return options, check
 
 
-def _learned(
-    name: str, stage_cls: type, options_cls: type, weights: str | os.PathLike | None, options: dict
-) -> Stage:
+def _stage(entry: Entry, stage: str, options: dict[str, Any]) -> Stage:
     options, check = _split(options)
-    stage = stage_cls(
-        load_preset("stages", name, options_cls, options, f"enhancer {name} options"), check_inputs=check
-    )
-    path = None
-    if not (isinstance(weights, str) and weights == RANDOM):
-        path = load_weights(
-            stage.net, weights, WEIGHTS, f"enhancer {name}", default=DEFAULT_WEIGHTS.get(name)
-        )
-    if path is None:
-        log.warning("enhancer %s: no weights given, the network is randomly initialised", name, extra=ONCE)
-    stage.weights_path = path
-    return stage.eval()
+    typed = from_mapping(entry.options_class(), options, f"enhancer {entry.name} options", noun="option")
+    return resolve(stage)(typed, check_inputs=check)
 
 
-def build_none(weights: str | os.PathLike | None = None, **options: Any) -> Stage:
+def build_learned(
+    entry: Entry, weights: str | os.PathLike | None = None, *, stage: str, **options: Any
+) -> Stage:
+    """A learned enhancer: the row's stage class with its options, then its weights (strict load)."""
+    built = _stage(entry, stage, options)
+    built.weights_path = load_weights(built.net, weights, entry)
+    # eval mode; SCT's official mode keeps the net in train mode inside train() itself
+    return built.train(False)
+
+
+def build_classical(entry: Entry, weights: Any = None, *, stage: str, **options: Any) -> Stage:
+    """A classical enhancer (no network): the row's stage class with its options."""
+    if weights is not None:
+        raise InputContractError(f"enhancer '{entry.name}' takes no weights")
+    return _stage(entry, stage, options)
+
+
+def build_none(entry: Entry | None = None, weights: str | os.PathLike | None = None, **options: Any) -> Stage:
+    """The ``none`` enhancer: no weights, no options but ``check_inputs``."""
     if weights is not None:
         raise InputContractError("enhancer 'none' takes no weights")
     options, check = _split(options)
     if options:
         raise InputContractError(f"enhancer 'none' takes no options, got {', '.join(sorted(options))}")
     return Identity(check_inputs=check)
-
-
-def build_dce(weights: str | os.PathLike | None = None, **options: Any) -> Stage:
-    from .dce import DCEEnhancer, DCEOptions
-
-    return _learned("dce", DCEEnhancer, DCEOptions, weights, options)
-
-
-def build_sct(weights: str | os.PathLike | None = None, **options: Any) -> Stage:
-    from .sct import SCTEnhancer, SCTOptions
-
-    stage = _learned("sct", SCTEnhancer, SCTOptions, weights, options)
-    return stage.train(False)  # official mode keeps the net in train mode inside train()
-
-
-def build_darklighter(weights: str | os.PathLike | None = None, **options: Any) -> Stage:
-    from .darklighter import DarkLighterEnhancer, DarkLighterOptions
-
-    return _learned("darklighter", DarkLighterEnhancer, DarkLighterOptions, weights, options)
-
-
-def _classical(name: str, stage_cls: type, options_cls: type, weights: Any, options: dict) -> Stage:
-    if weights is not None:
-        raise InputContractError(f"enhancer '{name}' takes no weights")
-    options, check = _split(options)
-    return stage_cls(
-        load_preset("stages", name, options_cls, options, f"enhancer {name} options"), check_inputs=check
-    )
-
-
-def build_gamma(weights: Any = None, **options: Any) -> Stage:
-    from .classical import GammaEnhancer, GammaOptions
-
-    return _classical("gamma", GammaEnhancer, GammaOptions, weights, options)
-
-
-def build_clahe(weights: Any = None, **options: Any) -> Stage:
-    from .classical import ClaheEnhancer, ClaheOptions
-
-    return _classical("clahe", ClaheEnhancer, ClaheOptions, weights, options)

@@ -113,7 +113,7 @@ class DCENet(nn.Module):
 
 @dataclass(frozen=True)
 class DCEOptions:
-    """Options of the ``dce`` stage (defaults in presets/stages.yaml).
+    """Options of the ``dce`` stage (the defaults are these; ``build_enhancer("dce", **options)`` overrides).
 
     Attributes:
         scale_factor: curve maps estimated at 1/s resolution (12 in the official test and CGDenoiser code).

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json, read_image
 from nighttrack.training import (
@@ -38,7 +39,7 @@ from nighttrack.weights import save_state_dict
 from .darklighter import DarkLighterNet
 from .dce import DCENet
 from .losses import DarkLighterLoss, DarkLighterLossWeights, DCELoss, DCELossWeights
-from .presets import load_preset, make_options
+from .presets import load_preset
 
 log = logging.getLogger(__name__)
 
@@ -161,9 +162,9 @@ def build_model(cfg: TrainConfig) -> tuple[torch.nn.Module, torch.nn.Module]:
     """The network (seeded init) and its loss module for ``cfg``."""
     torch.manual_seed(cfg.seed)
     if cfg.model == "dce":
-        weights = make_options(DCELossWeights, cfg.loss, "train loss (dce)")
+        weights = from_mapping(DCELossWeights, cfg.loss, "train loss (dce)", noun="option")
         return DCENet(cfg.scale_factor), DCELoss(weights)
-    weights = make_options(DarkLighterLossWeights, cfg.loss, "train loss (darklighter)")
+    weights = from_mapping(DarkLighterLossWeights, cfg.loss, "train loss (darklighter)", noun="option")
     if weights.perc:
         raise ConfigError(
             "darklighter loss 'perc' needs VGG16 weights, which nighttrack does not have; set it to 0"

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from .errors import UnknownNameError
@@ -56,6 +56,11 @@ class Entry:
         filter: the checkpoint filter hook (lazy), ``filter(state, net, source) -> state``: run between
             unwrapping and the strict load, for a family's named, logged relaxations (trackers fill
             ``num_batches_tracked``, CGD drops the training-only ``pe.*`` keys).
+        kwargs: fixed keyword arguments of this row's builder (timm's entrypoint arguments), e.g. the
+            stage class of a learned enhancer or the ablation variant of ``cgd-mkcr``.
+
+    A kind's build function (``build_enhancer``, ``build_denoiser``, ``build_tracker``) calls the
+    builder as ``builder(entry, weights, **entry.kwargs, **options)``: a builder gets its own row.
     """
 
     name: str
@@ -69,6 +74,7 @@ class Entry:
     weights: tuple[WeightsSpec, ...] = ()
     default_weights: str | Mapping[str, str] | None = None
     filter: Lazy | None = None
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
 
     def resolve(self) -> Callable[..., Any]:
         """The builder (imports its module on first use)."""
@@ -170,6 +176,11 @@ class Registry:
     def get(self, name: str) -> Callable[..., Any]:
         """The builder registered under ``name`` (imports its module on first use)."""
         return self.entry(name).resolve()
+
+    def build_with_entry(self, name: str, *args: Any, **options: Any) -> Any:
+        """Call the builder of ``name`` with its row first: ``builder(entry, *args, **kwargs, **options)``."""
+        entry = self.entry(name)
+        return entry.resolve()(entry, *args, **{**entry.kwargs, **options})
 
     def build(self, name: str, *args: Any, **kwargs: Any) -> Any:
         """Call the builder of ``name`` with the given arguments."""

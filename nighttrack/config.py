@@ -1,0 +1,177 @@
+"""The one typed-config reader: a mapping (YAML block, CLI options, keyword overrides) -> a dataclass.
+
+Every preset, options and params dataclass of nighttrack is read by :func:`from_mapping`. A dataclass
+writes each default once, beside its documentation; a YAML preset holds only what differs from those
+defaults. Unknown keys and values of the wrong type are a one-line :class:`ConfigError` naming the
+source (file and block, or the options) and the key, e.g.::
+
+    trackers/presets/siamrpnpp.yaml:alex (preset pysot, options): unknown key(s) penalty; valid: ...
+    enhancer gamma options: gamma must be float; expected a number, got 'x'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from typing import Any, TypeVar
+
+from .errors import ConfigError
+
+T = TypeVar("T")
+
+_MISSING = object()
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    """The field types of ``cls``, evaluated (``from __future__ import annotations`` stores strings)."""
+    try:
+        return typing.get_type_hints(cls)
+    except Exception:  # noqa: BLE001 - an annotation that does not evaluate: fall back to the defaults' types
+        return {}
+
+
+def _describe(tp: Any) -> tuple[str, str]:
+    """(type name, what a value must look like) for messages."""
+    origin = typing.get_origin(tp)
+    if tp is bool:
+        return "bool", "true or false"
+    if tp is int:
+        return "int", "an integer"
+    if tp is float:
+        return "float", "a number"
+    if tp is str:
+        return "str", "a string"
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if args and args[-1] is not Ellipsis:
+            return "list", f"a list of {len(args)}"
+        return "list", "a list"
+    if origin in (dict, Mapping) or tp is dict:
+        return "mapping", "a mapping"
+    return getattr(tp, "__name__", str(tp)), str(tp)
+
+
+def _optional(tp: Any) -> tuple[bool, Any]:
+    """(accepts None, the type without None)."""
+    origin = typing.get_origin(tp)
+    if origin is typing.Union or (hasattr(types, "UnionType") and isinstance(tp, types.UnionType)):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(args) < len(typing.get_args(tp)):
+            return True, args[0] if len(args) == 1 else Any
+    return False, tp
+
+
+def _coerce(value: Any, tp: Any) -> Any:
+    """``value`` as type ``tp``; raises ``TypeError`` when it is not one."""
+    optional, tp = _optional(tp)
+    if value is None:
+        if optional:
+            return None
+        raise TypeError
+    origin = typing.get_origin(tp)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise TypeError
+        return value
+    if tp is int:
+        # 287.0 is an integer (a YAML or JSON writer may add the point); 255.5 is not
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+            raise TypeError
+        return int(value)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise TypeError
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise TypeError
+        return value
+    if origin is tuple:
+        if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
+            raise TypeError
+        items = list(value)
+        args = typing.get_args(tp)
+        if args and args[-1] is Ellipsis:
+            return tuple(_coerce(v, args[0]) for v in items)
+        if args:
+            if len(items) != len(args):
+                raise TypeError
+            return tuple(_coerce(v, a) for v, a in zip(items, args))
+        return tuple(items)
+    if origin in (dict, Mapping) or tp is dict:
+        if not isinstance(value, Mapping):
+            raise TypeError
+        return dict(value)
+    return value  # Any, Literal, classes: the dataclass checks them itself (__post_init__)
+
+
+def _type_of(f: dataclasses.Field, hints: dict[str, Any]) -> Any:
+    if f.name in hints:
+        return hints[f.name]
+    if f.default is not dataclasses.MISSING and f.default is not None:
+        return type(f.default)
+    return Any
+
+
+def from_mapping(
+    cls: type[T],
+    data: Mapping[str, Any] | None,
+    source: str,
+    *,
+    noun: str = "key",
+    base: T | None = None,
+    exclude: Iterable[str] = (),
+) -> T:
+    """Build dataclass ``cls`` from ``data``, checking every key and value.
+
+    Args:
+        cls: a dataclass; its field annotations give the types (bool, int, float, str, tuples, dicts,
+            ``X | None``), its defaults fill what ``data`` leaves out.
+        data: the values (a YAML block, options, overrides); ``None`` is empty.
+        source: where the values come from, first in every message (file and block, or ``"enhancer
+            dce options"``).
+        noun: what the keys are called in messages (``"key"`` for files, ``"option"`` for options).
+        base: an instance whose values fill what ``data`` leaves out instead of the defaults.
+        exclude: fields that ``data`` may not set (set by the caller, e.g. a preset's ``name``).
+
+    Returns:
+        The instance (numbers converted: ``287.0`` -> ``287`` for an int, ``1`` -> ``1.0`` for a float,
+        lists -> tuples).
+
+    Raises:
+        ConfigError: an unknown key, a value of the wrong type, or a field without default left out.
+    """
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    valid = sorted(set(fields) - set(exclude))
+    data = dict(data or {})
+    unknown = sorted(k for k in data if k not in valid)
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown {noun}(s) {', '.join(map(str, unknown))}; valid: {', '.join(valid)}"
+        )
+    hints = _hints(cls)
+    values: dict[str, Any] = {}
+    for key, value in data.items():
+        tp = _type_of(fields[key], hints)
+        try:
+            values[key] = _coerce(value, tp)
+        except (TypeError, ValueError):
+            name, desc = _describe(_optional(tp)[1])
+            raise ConfigError(f"{source}: {key} must be {name}; expected {desc}, got {value!r}") from None
+    if base is not None:
+        return dataclasses.replace(base, **values)  # type: ignore[type-var]
+    missing = [
+        n
+        for n, f in fields.items()
+        if n not in values and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    if missing:
+        raise ConfigError(f"{source}: missing {noun}(s) {', '.join(missing)}")
+    return cls(**values)
+
+
+def to_mapping(obj: Any) -> dict[str, Any]:
+    """The fields of a dataclass instance as a plain dict (tuples kept), for overrides on top of it."""
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj) if f.init}
