@@ -52,8 +52,8 @@ class Identity(Stage):
         return x
 
 
-def build_identity(weights: object = None, **options: object) -> Identity:
-    """Builder for the registered ``none`` stage; ``weights`` must be ``None``."""
+def build_identity(entry: object = None, weights: object = None, **options: object) -> Identity:
+    """Builder for the registered ``none`` stage (its table row first); ``weights`` must be ``None``."""
     from .errors import InputContractError
 
     if weights is not None:

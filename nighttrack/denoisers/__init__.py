@@ -16,25 +16,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from ..registry import Registry
-
-DENOISERS = Registry("denoiser")
-DENOISERS.add("none", "nighttrack.stage:build_identity", help="no denoising (baseline)")
-DENOISERS.add(
-    "cgd", "nighttrack.denoisers.build:build_cgd", help="CGDenoiser, full model", aliases=("cgd-full",)
-)
-DENOISERS.add(
-    "cgd-mkcr", "nighttrack.denoisers.variants:build_cgd_mkcr", help="CGDenoiser ablation: MKCR only"
-)
-DENOISERS.add(
-    "cgd-nrtc", "nighttrack.denoisers.variants:build_cgd_nrtc", help="CGDenoiser ablation: NRTC only"
-)
-DENOISERS.add("nlm", "nighttrack.denoisers.reference:build_nlm", help="OpenCV non-local means (colour)")
-DENOISERS.add("bilateral", "nighttrack.denoisers.reference:build_bilateral", help="OpenCV bilateral filter")
-DENOISERS.add("dncnn", "nighttrack.denoisers.dncnn:build_dncnn", help="DnCNN (17 layers, residual)")
-DENOISERS.add(
-    "restormer", "nighttrack.denoisers.restormer:build_restormer", help="Restormer, real-denoising size"
-)
+from .family import DENOISERS, WEIGHTS
 
 
 def build_denoiser(name: str, weights: str | os.PathLike | None = None, **options: Any):
@@ -42,7 +24,7 @@ def build_denoiser(name: str, weights: str | os.PathLike | None = None, **option
 
     Returns a :class:`nighttrack.stage.Stage`; learned ones expose ``.net`` with official keys.
     """
-    return DENOISERS.build(name, weights=weights, **options)
+    return DENOISERS.build_with_entry(name, weights, **options)
 
 
 def list_denoisers() -> list[str]:
@@ -50,4 +32,4 @@ def list_denoisers() -> list[str]:
     return DENOISERS.names()
 
 
-__all__ = ["DENOISERS", "build_denoiser", "list_denoisers"]
+__all__ = ["DENOISERS", "WEIGHTS", "build_denoiser", "list_denoisers"]

@@ -1,25 +1,34 @@
-"""Builders of the ``cgd`` family of stages: weights, configuration, variant and inference options."""
+"""Builders of the ``cgd`` family of stages: weights, configuration, variant and inference options.
+
+The ``cgd``, ``cgd-mkcr`` and ``cgd-nrtc`` rows of the family table all name :func:`build_cgd_stage`
+(the ablation rows fix ``variant``); their weights, defaults and filter are the table's.
+"""
 
 from __future__ import annotations
 
 import logging
 import os
 from pathlib import Path
+from typing import Any
 
 import torch
 
 from ..errors import CheckpointMismatchError, InputContractError, MissingWeightsError
 from ..logs import ONCE
-from ..weights import load_state_dict_file, load_strict, resolve_weights, unwrap_state_dict
+from ..registry import Entry
+from ..weights import is_random, load_state, read_state_dict, resolve_weights
 from .cgd import CGD, parse_latent
 from .config import CGDConfig, get_config
 from .stage import QUIRKS, CGDStage
-from .zoo import DEFAULT_WEIGHTS, WEIGHT_CONFIGS, WEIGHTS, identify
+from .zoo import identify
 
 log = logging.getLogger(__name__)
 
-#: ``weights`` values that mean "random initialisation" (training from scratch, tests).
-RANDOM = ("random", "scratch")
+
+def _family() -> Entry:
+    from .family import DENOISERS
+
+    return DENOISERS.entry("cgd")
 
 
 def _variant_flags(
@@ -36,15 +45,23 @@ def _variant_flags(
     return vm, vn
 
 
-def load_cgd_state(net: CGD, state: dict[str, torch.Tensor], source: str, allow_pe_drop: bool = True) -> None:
-    """Strictly load ``state`` into ``net``; ``pe.*`` keys are dropped (logged) when ``net`` has no DPE.
+def drop_unused_pe(state: dict[str, torch.Tensor], net: CGD, source: str) -> dict[str, torch.Tensor]:
+    """Checkpoint filter of the CGD rows: ``pe.*`` keys are dropped (logged) when ``net`` has no DPE
+    (the posterior estimator is training-only; an inference network does not build it)."""
+    if net.config.with_pe or not any(k.startswith("pe.") for k in state):
+        return state
+    dropped = [k for k in state if k.startswith("pe.")]
+    log.info("%s: dropping %d 'pe.*' keys by choice", source, len(dropped))
+    return {k: v for k, v in state.items() if not k.startswith("pe.")}
+
+
+def load_cgd_state(net: CGD, state: dict[str, torch.Tensor], source: str) -> None:
+    """Strictly load ``state`` into ``net`` through the family's filter (``pe.*`` dropped without DPE).
 
     A mismatch names the keys and the configuration the checkpoint looks like.
     """
-    has_pe = any(k.startswith("pe.") for k in state)
-    drop = ("pe.",) if has_pe and not net.config.with_pe and allow_pe_drop else ()
     try:
-        load_strict(net, state, source=source, drop=drop)
+        load_state(net, state, _family(), source)
     except CheckpointMismatchError as exc:
         match = identify(state)
         hint = (
@@ -100,24 +117,27 @@ def build_cgd(
     )
     if v is None:
         raise InputContractError("cgd: mkcr=False with nrtc=False is not a variant (use denoiser 'none')")
-    random_init = isinstance(weights, str) and weights in RANDOM
+    family = _family()
     state: dict[str, torch.Tensor] | None = None
     source = "random init"
     registered = None
-    if not random_init:
-        name = DEFAULT_WEIGHTS[v] if weights is None else weights
-        path = resolve_weights(name, WEIGHTS, "denoiser cgd")
-        if isinstance(name, str) and name in WEIGHT_CONFIGS:
-            registered = WEIGHT_CONFIGS[name]
-        assert path is not None
+    if not is_random(weights):
+        # CGD reads the file before building the network: the configuration may come from it
+        name = family.default_for(v) if weights is None else weights
+        table = family.weights_table()
+        path = resolve_weights(name, table, family.label)
+        if isinstance(name, str) and name in table:
+            registered = table[name].architecture
+        if path is None:  # pragma: no cover - every variant has a default
+            raise MissingWeightsError(f"{family.label}: no weights for variant {v}")
         source = str(path)
-        state = unwrap_state_dict(load_state_dict_file(path), source=source)
+        state = read_state_dict(path)
     if isinstance(config, CGDConfig):
         cfg = config
     elif config is not None:
         cfg = get_config(config)
-    elif registered is not None:
-        cfg = get_config(registered[0], mkcr=registered[1], nrtc=registered[2])
+    elif registered:
+        cfg = get_config(registered["config"], mkcr=registered["mkcr"], nrtc=registered["nrtc"])
     elif state is not None:
         match = identify(state)
         if match is None or not match.exact:
@@ -154,13 +174,20 @@ def build_cgd(
     return stage
 
 
+def build_cgd_stage(entry: Entry, weights: str | os.PathLike | None = None, **options: Any) -> CGDStage:
+    """The builder of the ``cgd``, ``cgd-mkcr`` and ``cgd-nrtc`` rows (``variant`` fixed by the row)."""
+    stage = build_cgd(weights, **options)
+    stage.name = entry.name  # the registered name the chain and the manifests report
+    return stage
+
+
 def bundled_weights_present() -> dict[str, bool]:
     """Which bundled CGD weights files are in the package (for tests and ``--help`` texts)."""
     out = {}
-    for name, spec in WEIGHTS.items():
+    for name, spec in _family().weights_table().items():
         if spec.bundled:
             out[name] = (Path(__file__).parent / spec.bundled).is_file()
     return out
 
 
-__all__ = ["build_cgd", "load_cgd_state", "bundled_weights_present", "MissingWeightsError"]
+__all__ = ["build_cgd", "build_cgd_stage", "load_cgd_state", "bundled_weights_present", "drop_unused_pe"]

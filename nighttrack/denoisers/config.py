@@ -1,4 +1,5 @@
-"""Typed CGDenoiser configurations, stored as data in ``presets/cgd.yaml`` (architecture only).
+"""Typed CGDenoiser configurations: the defaults in :class:`CGDConfig` (the official network), each
+stored configuration in ``presets/cgd.yaml`` as its overrides of them (architecture only).
 
 A configuration fixes the shapes of the network; the switches ``mkcr`` / ``nrtc`` select the ablation
 variants and ``with_pe`` whether the training-only posterior estimator is built.
@@ -14,6 +15,7 @@ from typing import Any
 
 import yaml
 
+from ..config import from_mapping
 from ..errors import ConfigError, UnknownNameError
 
 RESOLUTIONS = ("official", "native", "half")
@@ -90,7 +92,8 @@ class CGDConfig:
         return dataclasses.replace(self, **changes)
 
 
-_FIELDS = {f.name for f in dataclasses.fields(CGDConfig)} - {"name", "extra"}
+#: Fields a preset or an override may not set (the preset's own name; the free-form extras).
+_FIXED = ("name", "extra")
 
 
 @lru_cache(maxsize=1)
@@ -107,34 +110,21 @@ def preset_names() -> list[str]:
     return sorted(_presets())
 
 
-def config_from_dict(name: str, values: dict[str, Any], source: str = "cgd.yaml") -> CGDConfig:
-    """Build a :class:`CGDConfig` from a mapping, rejecting unknown keys and wrong types."""
-    unknown = sorted(set(values) - _FIELDS)
-    if unknown:
-        raise ConfigError(f"{source}: preset '{name}': unknown key(s) {unknown}; valid: {sorted(_FIELDS)}")
-    kwargs: dict[str, Any] = {}
-    for key, value in values.items():
-        default = getattr(CGDConfig, key, None)
-        if isinstance(default, tuple):
-            if not isinstance(value, (list, tuple)) or len(value) != len(default):
-                raise ConfigError(f"{source}: preset '{name}': {key} must be a list of {len(default)}")
-            value = tuple(int(v) for v in value)
-        elif isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(f"{source}: preset '{name}': {key} must be true or false")
-        elif isinstance(default, (int, float)) and not isinstance(value, (int, float)):
-            raise ConfigError(f"{source}: preset '{name}': {key} must be a number, got {value!r}")
-        kwargs[key] = value
-    return CGDConfig(name=name, **kwargs)
-
-
 def get_config(name: str = "official", **overrides: Any) -> CGDConfig:
-    """A stored configuration by name, with optional field overrides (e.g. ``mkcr=False``)."""
+    """A stored configuration by name (its overrides of the :class:`CGDConfig` defaults), with optional
+    field overrides (e.g. ``mkcr=False``)."""
     presets = _presets()
     if name not in presets:
         raise UnknownNameError("cgd configuration", name, presets)
-    cfg = config_from_dict(name, dict(presets[name]))
-    unknown = sorted(set(overrides) - _FIELDS)
-    if unknown:
-        raise ConfigError(f"cgd configuration '{name}': unknown option(s) {unknown}")
-    return cfg.replace(**overrides) if overrides else cfg
+    cfg = from_mapping(
+        CGDConfig,
+        {**(presets[name] or {})},
+        f"cgd.yaml: preset '{name}'",
+        exclude=_FIXED,
+        base=CGDConfig(name=name),
+    )
+    if overrides:
+        cfg = from_mapping(
+            CGDConfig, overrides, f"cgd configuration '{name}'", noun="option", exclude=_FIXED, base=cfg
+        )
+    return cfg

@@ -13,6 +13,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from ..registry import Entry
 from ..stage import Stage
 from ..weights import load_weights
 
@@ -57,9 +58,8 @@ class NetStage(Stage):
         return y[:, :, :h, :w].clamp(0, 1).to(x.dtype)
 
 
-def build_dncnn(weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
+def build_dncnn(entry: Entry, weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
     """The ``dncnn`` stage: ``weights`` a file (KAIR-style keys ``model.*``) or ``"random"``."""
     net = DnCNN(**{k: options.pop(k) for k in ("features", "depth") if k in options})
-    if weights is not None and weights != "random":
-        load_weights(net, weights, {}, "denoiser dncnn")
+    load_weights(net, weights, entry)
     return NetStage(net, "dncnn", **options)

@@ -1,37 +1,53 @@
 """Classical reference denoisers as stages: ``nlm`` (OpenCV colour non-local means) and ``bilateral``.
 
 Each converts the RGB [0, 1] tensor to an H x W x 3 uint8 BGR image per batch item (rounding), runs
-OpenCV, and converts back; parameters come from ``presets/reference.yaml``, options override them.
+OpenCV, and converts back; the parameters are the fields of :class:`NLMOptions` /
+:class:`BilateralOptions` (defaults there), options override them.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-from importlib import resources
+import dataclasses
+from dataclasses import dataclass
 from typing import Any
 
 import torch
-import yaml
 
-from ..errors import ConfigError, InputContractError
+from ..config import from_mapping
+from ..errors import InputContractError
+from ..registry import Entry, resolve
 from ..stage import Stage
 from .data import to_bgr_uint8, to_tensor
 
 
-@lru_cache(maxsize=1)
-def _presets() -> dict[str, dict[str, Any]]:
-    return yaml.safe_load(
-        resources.files("nighttrack.denoisers").joinpath("presets/reference.yaml").read_text()
-    )
+@dataclass(frozen=True)
+class NLMOptions:
+    """``cv2.fastNlMeansDenoisingColored`` parameters.
+
+    Attributes:
+        h, h_color: filter strength for luminance and colour.
+        template_window, search_window: window sizes in pixels (odd).
+    """
+
+    h: float = 10.0
+    h_color: float = 10.0
+    template_window: int = 7
+    search_window: int = 21
 
 
-def _params(name: str, options: dict[str, Any]) -> dict[str, Any]:
-    params = dict(_presets()[name])
-    unknown = sorted(set(options) - set(params) - {"check_inputs"})
-    if unknown:
-        raise ConfigError(f"denoiser {name}: unknown option(s) {unknown}; valid: {sorted(params)}")
-    params.update({k: v for k, v in options.items() if k in params})
-    return params
+@dataclass(frozen=True)
+class BilateralOptions:
+    """``cv2.bilateralFilter`` parameters.
+
+    Attributes:
+        diameter: neighbourhood diameter (pixels).
+        sigma_color: colour sigma (0-255 levels).
+        sigma_space: space sigma (pixels).
+    """
+
+    diameter: int = 7
+    sigma_color: float = 40.0
+    sigma_space: float = 5.0
 
 
 class OpenCVStage(Stage):
@@ -75,20 +91,10 @@ class BilateralStage(OpenCVStage):
         return cv2.bilateralFilter(bgr, int(p["diameter"]), float(p["sigma_color"]), float(p["sigma_space"]))
 
 
-def _no_weights(name: str, weights: object) -> None:
+def build_opencv(entry: Entry, weights: object = None, *, stage: str, **options: Any) -> OpenCVStage:
+    """The builder of the ``nlm`` and ``bilateral`` rows: the row's options dataclass, its stage class."""
     if weights is not None:
-        raise InputContractError(f"denoiser {name} takes no weights, got {weights!r}")
-
-
-def build_nlm(weights: object = None, **options: Any) -> NLMStage:
-    """The ``nlm`` stage; options: h, h_color, template_window, search_window."""
-    _no_weights("nlm", weights)
-    params = _params("nlm", options)
-    return NLMStage("nlm", params, check_inputs=options.get("check_inputs", True))
-
-
-def build_bilateral(weights: object = None, **options: Any) -> BilateralStage:
-    """The ``bilateral`` stage; options: diameter, sigma_color, sigma_space."""
-    _no_weights("bilateral", weights)
-    params = _params("bilateral", options)
-    return BilateralStage("bilateral", params, check_inputs=options.get("check_inputs", True))
+        raise InputContractError(f"denoiser {entry.name} takes no weights, got {weights!r}")
+    check = bool(options.pop("check_inputs", True))
+    typed = from_mapping(entry.options_class(), options, f"denoiser {entry.name}", noun="option")
+    return resolve(stage)(entry.name, dataclasses.asdict(typed), check_inputs=check)

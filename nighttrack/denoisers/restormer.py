@@ -14,6 +14,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from ..registry import Entry
 from ..weights import load_weights
 from .blocks import TransformerBlock
 from .dncnn import NetStage
@@ -95,13 +96,12 @@ class Restormer(nn.Module):
         return self.output(self.refinement(d1)) + x
 
 
-def build_restormer(weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
+def build_restormer(entry: Entry, weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
     """The ``restormer`` stage: ``weights`` a file (official ``{'params': ...}`` works) or ``"random"``.
 
     Options ``dim``, ``num_blocks``, ``num_refinement_blocks``, ``heads`` change the size (tests).
     """
     keys = ("dim", "num_blocks", "num_refinement_blocks", "heads", "ffn_expansion_factor")
     net = Restormer(**{k: options.pop(k) for k in keys if k in options})
-    if weights is not None and weights != "random":
-        load_weights(net, weights, {}, "denoiser restormer")
+    load_weights(net, weights, entry)
     return NetStage(net, "restormer", multiple=8, **options)

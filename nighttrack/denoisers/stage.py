@@ -30,10 +30,10 @@ import torch.nn.functional as F
 
 from ..compiling import LazyCompiled, WeightsWatch
 from ..errors import InputContractError
+from ..inference import autocast
 from ..precision import PRECISIONS as PRECISIONS  # re-exported: it was defined here
 from ..precision import check_precision
 from ..stage import Stage
-from ..training import autocast
 from .blocks import set_kernels
 from .cgd import CGD
 from .config import RESOLUTIONS

@@ -32,16 +32,15 @@ import yaml
 from torch import nn
 
 from ..errors import ConfigError, InputContractError, UnknownNameError
+from ..inference import autocast, seed_everything
 from ..io import atomic_write_json
 from ..training import (
     CSVLog,
-    autocast,
     cleanup_distributed,
     cosine_with_warmup,
     init_distributed,
     load_training_state,
     save_training_state,
-    seed_everything,
 )
 from ..weights import save_state_dict
 from .data import PairSampler, find_pairs

@@ -1,10 +1,6 @@
-"""Registered denoiser weights and recognising which configuration a checkpoint belongs to.
+"""Recognising which CGD configuration a checkpoint belongs to (from its keys and shapes).
 
-``cgd/official`` is the released checkpoint (not bundled: get it from the official repository).
-``cgd/small``, ``cgd/small-mkcr`` and ``cgd/small-nrtc`` are our weights (the small configuration at
-``resolution=half``), trained on the chain's own pairs (our DCE++ on SynthDark v9 search regions) and
-bundled under ``nighttrack/denoisers/weights/`` (fp16 safetensors, inference keys only); see
-``weights/README.md`` for the commands that trained them and what they measure.
+The registered CGD weights themselves are rows' data in the family table (``family.py``).
 """
 
 from __future__ import annotations
@@ -15,56 +11,7 @@ from functools import lru_cache
 
 import torch
 
-from ..weights import WeightsSpec
 from .config import CGDConfig, get_config, preset_names
-
-_PKG = "nighttrack.denoisers"
-
-WEIGHTS: dict[str, WeightsSpec] = {
-    "cgd/official": WeightsSpec(
-        name="cgd/official",
-        file="cgdenoiser_model.pth",
-        url="https://github.com/vision4robotics/CGDenoiser/blob/main/checkpoint/CGD/model.pth",
-        license="see the official repository (vision4robotics/CGDenoiser)",
-        container="params",
-        notes="the released CGD(dim=16, kernel_size=3, kernel_num=20); 222 keys incl. 54 pe.*",
-    ),
-    "cgd/small": WeightsSpec(
-        name="cgd/small",
-        file="cgd_small.safetensors",
-        bundled="weights/cgd_small.safetensors",
-        package=_PKG,
-        license="Apache-2.0 (ours)",
-        notes="small configuration, full model, trained on SynthDark pairs on the CPU",
-    ),
-    "cgd/small-mkcr": WeightsSpec(
-        name="cgd/small-mkcr",
-        file="cgd_small_mkcr.safetensors",
-        bundled="weights/cgd_small_mkcr.safetensors",
-        package=_PKG,
-        license="Apache-2.0 (ours)",
-        notes="small configuration, MKCR only (nrtc=False)",
-    ),
-    "cgd/small-nrtc": WeightsSpec(
-        name="cgd/small-nrtc",
-        file="cgd_small_nrtc.safetensors",
-        bundled="weights/cgd_small_nrtc.safetensors",
-        package=_PKG,
-        license="Apache-2.0 (ours)",
-        notes="small configuration, NRTC only (mkcr=False)",
-    ),
-}
-
-#: registered weights -> (configuration, mkcr, nrtc).
-WEIGHT_CONFIGS: dict[str, tuple[str, bool, bool]] = {
-    "cgd/official": ("official", True, True),
-    "cgd/small": ("small", True, True),
-    "cgd/small-mkcr": ("small", True, False),
-    "cgd/small-nrtc": ("small", False, True),
-}
-
-#: variant -> the bundled weights used when no weights are given.
-DEFAULT_WEIGHTS = {"full": "cgd/small", "mkcr": "cgd/small-mkcr", "nrtc": "cgd/small-nrtc"}
 
 
 @dataclass(frozen=True)

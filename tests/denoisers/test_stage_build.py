@@ -199,7 +199,7 @@ def test_restormer_full_size_parameter_count():
 @pytest.mark.parametrize("name,variant", [("cgd", "full"), ("cgd-mkcr", "mkcr"), ("cgd-nrtc", "nrtc")])
 def test_bundled_weights(name, variant):
     from nighttrack.denoisers.build import bundled_weights_present
-    from nighttrack.denoisers.zoo import DEFAULT_WEIGHTS, WEIGHTS
+    from nighttrack.denoisers.family import DEFAULT_WEIGHTS, WEIGHTS
 
     if not bundled_weights_present().get(DEFAULT_WEIGHTS[variant]):
         pytest.skip("bundled weights not built yet")
