@@ -25,13 +25,13 @@ import torch
 
 from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, InputContractError, MissingDataError
+from nighttrack.inference import seed_everything
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json, read_image
 from nighttrack.training import (
     CSVLog,
     generator_state,
     load_training_state,
     save_training_state,
-    seed_everything,
     set_generator_state,
 )
 from nighttrack.weights import save_state_dict

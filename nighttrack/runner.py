@@ -171,7 +171,7 @@ def _run_guarded(
     tracker: Tracker, sequence: Sequence, seed: int, progress: Callable[[int], None] | None = None
 ) -> SequenceOutcome:
     """Run one sequence with seeded generators; any exception becomes the outcome's error."""
-    from .training import seed_everything
+    from .inference import seed_everything
 
     seed_everything(sequence_seed(sequence.name, seed))
     try:

@@ -1,7 +1,8 @@
 """Training utilities shared by the enhancer, denoiser and tracker trainers.
 
-* Reproducibility: :func:`seed_everything`, :func:`rng_state` / :func:`set_rng_state` (Python, NumPy,
-  torch CPU and CUDA generators) so that a resumed run continues with the same random stream.
+* Reproducibility: :func:`rng_state` / :func:`set_rng_state` (Python, NumPy, torch CPU and CUDA
+  generators) so that a resumed run continues with the same random stream (seeding itself,
+  ``seed_everything``, is in :mod:`nighttrack.inference` with ``autocast``: inference uses them too).
 * Checkpoints: :func:`save_training_state` writes model, optimiser, scheduler, RNG states, step and any
   extra data (data position) atomically; :func:`load_training_state` reads them back with
   ``weights_only=True`` (RNG states are stored as tensors and plain lists for that reason).
@@ -9,7 +10,6 @@
   rows after the checkpoint's step are dropped so the log has no duplicates.
 * Distributed: :func:`init_distributed` reads the ``torchrun`` environment (``RANK``, ``WORLD_SIZE``,
   ``LOCAL_RANK``) and starts the process group (gloo on CPU, nccl on CUDA).
-* :func:`autocast`: the autocast context of a precision (``auto`` resolved by :mod:`nighttrack.precision`).
 """
 
 from __future__ import annotations
@@ -31,13 +31,6 @@ from .errors import CheckpointError
 from .io import atomic_write_bytes
 
 log = logging.getLogger(__name__)
-
-
-def seed_everything(seed: int) -> None:
-    """Seed Python, NumPy and torch (all devices)."""
-    random.seed(seed)
-    np.random.seed(seed % (2**32))
-    torch.manual_seed(seed)
 
 
 def rng_state() -> dict[str, Any]:
@@ -192,17 +185,6 @@ def cosine_with_warmup(
     span = max(1, total - start)
     t = min(1.0, (step - start) / span)
     return min_lr + 0.5 * (base_lr - min_lr) * (1.0 + np.cos(np.pi * t))
-
-
-def autocast(device: torch.device | str, precision: str):
-    """Autocast context for ``precision`` in auto / fp32 / bf16 / fp16 (fp16 on CUDA only).
-
-    ``auto`` is resolved by :func:`nighttrack.precision.resolve_precision` (bf16 only on CPUs with native
-    bf16 units, fp32 elsewhere on the CPU).
-    """
-    from .precision import autocast as precision_autocast
-
-    return precision_autocast(device, precision, cpu_fp16=False)
 
 
 @dataclass(frozen=True)

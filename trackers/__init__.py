@@ -46,9 +46,8 @@ def build_tracker(
         preset: a named override set (``list_presets(name, variant)``), e.g. ``sct``, ``cgdenoiser``.
         **hyper: params overrides, plus ``official`` and ``fast`` (bool).
     """
-    entry = TRACKERS.entry(name)
-    return entry.resolve()(
-        entry,
+    return TRACKERS.build_with_entry(
+        name,
         variant=variant,
         weights=weights,
         preprocess=preprocess,

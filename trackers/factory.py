@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from nighttrack.config import from_mapping
 from nighttrack.errors import InputContractError
 from nighttrack.precision import check_precision
 from nighttrack.registry import resolve
@@ -18,7 +19,7 @@ from nighttrack.weights import load_weights
 
 from .family import TrackerEntry
 from .identity import IdentityTracker
-from .presets import Variant, load_variant, make_params
+from .presets import Variant, load_variant
 
 
 def _variant(entry: TrackerEntry, variant: str | None, preset: str | None, hyper: dict[str, Any]) -> Variant:
@@ -28,7 +29,7 @@ def _variant(entry: TrackerEntry, variant: str | None, preset: str | None, hyper
         spec = read_pysot_config(variant)
         if preset is not None or hyper:
             values = {**dataclasses.asdict(spec.params), **hyper}
-            spec = dataclasses.replace(spec, params=make_params(type(spec.params), values, str(variant)))
+            spec = dataclasses.replace(spec, params=from_mapping(type(spec.params), values, str(variant)))
         return spec
     return load_variant(entry.name, variant, preset, hyper)
 

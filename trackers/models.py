@@ -49,20 +49,6 @@ class ModelConfig:
     weighted: bool = False
     head_channels: int = 256
 
-    @classmethod
-    def from_mapping(cls, data: dict[str, Any], source: str = "model") -> ModelConfig:
-        known = set(cls.__dataclass_fields__)
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(
-                f"{source}: unknown key(s) {', '.join(unknown)}; valid: {', '.join(sorted(known))}"
-            )
-        data = dict(data)
-        for key in ("neck_in", "neck_out"):
-            data[key] = tuple(data.get(key) or ())
-        data["backbone_kwargs"] = dict(data.get("backbone_kwargs") or {})
-        return cls(**data)
-
 
 class SiamRPNModel(nn.Module):
     """SiamRPN++: ``backbone`` -> optional ``neck`` -> depthwise ``rpn_head``."""

@@ -9,7 +9,6 @@ Unknown keys raise :class:`~nighttrack.errors.ConfigError`; unknown names raise 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, UnknownNameError
 
 from .models import ModelConfig
@@ -96,35 +96,6 @@ class Variant:
     help: str = ""
 
 
-def make_params(cls: type, data: dict[str, Any], source: str) -> Any:
-    """Build a frozen params dataclass from a mapping, rejecting unknown keys and bad types."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ConfigError(
-            f"{source}: unknown key(s) {', '.join(unknown)}; valid: {', '.join(sorted(fields))}"
-        )
-    out = {}
-    for key, value in data.items():
-        default = fields[key].default
-        try:
-            if isinstance(default, bool):
-                if not isinstance(value, bool):
-                    raise TypeError
-                out[key] = value
-            elif isinstance(default, tuple):
-                out[key] = tuple(float(v) for v in value)
-            elif isinstance(default, int):
-                if float(value) != int(value):
-                    raise TypeError
-                out[key] = int(value)
-            else:
-                out[key] = float(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{source}: {key} must be {type(default).__name__}, got {value!r}") from None
-    return cls(**out)
-
-
 def _family(tracker: str):
     """The table entry of a tracker with presets; ``UnknownNameError`` for the others."""
     from .family import TRACKERS
@@ -195,14 +166,14 @@ def load_variant(
     variant = variant or default_variant(tracker)
     data = _variant_data(tracker, variant)
     source = f"{tracker}.yaml:{variant}"
-    model = ModelConfig.from_mapping(data["model"], f"{source}.model")
+    model = from_mapping(ModelConfig, data["model"], f"{source}.model")
     presets = data.get("presets", {})
     preset = preset or data.get("default_preset")
-    track = dict(data["track"])
+    track = dict(data.get("track") or {})  # only what differs from the params dataclass's defaults
     if preset is not None:
         if preset not in presets:
             raise UnknownNameError(f"{tracker}/{variant} preset", preset, presets)
         track.update(presets[preset] or {})
     track.update(overrides or {})
-    params = make_params(entry.options_class(), track, f"{source} (preset {preset}, options)")
+    params = from_mapping(entry.options_class(), track, f"{source} (preset {preset}, options)")
     return Variant(tracker, variant, model, params, str(preset), data.get("help", ""))

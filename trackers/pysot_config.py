@@ -14,10 +14,11 @@ from typing import Any
 
 import yaml
 
+from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, MissingDataError
 
 from .models import ModelConfig
-from .presets import RPNParams, Variant, make_params
+from .presets import RPNParams, Variant
 
 TOP = {
     "META_ARC",
@@ -117,7 +118,6 @@ def read_pysot_config(path: str | Path) -> Variant:
     for key, name in (("STRIDE", "stride"), ("RATIOS", "ratios"), ("SCALES", "scales")):
         if key in anchor:
             track[name] = anchor[key]
-    # pysot's config.py defaults for what a file leaves out
-    defaults = {"penalty_k": 0.04, "window_influence": 0.44, "lr": 0.4, "instance_size": 255, "base_size": 8}
-    params = make_params(RPNParams, {**defaults, **track}, f"{src}: TRACK/ANCHOR")
-    return Variant("siamrpnpp", path.stem, ModelConfig.from_mapping(model, f"{src}: model"), params, "file")
+    # what a file leaves out takes RPNParams' defaults, which are pysot's config.py defaults
+    params = from_mapping(RPNParams, track, f"{src}: TRACK/ANCHOR")
+    return Variant("siamrpnpp", path.stem, from_mapping(ModelConfig, model, f"{src}: model"), params, "file")

@@ -24,23 +24,23 @@ import numpy as np
 import torch
 import yaml
 
+from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, UnknownNameError
+from nighttrack.inference import autocast, seed_everything
 from nighttrack.training import (
     CSVLog,
-    autocast,
     cleanup_distributed,
     generator_state,
     init_distributed,
     load_training_state,
     save_training_state,
-    seed_everything,
     set_generator_state,
 )
 from nighttrack.types import Sequence
 from nighttrack.weights import save_state_dict
 
 from .factory import build_network
-from .presets import PRESET_DIR, load_variant, make_params
+from .presets import PRESET_DIR, load_variant
 from .targets import anchor_target, rpn_losses, training_anchors
 from .targets_car import car_locations, car_losses, car_target
 from .train_data import PairSampler, read_got10k_train
@@ -102,7 +102,7 @@ def load_train_config(name: str = "siamrpnpp-cpu", overrides: dict[str, Any] | N
         raise UnknownNameError("training config", name, configs)
     data = dict(configs[name])
     data.update(overrides or {})
-    return make_params(TrainConfig, data, f"train.yaml:{name}")
+    return from_mapping(TrainConfig, data, f"train.yaml:{name}")
 
 
 def lr_at_epoch(cfg: TrainConfig, epoch: int) -> float:

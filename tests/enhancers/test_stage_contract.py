@@ -7,7 +7,7 @@ from nighttrack.enhancers.dce import DCENet
 from nighttrack.enhancers.losses import DCELoss
 
 from nighttrack.chain import StageChain
-from nighttrack.training import autocast
+from nighttrack.inference import autocast
 
 LEARNED = ("dce", "sct", "darklighter")
 

@@ -1,5 +1,6 @@
 # SiamCAR (ohhhyeahhh/SiamCAR; trackers.md §2.8, §3.5). The tracker reads lr / penalty_k / window_lr
 # from the per-dataset hp table (cfg.HP_SEARCH), not from TRACK.*; presets below are those rows.
+# `track` holds what differs from nighttrack.trackers.presets.CARParams' defaults (documented there).
 default_variant: r50
 variants:
   r50:
@@ -10,18 +11,7 @@ variants:
       neck_in: [512, 1024, 2048]
       neck_out: [256, 256, 256]
       head: car
-    track:
-      exemplar_size: 127
-      instance_size: 255
-      score_size: 25               # official: set by hand; 29 at 287 (derived unless official)
-      context_amount: 0.5
-      stride: 8
-      region_s: 0.1
-      region_l: 0.44
-      hanming: true
-      lr: 0.4
-      penalty_k: 0.2
-      window_lr: 0.3
+    track: {}                      # the CARParams defaults (score_size 25: official, set by hand)
     default_preset: uav123
     presets:
       uav123: {lr: 0.4, penalty_k: 0.2, window_lr: 0.3}

@@ -1,22 +1,18 @@
 # SiamRPN++ configurations (pysot experiments/<config>/config.yaml; trackers.md §2.4-2.6, §3.2, §3.4).
-# `model` is the architecture; `track` the test-time hyperparameters; `presets` named overrides of
-# `track` per paper or benchmark ({} = the configuration's own values).
+# `model` is the architecture; `track` the test-time hyperparameters where they differ from the
+# defaults of nighttrack.trackers.presets.RPNParams (pysot's config.py defaults, each documented there);
+# `presets` named overrides of `track` per paper or benchmark ({} = the configuration's own values).
 default_variant: alex-narrow
 variants:
   alex:
     help: siamrpn_alex_dwxcorr (AlexNet legacy, one DepthwiseRPN), search 287, 21x21 map (SCT, SNOT)
     model: {backbone: alexnetlegacy, backbone_kwargs: {width_mult: 1.0}, head: rpn, anchor_num: 5}
     track:
-      exemplar_size: 127
       instance_size: 287
       base_size: 0
-      context_amount: 0.5
       penalty_k: 0.16
       window_influence: 0.40
       lr: 0.30
-      stride: 8
-      ratios: [0.33, 0.5, 1, 2, 3]
-      scales: [8]
     default_preset: pysot
     presets:
       pysot: {}
@@ -33,16 +29,8 @@ variants:
       head: multirpn
       weighted: false
     track:
-      exemplar_size: 127
-      instance_size: 255
-      base_size: 8
-      context_amount: 0.5
-      penalty_k: 0.04
       window_influence: 0.4
       lr: 0.5
-      stride: 8
-      ratios: [0.33, 0.5, 1, 2, 3]
-      scales: [8]
     default_preset: pysot
     presets:
       pysot: {}
@@ -59,16 +47,9 @@ variants:
       head: multirpn
       weighted: true
     track:
-      exemplar_size: 127
-      instance_size: 255
-      base_size: 8
-      context_amount: 0.5
       penalty_k: 0.05
       window_influence: 0.42
       lr: 0.38
-      stride: 8
-      ratios: [0.33, 0.5, 1, 2, 3]
-      scales: [8]
     default_preset: pysot
     presets:
       pysot: {}
@@ -78,16 +59,11 @@ variants:
     help: our CPU-trainable AlexNet at width 0.25 (same layers and key names, fewer channels), search 287
     model: {backbone: alexnetlegacy, backbone_kwargs: {width_mult: 0.25}, head: rpn, anchor_num: 5, head_channels: 64}
     track:
-      exemplar_size: 127
       instance_size: 287
       base_size: 0
-      context_amount: 0.5
       penalty_k: 0.16
       window_influence: 0.40
       lr: 0.30
-      stride: 8
-      ratios: [0.33, 0.5, 1, 2, 3]
-      scales: [8]
     default_preset: pysot
     presets:
       pysot: {}
