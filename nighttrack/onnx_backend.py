@@ -506,7 +506,7 @@ def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[s
 
     Returns its manifest entry. Raises :class:`ParityError` when a file differs by more than the tolerance.
     """
-    from .pipeline import state_digest
+    from .manifest import state_digest
 
     if not net.calls:
         raise NotExportableError(f"{net.role} {net.name}: never called on a real frame; nothing to export")
@@ -682,7 +682,7 @@ def cache_key(torch_spec: Any, tracker: Any, opset: int, dynamic: bool) -> str:
     options and the exporter's versions."""
 
     from . import __version__
-    from .pipeline import state_digest
+    from .manifest import state_digest
 
     onnx, _ = require_onnx()
     nets, _ = networks_of(tracker)
@@ -814,7 +814,7 @@ def attach(tracker: Any, folder: str | os.PathLike, torch_spec: Any | None = Non
     The stages and networks listed as skipped keep running in torch (a warning names each). With
     ``torch_spec``, the folder's chain and weights digests must match it.
     """
-    from .pipeline import state_digest
+    from .manifest import state_digest
 
     folder = Path(folder)
     manifest = read_manifest(folder)

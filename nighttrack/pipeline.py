@@ -25,17 +25,15 @@ Example::
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import os
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
 from .errors import InputContractError
-from .precision import check_precision, precision_record, resolve_precision
+from .precision import check_precision, resolve_precision
 
 log = logging.getLogger(__name__)
 
@@ -46,38 +44,6 @@ BUILD_SEED = 0
 
 def _is_none(name: str | None) -> bool:
     return name is None or str(name).strip().lower() in ("none", "")
-
-
-def state_digest(module: Any) -> str | None:
-    """sha256 over a module's state_dict (keys, dtypes, shapes, bytes), or ``None`` without parameters.
-
-    It identifies the weights actually loaded, however they were resolved (path, registered name,
-    bundled default).
-    """
-    import torch
-
-    if not isinstance(module, torch.nn.Module):
-        return None
-    state = module.state_dict()
-    if not state:
-        return None
-    h = hashlib.sha256()
-    for key, value in state.items():
-        t = value.detach().cpu().reshape(-1).contiguous()
-        h.update(f"{key}:{t.dtype}:{tuple(value.shape)}".encode())
-        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
-    return h.hexdigest()
-
-
-def _file_digest(weights: str | None) -> str | None:
-    if weights is None:
-        return None
-    path = Path(os.fspath(weights)).expanduser()
-    if not path.is_file():
-        return None
-    from .weights import sha256_file
-
-    return sha256_file(path)
 
 
 @dataclass
@@ -288,36 +254,10 @@ class RunSpec:
 
     # -- records ------------------------------------------------------------------------------------
     def describe(self, tracker: Any = None) -> dict[str, Any]:
-        """A JSON-able record for manifests: every field, plus sha256 of weights files and of the
-        state_dicts actually loaded (built here unless ``tracker`` is given)."""
-        record: dict[str, Any] = asdict(self)
-        if self.backend == "torch":  # absent by default: manifests written before the field still match
-            del record["backend"], record["onnx_dir"]
-        # The precision the numbers come from (a fp32 run and an auto run on an AVX2 CPU are the same
-        # chain); what was requested and the CPU it was decided on go in "precision_record", which the
-        # manifest guard does not compare (the same chain on another machine is the same chain).
-        record["precision"] = self.resolved_precision
-        record["precision_record"] = precision_record(self.precision, self.device)
-        if tracker is None:
-            tracker = self.build_tracker()
-        record["run_name"] = self.run_name
-        record["tracker_variant"] = getattr(tracker, "variant", self.variant)
-        record["tracker_preset"] = getattr(tracker, "preset", self.preset)
-        chain = getattr(tracker, "preprocess", None)
-        stages: dict[str, Any] = {}
-        if chain is not None:
-            for stage in list(chain.template_stages) + list(chain.search_stages):
-                name = getattr(stage, "name", type(stage).__name__)
-                stages[name] = state_digest(getattr(stage, "net", stage))
-        record["template_stages"] = chain.names("template") if chain is not None else []
-        record["search_stages"] = chain.names("search") if chain is not None else []
-        record["state_sha256"] = {"tracker": state_digest(getattr(tracker, "net", None)), **stages}
-        record["file_sha256"] = {
-            "tracker": _file_digest(self.tracker_weights),
-            "enhancer": _file_digest(self.enhancer_weights),
-            "denoiser": _file_digest(self.denoiser_weights),
-        }
-        return record
+        """A JSON-able record for manifests (see :func:`nighttrack.manifest.describe_run`)."""
+        from .manifest import describe_run
+
+        return describe_run(self, tracker)
 
 
 class Pipeline:
@@ -339,7 +279,7 @@ class Pipeline:
 
     def run(self, sequence) -> tuple[np.ndarray, np.ndarray]:
         """Track one :class:`~nighttrack.types.Sequence`: N x 4 boxes (x, y, w, h, pixels) and N seconds."""
-        from .runner import run_sequence
+        from .loop import run_sequence
 
         return run_sequence(self.tracker, sequence)
 

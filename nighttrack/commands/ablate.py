@@ -26,7 +26,7 @@ from .chain_options import (
     parse_options,
     run_spec,
 )
-from .eval import add_run_arguments, run_chain
+from .run_options import add_run_arguments, run_on_benchmark
 
 HELP = "run the chains of the paper's ablation (day, raw, baseline, MKCR only, NRTC only, full CGD)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -294,7 +294,7 @@ def run(args: argparse.Namespace) -> int:
     base = run_spec(args, denoiser="none")
     benchmark = load_benchmark_arg(args)
     if args.sequences:
-        from .eval import select_sequences
+        from .run_options import select_sequences
 
         benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
     day = day_benchmark(benchmark, args.day)
@@ -306,7 +306,7 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     for row in rows:
         tracker = first if row.key == BASELINE else row.spec.build_tracker()
-        summary = run_chain(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
+        summary = run_on_benchmark(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
         print(summary.text())
         failed += len(summary.failed)
     if failed:

@@ -288,7 +288,7 @@ def measure(
     """Every measurement of ``nighttrack bench`` as a JSON-able dict (``machine`` and ``precisions``:
     the header; see :func:`machine_info` and :func:`time_precisions`; ``precisions=False`` skips the
     per-precision timings, as for the onnxruntime backend, which runs fp32 graphs)."""
-    from nighttrack.runner import run_sequence
+    from nighttrack.loop import run_sequence
     from nighttrack.types import Sequence
 
     tracker = spec.build_tracker()

@@ -10,6 +10,7 @@ from pathlib import Path
 from nighttrack.errors import NightTrackError
 
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
+from .run_options import add_run_arguments, run_on_benchmark, select_sequences
 
 HELP = "run a chain (enhancer -> denoiser -> tracker) over a benchmark and report OPE scores"
 DESCRIPTION = (
@@ -19,28 +20,6 @@ DESCRIPTION = (
 )
 
 log = logging.getLogger(__name__)
-
-
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """Execution options shared with ``ablate``: results, resume, workers, executor."""
-    g = parser.add_argument_group("run")
-    g.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
-    g.add_argument("--overwrite", action="store_true", help="run complete sequences again")
-    g.add_argument("--workers", type=int, default=2, help="worker processes (default 2; 1 = serial)")
-    g.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
-    g.add_argument(
-        "--executor",
-        choices=("process", "serial", "dask"),
-        default="process",
-        help="process pool (default), serial, or a dask.distributed cluster",
-    )
-    g.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
-    g.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
-    g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
-    g.add_argument("--rule", default="pysot", help="OPE rule set of the report (default pysot)")
-    g.add_argument("--no-report", action="store_true", help="only run; skip the report")
-    g.add_argument("--no-plots", action="store_true", help="report tables and JSON without the plots")
-    g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,39 +34,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also run the tracker without the denoiser / enhancer / both (reused) for the comparison",
     )
     add_run_arguments(parser)
-
-
-def select_sequences(benchmark, names: list[str] | None) -> list:
-    """The benchmark's sequences, or those named (each checked: an unknown name lists the valid ones)."""
-    if not names:
-        return list(benchmark.sequences)
-    return [benchmark[name] for name in names]
-
-
-def run_chain(spec, benchmark, args: argparse.Namespace, name: str | None = None, tracker=None):
-    """Run ``spec`` over the benchmark's sequences with the run options of ``args``; returns the RunSummary.
-
-    ``tracker`` (built from ``spec``) is used only for the manifest record; the runner builds its own.
-    """
-    from nighttrack.runner import run_benchmark
-
-    run_name = name or spec.run_name
-    record = spec.describe(tracker)
-    return run_benchmark(
-        spec,
-        benchmark.sequences,
-        args.results,
-        benchmark.name,
-        run_name,
-        overwrite=args.overwrite,
-        executor=args.executor,
-        workers=args.workers,
-        threads=args.threads,
-        seed=args.seed,
-        scheduler=args.scheduler,
-        progress=args.progress,
-        manifest=record,
-    )
 
 
 def baseline_specs(spec) -> list[tuple[str, object]]:
@@ -188,10 +134,10 @@ def run(args: argparse.Namespace) -> int:
     failed = 0
     if args.baselines:
         for _label, other in baseline_specs(spec):
-            base_summary = run_chain(other, benchmark, args, other.run_name, other.build_tracker())
+            base_summary = run_on_benchmark(other, benchmark, args, other.run_name, other.build_tracker())
             print(base_summary.text())
             failed += len(base_summary.failed)
-    summary = run_chain(spec, benchmark, args, run_name, tracker)
+    summary = run_on_benchmark(spec, benchmark, args, run_name, tracker)
     print(summary.text())
     if summary.failed or failed:
         failed += len(summary.failed)

@@ -297,7 +297,7 @@ def run_light(args: argparse.Namespace) -> int:
     from nighttrack.errors import InputContractError
     from nighttrack.io import atomic_write_json, atomic_write_text
 
-    from .eval import run_chain
+    from .run_options import run_on_benchmark
 
     if args.bootstrap < 0:
         raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
@@ -321,7 +321,7 @@ def run_light(args: argparse.Namespace) -> int:
         generation[light] = seconds
         benchmark = load_benchmark(folder)
         for key, _label, chain in chains:
-            summary = run_chain(chain, benchmark, run_args, chain.run_name, trackers[key])
+            summary = run_on_benchmark(chain, benchmark, run_args, chain.run_name, trackers[key])
             print(f"light {light:g}: {summary.text()}")
             failed += len(summary.failed)
         if not failed:

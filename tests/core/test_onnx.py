@@ -65,7 +65,7 @@ def test_export_writes_every_network_within_tolerance(exported):
 def test_ort_chain_gives_the_torch_boxes(exported, tmp_path):
     from nighttrack.benchmarks import load_benchmark
 
-    from nighttrack.runner import run_sequence
+    from nighttrack.loop import run_sequence
     from tests.commands.bench_fixture import make_benchmark
 
     out, _ = exported

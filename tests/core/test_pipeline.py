@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from nighttrack.errors import InputContractError
-from nighttrack.pipeline import RunSpec, state_digest
+from nighttrack.manifest import state_digest
+from nighttrack.pipeline import RunSpec
 from nighttrack.stage import Stage
 
 

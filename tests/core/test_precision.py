@@ -13,8 +13,8 @@ from torch import nn
 from nighttrack import precision as P
 from nighttrack.chain import StageChain
 from nighttrack.errors import InputContractError
+from nighttrack.manifest import write_manifest
 from nighttrack.pipeline import RunSpec
-from nighttrack.runner import write_manifest
 
 AMX_CPUINFO = """processor\t: 0
 vendor_id\t: GenuineIntel

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from nighttrack.errors import InputContractError
-from nighttrack.runner import RunSummary, run_benchmark, run_sequence, sequence_seed, write_manifest
+from nighttrack.loop import run_sequence, sequence_seed
+from nighttrack.manifest import write_manifest
+from nighttrack.runner import RunSummary, run_benchmark
 from tests.core.runner_fixtures import (
     CentroidFactory,
     CentroidTracker,

@@ -1,0 +1,168 @@
+"""The executors of :func:`nighttrack.runner.run_benchmark`: serial, a process pool, dask.distributed.
+
+Each yields one :class:`~nighttrack.loop.SequenceOutcome` per sequence, in completion order. Workers
+build the tracker once per process from the picklable factory, with the same torch thread count as the
+serial executor, so the numbers are the same whatever runs them.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable
+from typing import Any, Literal
+
+from .errors import InputContractError, NightTrackError
+from .loop import SequenceOutcome, one_line, run_guarded
+from .types import Sequence, Tracker
+
+Executor = Literal["serial", "process", "dask"]
+TrackerFactory = Callable[[], Tracker]
+
+# Worker side (process pool and dask): one tracker per process, built on first use.
+
+_WORKER: dict[str, Any] = {}
+
+
+def _set_threads(threads: int) -> None:
+    import torch
+
+    if threads > 0 and torch.get_num_threads() != threads:
+        torch.set_num_threads(threads)
+
+
+def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
+    _set_threads(threads)
+    _WORKER.clear()
+    _WORKER.update(factory=factory, tracker=None, queue=queue)
+
+
+def _worker_task(sequence: Sequence, seed: int) -> SequenceOutcome:
+    if _WORKER.get("tracker") is None:
+        try:
+            _WORKER["tracker"] = _WORKER["factory"]()
+        except Exception as exc:  # noqa: BLE001
+            return SequenceOutcome(sequence.name, error=f"building the tracker failed: {one_line(exc)}")
+    queue = _WORKER.get("queue")
+    progress = (lambda k: queue.put(k)) if queue is not None else None
+    return run_guarded(_WORKER["tracker"], sequence, seed, progress)
+
+
+def _dask_task(factory: TrackerFactory, key: str, threads: int, sequence: Sequence, seed: int):
+    """Run on a dask worker; the tracker is cached per worker process under ``key``."""
+    _set_threads(threads)
+    cache = _WORKER.setdefault("dask", {})
+    if key not in cache:
+        try:
+            cache[key] = factory()
+        except Exception as exc:  # noqa: BLE001
+            return SequenceOutcome(sequence.name, error=f"building the tracker failed: {one_line(exc)}")
+    return run_guarded(cache[key], sequence, seed)
+
+
+# Parent side.
+
+
+def iter_serial(factory: TrackerFactory, todo: list[Sequence], threads: int, seed: int, bar):
+    import torch
+
+    before = torch.get_num_threads()
+    _set_threads(threads)  # the same thread count as a worker: the same numerics
+    try:
+        try:
+            tracker = factory()
+        except Exception as exc:  # noqa: BLE001
+            message = f"building the tracker failed: {one_line(exc)}"
+            for seq in todo:
+                yield SequenceOutcome(seq.name, error=message)
+            return
+        for seq in todo:
+            yield run_guarded(tracker, seq, seed, bar.update)
+    finally:
+        _set_threads(before)
+
+
+def _default_context() -> str:
+    import multiprocessing as mp
+
+    return "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+
+
+def iter_pool(factory, todo, workers, threads, seed, bar, start_method):
+    import concurrent.futures as cf
+    import multiprocessing as mp
+    import queue as queue_mod
+
+    ctx = mp.get_context(start_method or _default_context())
+    queue = ctx.Queue()
+    pool = cf.ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(factory, threads, queue)
+    )
+
+    def drain() -> None:
+        while True:
+            try:
+                bar.update(queue.get_nowait())
+            except queue_mod.Empty:
+                return
+
+    try:
+        pending = {pool.submit(_worker_task, seq, seed): seq.name for seq in todo}
+        while pending:
+            finished, _ = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_COMPLETED)
+            drain()
+            for future in finished:
+                name = pending.pop(future)
+                try:
+                    yield future.result()
+                except cf.process.BrokenProcessPool as exc:
+                    raise NightTrackError(f"a worker process died while running {name} ({exc})") from exc
+        drain()
+        pool.shutdown(wait=True)
+    except BaseException:
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        queue.close()
+
+
+def iter_dask(factory, todo, workers, threads, seed, bar, scheduler):
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:
+        raise InputContractError(
+            "executor 'dask' needs dask.distributed: pip install 'nighttrack[dask]'"
+        ) from exc
+    import uuid
+
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+    else:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0"
+        )
+        client = Client(cluster)
+    key = uuid.uuid4().hex
+    try:
+        remote_factory = client.scatter(factory, broadcast=True)
+        futures = [
+            client.submit(
+                _dask_task, remote_factory, key, threads, seq, seed, key=f"{seq.name}-{key}", pure=False
+            )
+            for seq in todo
+        ]
+        for future in as_completed(futures):
+            outcome = future.result()
+            if outcome.boxes is not None:
+                bar.update(len(outcome.boxes))
+            yield outcome
+    except BaseException:
+        client.cancel(futures if "futures" in locals() else [])
+        raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
