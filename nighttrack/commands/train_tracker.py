@@ -51,15 +51,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fp32-weights", action="store_true", help="store the final weights in fp32")
 
 
-def _overrides(items: list[str]) -> dict[str, str]:
+def _overrides(items: list[str]) -> dict[str, object]:
+    """``["k=v", ...]`` -> ``{k: v}``, values read as YAML scalars (``32``, ``0.5``, ``true``), as the
+    chain options are: the typed-config reader then checks them against the config's field types."""
+    import yaml
+
     from nighttrack.errors import ConfigError
 
-    out = {}
+    out: dict[str, object] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
-        out[key.strip()] = value.strip()
+        try:
+            out[key.strip()] = yaml.safe_load(value) if value.strip() else ""
+        except yaml.YAMLError:
+            out[key.strip()] = value.strip()
     return out
 
 
