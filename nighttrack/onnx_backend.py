@@ -45,8 +45,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from .digest import state_digest
 from .errors import InputContractError, MissingPackageError, NightTrackError
+from .manifest import state_digest
 
 log = logging.getLogger(__name__)
 
@@ -591,7 +591,7 @@ def export_chain(
     dynamic: bool = False,
     tracker: Any = None,
 ) -> dict[str, Any]:
-    """Export every network of the chain ``spec`` (a :class:`~nighttrack.pipeline.ChainSpec`) to ``out``.
+    """Export every network of the chain ``spec`` (a :class:`~nighttrack.pipeline.RunSpec`) to ``out``.
 
     Each file is checked with ONNX Runtime against torch (max abs difference <= :data:`TOLERANCE` on a
     real frame's crops and on random inputs). Networks that cannot be exported are listed under
@@ -613,7 +613,7 @@ def export_chain(
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     if tracker is None:
         tracker = torch_spec.build_tracker()
-    torch_spec = torch_spec.resolved(tracker)
+    torch_spec = torch_spec.resolved()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     nets, skipped = networks_of(tracker)
@@ -855,7 +855,7 @@ def build_tracker(spec: Any) -> Any:
     require_onnx()
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     tracker = torch_spec.build_tracker()
-    torch_spec = torch_spec.resolved(tracker)
+    torch_spec = torch_spec.resolved()
     folder = Path(spec.onnx_dir) if spec.onnx_dir else cached_export(torch_spec, tracker)
     return attach(tracker, folder, torch_spec)
 

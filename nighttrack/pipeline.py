@@ -1,9 +1,9 @@
-"""The chain by names: enhancer -> denoiser -> Siamese tracker, and a small Python API around it.
+"""A run by names: enhancer -> denoiser -> Siamese tracker, and a small Python API around it.
 
-:class:`ChainSpec` holds everything that defines a chain as plain names and options (picklable and
+:class:`RunSpec` holds everything that defines a run as plain names and options (picklable and
 JSON-serialisable); calling it builds a fresh tracker whose ``preprocess`` is the
-:class:`~nighttrack.chain.StageChain` of the enhancer and denoiser. It is the tracker factory that
-:func:`nighttrack.runner.run_benchmark` sends to worker processes.
+:class:`~nighttrack.chain.StageChain` of the enhancer and denoiser ("the chain" means only those
+stages). It is the tracker factory that :func:`nighttrack.runner.run_benchmark` sends to worker processes.
 
 Stage order (``order``):
 
@@ -28,14 +28,12 @@ from __future__ import annotations
 import logging
 import os
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from .digest import state_digest
 from .errors import InputContractError
-from .precision import check_precision, precision_record, resolve_precision
+from .precision import check_precision, resolve_precision
 
 log = logging.getLogger(__name__)
 
@@ -48,20 +46,9 @@ def _is_none(name: str | None) -> bool:
     return name is None or str(name).strip().lower() in ("none", "")
 
 
-def _file_digest(weights: str | None) -> str | None:
-    if weights is None:
-        return None
-    path = Path(os.fspath(weights)).expanduser()
-    if not path.is_file():
-        return None
-    from .weights import sha256_file
-
-    return sha256_file(path)
-
-
 @dataclass
-class ChainSpec:
-    """A chain by names; ``spec()`` builds a fresh tracker with its preprocessing chain.
+class RunSpec:
+    """A run by names (tracker, stages, modes); ``spec()`` builds a fresh tracker with its stage chain.
 
     Attributes:
         tracker: tracker name (``siamrpnpp``, ``siamcar``, ``identity``); see ``nighttrack.trackers``.
@@ -120,14 +107,14 @@ class ChainSpec:
         self.denoiser = "none" if _is_none(self.denoiser) else str(self.denoiser)
 
     # -- names --------------------------------------------------------------------------------------
-    def resolved(self, tracker: Any = None) -> ChainSpec:
-        """A copy whose ``variant`` is the one the tracker really uses (its ``variant`` attribute) when
-        this spec leaves it to the default; the tracker is built unless given."""
+    def resolved(self) -> RunSpec:
+        """A copy whose ``variant`` is the tracker family's default variant when this spec leaves it to
+        the default (read from the family table's presets; nothing is built)."""
         if self.variant is not None:
             return self
-        if tracker is None:
-            tracker = self.build_tracker()
-        variant = getattr(tracker, "variant", None)
+        from nighttrack.trackers import default_variant
+
+        variant = default_variant(self.tracker)
         return self.replace(variant=str(variant)) if variant else self
 
     @property
@@ -168,11 +155,11 @@ class ChainSpec:
         """True when the chain has an enhancer or a denoiser."""
         return not (_is_none(self.enhancer) and _is_none(self.denoiser))
 
-    def replace(self, **changes: Any) -> ChainSpec:
+    def replace(self, **changes: Any) -> RunSpec:
         """A copy with some fields changed (e.g. ``denoiser="none"`` for the without-denoiser run)."""
         values = asdict(self)
         values.update(changes)
-        return ChainSpec(**values)
+        return RunSpec(**values)
 
     # -- building -----------------------------------------------------------------------------------
     def check_device(self) -> None:
@@ -207,17 +194,19 @@ class ChainSpec:
     def build_chain(self, stages: tuple[Any, Any] | None = None):
         """The :class:`~nighttrack.chain.StageChain` for this spec (``None`` when it has no stage).
 
-        Built by ``nighttrack.trackers.build_chain``; ``order="official"`` maps to its
-        ``cgdenoiser-siamrpn`` order for SiamRPN++ and ``cgdenoiser-other`` for the other trackers.
+        Built by :func:`nighttrack.chain.build_chain`; ``order="official"`` maps to the tracker's
+        ``official_order`` in its family table (``cgdenoiser-siamrpn`` for SiamRPN++,
+        ``cgdenoiser-other`` for the other trackers).
         """
-        from nighttrack.trackers import build_chain
+        from .chain import build_chain
 
         enhancer, denoiser = self.build_stages() if stages is None else stages
         if enhancer is None and denoiser is None:
             return None
         if self.order == "official":
-            siamrpn = self.tracker.lower().startswith("siamrpn")
-            stage_order = "cgdenoiser-siamrpn" if siamrpn else "cgdenoiser-other"
+            from nighttrack.trackers import official_order
+
+            stage_order = official_order(self.tracker)  # data in the tracker's family table
         else:
             stage_order = "paper"
         return build_chain(
@@ -265,49 +254,23 @@ class ChainSpec:
 
     # -- records ------------------------------------------------------------------------------------
     def describe(self, tracker: Any = None) -> dict[str, Any]:
-        """A JSON-able record for manifests: every field, plus sha256 of weights files and of the
-        state_dicts actually loaded (built here unless ``tracker`` is given)."""
-        record: dict[str, Any] = asdict(self)
-        if self.backend == "torch":  # absent by default: manifests written before the field still match
-            del record["backend"], record["onnx_dir"]
-        # The precision the numbers come from (a fp32 run and an auto run on an AVX2 CPU are the same
-        # chain); what was requested and the CPU it was decided on go in "precision_record", which the
-        # manifest guard does not compare (the same chain on another machine is the same chain).
-        record["precision"] = self.resolved_precision
-        record["precision_record"] = precision_record(self.precision, self.device)
-        if tracker is None:
-            tracker = self.build_tracker()
-        record["run_name"] = self.run_name
-        record["tracker_variant"] = getattr(tracker, "variant", self.variant)
-        record["tracker_preset"] = getattr(tracker, "preset", self.preset)
-        chain = getattr(tracker, "preprocess", None)
-        stages: dict[str, Any] = {}
-        if chain is not None:
-            for stage in list(chain.template_stages) + list(chain.search_stages):
-                name = getattr(stage, "name", type(stage).__name__)
-                stages[name] = state_digest(getattr(stage, "net", stage))
-        record["template_stages"] = chain.names("template") if chain is not None else []
-        record["search_stages"] = chain.names("search") if chain is not None else []
-        record["state_sha256"] = {"tracker": state_digest(getattr(tracker, "net", None)), **stages}
-        record["file_sha256"] = {
-            "tracker": _file_digest(self.tracker_weights),
-            "enhancer": _file_digest(self.enhancer_weights),
-            "denoiser": _file_digest(self.denoiser_weights),
-        }
-        return record
+        """A JSON-able record for manifests (see :func:`nighttrack.manifest.describe_run`)."""
+        from .manifest import describe_run
+
+        return describe_run(self, tracker)
 
 
 class Pipeline:
-    """A built chain: run sequences and score them in a few lines.
+    """A built run: the tracker with its stage chain; run sequences and score them in a few lines.
 
     Attributes:
-        spec: the :class:`ChainSpec`.
+        spec: the :class:`RunSpec`.
         tracker: the tracker (with the stage chain as its ``preprocess``).
     """
 
-    def __init__(self, spec: ChainSpec):
+    def __init__(self, spec: RunSpec):
         self.tracker = spec.build_tracker()
-        self.spec = spec.resolved(self.tracker)
+        self.spec = spec.resolved()
 
     @property
     def name(self) -> str:
@@ -316,7 +279,7 @@ class Pipeline:
 
     def run(self, sequence) -> tuple[np.ndarray, np.ndarray]:
         """Track one :class:`~nighttrack.types.TrackSequence`: N x 4 boxes (x, y, w, h, px) and N seconds."""
-        from .runner import run_sequence
+        from .loop import run_sequence
 
         return run_sequence(self.tracker, sequence)
 
@@ -345,6 +308,6 @@ def build_pipeline(
     denoiser: str = "none",
     **options: Any,
 ) -> Pipeline:
-    """Build the chain by names; ``options`` are the other :class:`ChainSpec` fields
+    """Build a run by names; ``options`` are the other :class:`RunSpec` fields
     (``variant``, ``*_weights``, ``*_options``, ``order``, ``channel_order``, ``device``, ``precision``)."""
-    return Pipeline(ChainSpec(tracker=tracker, enhancer=enhancer, denoiser=denoiser, **options))
+    return Pipeline(RunSpec(tracker=tracker, enhancer=enhancer, denoiser=denoiser, **options))

@@ -119,8 +119,8 @@ class NetStage(Stage):
         return self.net(padded)[:, :, :h, :w].clamp(0, 1).to(x.dtype)
 
 
-def build_identity(weights: object = None, **options: object) -> Identity:
-    """Builder for the registered ``none`` stage; ``weights`` must be ``None``."""
+def build_identity(entry: object = None, weights: object = None, **options: object) -> Identity:
+    """Builder for the registered ``none`` stage (its table row first); ``weights`` must be ``None``."""
     if weights is not None:
         raise InputContractError("stage 'none' takes no weights")
     return Identity(**options)  # type: ignore[arg-type]

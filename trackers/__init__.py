@@ -5,31 +5,19 @@ Public API::
     build_tracker(name, variant=None, weights=None, preprocess=None, device="cpu", precision="auto",
                   preset=None, **hyper) -> tracker   # .net, .init(frame, box), .track(frame)
     TRACKERS, list_trackers(), list_variants(name), list_presets(name, variant)
-    build_chain(enhancer=None, denoiser=None, stage_order="paper", channel_order="rgb") -> StageChain
 
 Frames are H x W x 3 uint8 BGR, boxes (x, y, w, h) px 0-based. ``hyper`` overrides any field of the
 variant's params (``penalty_k=0.2``, ``instance_size=255``) and takes ``official=True`` (reproduce the
 official quirks) and ``fast=True`` (inference-optimised network: BN folded, channels-last).
+The crop chain (:func:`nighttrack.chain.build_chain`) lives in the kernel.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from nighttrack.registry import Registry
-
-from .chain_order import STAGE_ORDERS, build_chain
-from .presets import list_presets, list_variants
-
-TRACKERS = Registry("tracker")
-TRACKERS.add(
-    "siamrpnpp",
-    "nighttrack.trackers.factory:build_siamrpnpp",
-    help="SiamRPN++ (pysot)",
-    aliases=("siamrpn++", "siamrpn"),
-)
-TRACKERS.add("siamcar", "nighttrack.trackers.factory:build_siamcar", help="SiamCAR (ResNet-50, CAR head)")
-TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
+from .family import TRACKERS, WEIGHTS
+from .presets import default_variant, list_presets, list_variants
 
 
 def build_tracker(
@@ -48,7 +36,7 @@ def build_tracker(
         name: tracker family.
         variant: configuration (``list_variants(name)``); default: the family's default
             (``siamrpnpp``: ``alex-narrow`` with our bundled SynthDark weights; ``siamcar``: ``r50``).
-        weights: checkpoint path or registered name (``WEIGHTS``); ``None``: the variant's default
+        weights: checkpoint path or registered name (``WEIGHTS``, the family table's); ``None``: the default
             (bundled for ``alex-narrow``; random init, logged, for the official variants);
             ``"random"``: random initialisation in every case.
         preprocess: a :class:`nighttrack.chain.StageChain` for the template / search crops.
@@ -58,7 +46,7 @@ def build_tracker(
         preset: a named override set (``list_presets(name, variant)``), e.g. ``sct``, ``cgdenoiser``.
         **hyper: params overrides, plus ``official`` and ``fast`` (bool).
     """
-    return TRACKERS.build(
+    return TRACKERS.build_with_entry(
         name,
         variant=variant,
         weights=weights,
@@ -75,12 +63,18 @@ def list_trackers() -> list[str]:
     return TRACKERS.names()
 
 
+def official_order(name: str) -> str:
+    """The stage order of the official CGDenoiser pipeline for tracker ``name`` (its table row's)."""
+    return TRACKERS.entry(name).official_order
+
+
 __all__ = [
-    "STAGE_ORDERS",
     "TRACKERS",
-    "build_chain",
+    "WEIGHTS",
     "build_tracker",
+    "default_variant",
     "list_presets",
     "list_trackers",
     "list_variants",
+    "official_order",
 ]

@@ -22,11 +22,11 @@ from typing import Any
 from .chain_options import (
     add_benchmark_argument,
     add_chain_arguments,
-    chain_spec,
     load_benchmark_arg,
     parse_options,
+    run_spec,
 )
-from .eval import add_run_arguments, run_chain
+from .run_options import add_run_arguments, run_on_benchmark
 
 HELP = "run the chains of the paper's ablation (day, raw, baseline, MKCR only, NRTC only, full CGD)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -57,7 +57,7 @@ class AblationRow:
     Attributes:
         key: ``day``, ``raw``, ``base``, ``mkcr``, ``nrtc`` or ``full``.
         label: the text in the table.
-        spec: the chain (:class:`~nighttrack.pipeline.ChainSpec`).
+        spec: the chain (:class:`~nighttrack.pipeline.RunSpec`).
         run_name: the results folder name.
         day: run on the benchmark's daylight copy (``<root>/day``) instead of the night frames.
     """
@@ -291,22 +291,22 @@ def run(args: argparse.Namespace) -> int:
     if args.bootstrap < 0:
         raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     torch.set_num_threads(max(1, args.threads))
-    base = chain_spec(args, denoiser="none")
+    base = run_spec(args, denoiser="none")
     benchmark = load_benchmark_arg(args)
     if args.sequences:
-        from .eval import select_sequences
+        from .run_options import select_sequences
 
         benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
     day = day_benchmark(benchmark, args.day)
     weights = parse_options(args.variant_weights, "--variant-weights")
     weights = {k: str(v) for k, v in weights.items()}
     first = base.build_tracker()
-    base = base.resolved(first)
+    base = base.resolved()
     rows = ablation_specs(base, weights, args.tag, day=day is not None)
     failed = 0
     for row in rows:
         tracker = first if row.key == BASELINE else row.spec.build_tracker()
-        summary = run_chain(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
+        summary = run_on_benchmark(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
         print(summary.text())
         failed += len(summary.failed)
     if failed:

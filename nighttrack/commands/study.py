@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .chain_options import add_chain_arguments, chain_spec
+from .chain_options import add_chain_arguments, run_spec
 
 HELP = "studies on SynthDark: 'study light' (AUC and P@20 against the light level, raw / enhanced / denoised)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -297,16 +297,16 @@ def run_light(args: argparse.Namespace) -> int:
     from nighttrack.errors import InputContractError
     from nighttrack.io import atomic_write_json, atomic_write_text
 
-    from .eval import run_chain
+    from .run_options import run_on_benchmark
 
     if args.bootstrap < 0:
         raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     levels = check_levels(args.levels if args.levels else default_levels())
     scenes = Scenes(args.scene_preset, args.sequences, args.frames, args.seed, parse_size(args.size))
     torch.set_num_threads(max(1, args.threads))
-    spec = chain_spec(args)
+    spec = run_spec(args)
     first = spec.build_tracker()  # bad names and weights fail here, before any rendering
-    spec = spec.resolved(first)
+    spec = spec.resolved()
     chains = study_specs(spec)
     trackers = {key: first if key == "denoised" else chain.build_tracker() for key, _, chain in chains}
     labels = {key: label for key, label, _ in chains}
@@ -321,7 +321,7 @@ def run_light(args: argparse.Namespace) -> int:
         generation[light] = seconds
         benchmark = load_benchmark(folder)
         for key, _label, chain in chains:
-            summary = run_chain(chain, benchmark, run_args, chain.run_name, trackers[key])
+            summary = run_on_benchmark(chain, benchmark, run_args, chain.run_name, trackers[key])
             print(f"light {light:g}: {summary.text()}")
             failed += len(summary.failed)
         if not failed:

@@ -13,6 +13,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from ..registry import Entry
 from ..stage import NetStage
 from ..weights import load_weights
 
@@ -39,9 +40,8 @@ class DnCNN(nn.Module):
         return x - self.model(x)
 
 
-def build_dncnn(weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
+def build_dncnn(entry: Entry, weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
     """The ``dncnn`` stage: ``weights`` a file (KAIR-style keys ``model.*``) or ``"random"``."""
     net = DnCNN(**{k: options.pop(k) for k in ("features", "depth") if k in options})
-    if weights is not None and weights != "random":
-        load_weights(net, weights, {}, "denoiser dncnn")
+    load_weights(net, weights, entry)
     return NetStage(net, "dncnn", **options)

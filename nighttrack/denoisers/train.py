@@ -33,17 +33,16 @@ import yaml
 from torch import nn
 
 from ..errors import ConfigError, InputContractError, UnknownNameError
+from ..inference import autocast, seed_everything
 from ..io import atomic_write_json
 from ..stage import pad_to_multiple
 from ..training import (
     CSVLog,
-    autocast,
     cleanup_distributed,
     cosine_with_warmup,
     init_distributed,
     load_training_state,
     save_training_state,
-    seed_everything,
 )
 from ..weights import save_state_dict
 from .config import REDUCTION
