@@ -10,7 +10,7 @@ function, against the contract:
 * **kernel**: ``nighttrack.*`` except the plug-ins and the app. It imports no plug-in and no app
   module, with one exception: inside a function it may import a plug-in's *root* package
   (``from nighttrack.enhancers import build_enhancer``), which holds that plug-in's lazy registry and
-  its public API. A plug-in's internal modules (``nighttrack.trackers.crop``) and module-level imports of
+  its public API. A plug-in's internal modules (``nighttrack.trackers.siamrpn``) and module-level imports of
   any plug-in are forbidden; they would make the kernel load plug-ins at import time or depend on
   their internals.
 * **plug-ins**: ``nighttrack.trackers``, ``nighttrack.enhancers``, ``nighttrack.benchmarks`` (with

@@ -109,7 +109,7 @@ def ensure_level(data: Path, scenes: Scenes, light: float, workers: int = 1) -> 
         ``(folder, seconds)``: ``seconds`` spent generating it, ``None`` when reused.
     """
     from nighttrack.benchmarks.synthdark import generate_benchmark
-    from nighttrack.benchmarks.synthdark.generate import MANIFEST
+    from nighttrack.benchmarks.synthdark.cache import MANIFEST
 
     folder = Path(data) / scenes.level_name(light)
     if (folder / MANIFEST).is_file():
