@@ -32,6 +32,7 @@ import torch
 import yaml
 from torch import nn
 
+from ..config import from_mapping
 from ..errors import ConfigError, InputContractError, UnknownNameError
 from ..inference import autocast, seed_everything
 from ..io import atomic_write_json
@@ -149,26 +150,17 @@ def get_train_preset(name: str, **overrides: Any) -> TrainPreset:
     if name not in presets:
         raise UnknownNameError("training preset", name, presets)
     values = {**presets[name], **{k: v for k, v in overrides.items() if v is not None}}
-    fields = {f.name for f in dataclasses.fields(TrainPreset)} - {"name"}
-    unknown = sorted(set(values) - fields)
-    missing = sorted(fields - set(values) - {"init", "resolution", "feature_weight"})
-    if unknown or missing:
-        raise ConfigError(f"presets/train.yaml: preset '{name}': unknown {unknown}, missing {missing}")
-    if values.get("init", "default") not in ("default", "identity"):
-        raise ConfigError(f"presets/train.yaml: preset '{name}': init must be default or identity")
-    if values.get("resolution", "native") not in TRAIN_RESOLUTIONS:
-        raise ConfigError(
-            f"presets/train.yaml: preset '{name}': resolution must be one of {TRAIN_RESOLUTIONS}"
-        )
-    if values["loss"] not in LOSSES:
-        raise ConfigError(f"presets/train.yaml: preset '{name}': loss must be one of {LOSSES}")
-    stages = tuple((float(f), int(p), int(b)) for f, p, b in values.pop("stages"))
-    if abs(sum(s[0] for s in stages) - 1.0) > 1e-3:
-        raise ConfigError(f"presets/train.yaml: preset '{name}': stage fractions must sum to 1")
-    values["betas"] = tuple(float(b) for b in values["betas"])
-    for key in ("iters", "val_every", "ckpt_every", "log_every", "seed"):
-        values[key] = int(values[key])
-    return TrainPreset(name=name, stages=stages, **values)
+    source = f"presets/train.yaml: preset '{name}'"
+    hp = from_mapping(TrainPreset, {**values, "name": name}, source)
+    if hp.init not in ("default", "identity"):
+        raise ConfigError(f"{source}: init must be default or identity")
+    if hp.loss not in LOSSES:
+        raise ConfigError(f"{source}: loss must be one of {LOSSES}")
+    if hp.resolution not in TRAIN_RESOLUTIONS:
+        raise ConfigError(f"{source}: resolution must be one of {TRAIN_RESOLUTIONS}")
+    if abs(sum(s[0] for s in hp.stages) - 1.0) > 1e-3:
+        raise ConfigError(f"{source}: stage fractions must sum to 1")
+    return hp
 
 
 def make_net(model: str, config: str | None = None, variant: str = "full") -> nn.Module:

@@ -60,10 +60,11 @@ cpu-chain:
   seed: 100
   init: identity
 cpu-chain-task:
-  # cpu-chain trained for the tracker (issue 11): full-size enhanced scene pairs (scripts/chain_data.py
-  # cgd-pairs without --half), the network run at half size through the stage's half resolution, and a
-  # feature term on the daylight tracker's backbone maps (--feature-tracker siamrpnpp), weighted so that
-  # at the start it is about as large as the summed squared error.
+  # cpu-chain trained for the tracker (issue 11; the bundled cgd/small*): full-size enhanced scene pairs
+  # (scripts/chain_data.py cgd-pairs without --half), the network run at a quarter of the size through
+  # the stage's quarter resolution, and a feature term on the daylight tracker's backbone maps
+  # (--feature-tracker siamrpnpp), weighted so that at the start it is about as large as the summed
+  # squared error. Chosen on tuning splits (weights/README.md).
   iters: 1500
   lr: 1.0e-3
   min_lr: 1.0e-6
@@ -80,7 +81,7 @@ cpu-chain-task:
   precision: auto
   seed: 100
   init: identity
-  resolution: half
+  resolution: quarter
   feature_weight: 1.0
 smoke:
   # Tests: a few iterations on tiny patches.
