@@ -52,11 +52,11 @@ LOG_FIELDS = ["step", "epoch", "lr", "loss", "cls_loss", "loc_loss", "skipped", 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """pysot's TRAIN / DATASET / augmentation settings (see ``presets/train.yaml`` for each value)."""
+    """pysot's TRAIN / DATASET / augmentation settings (defaults; ``presets/train.yaml`` overrides them)."""
 
     exemplar_size: int = 127
     search_size: int = 255
-    output_size: int = 17
+    output_size: int = 17  # (255 - 127) // 8 + 1 + base_size (0 for AlexNet, 8 -> 25 for MobileNetV2/R50)
     stride: int = 8
     epochs: int = 20
     batch_size: int = 16
@@ -75,8 +75,8 @@ class TrainConfig:
     pos_num: int = 16
     total_num: int = 64
     neg_num: int = 16
-    neg: float = 0.05
-    frame_range: int = 100
+    neg: float = 0.05  # probability of a negative pair (AlexNet _16gpu)
+    frame_range: int = 100  # positive pairs: search frame within +-frame_range of the template frame
     template_shift: float = 4.0
     template_scale: float = 0.05
     template_blur: float = 0.0
@@ -87,7 +87,7 @@ class TrainConfig:
     search_color: float = 1.0
     context_amount: float = 0.5
     pairs_per_epoch: int = 600000
-    loss_skip: float = 10000.0
+    loss_skip: float = 10000.0  # a step with a loss above this (or NaN/Inf) is skipped, as in pysot
 
 
 @cache
