@@ -5,14 +5,14 @@ and is measured in **CPU time of this thread** (``time.thread_time``), as median
 interleaved round by round (every candidate once per round): on a shared, loaded machine wall times
 drift with the load, the ratios of interleaved thread times much less. The header names the CPU.
 
-1. ``--profile``: the bundled ``small`` configuration at ``half`` resolution (the reference), its time per
-   module (forward hooks; nested modules include their children; hook overhead a few %).
+1. ``--profile``: the bundled ``small`` configuration at its ``quarter`` resolution (the reference), its
+   time per module (forward hooks; nested modules include their children; hook overhead a few %).
 2. The candidates, each as ``get_config("small", **overrides)`` plus stage options (cgd.yaml is not
    changed; a candidate that wins is trained first, then registered): ms per crop and the ratio
    reference / candidate (> 1: faster). Random weights: speed does not depend on the weights; quality
-   (SynthDark val PSNR, tracking AUC) needs each candidate trained on halved pairs, listed under
-   ``train:`` for that. ``quarter`` is the ``half`` scheme with a factor 4 (averaging 4 x 4, correction
-   doubled twice), implemented here as a wrapper; ``stage.py`` gets it only if it wins after training.
+   (SynthDark val PSNR, tracking AUC) needs each candidate trained through its resolution (a training
+   preset's ``resolution``), listed under ``train:`` for that. ``half`` and ``native`` are the stage's
+   other resolutions (``half`` was the default before the tracker-trained weights).
 3. ``--official``: the official-size network (exact, the released architecture) at 256 x 256, the GPU
    target, for scale.
 
@@ -31,49 +31,23 @@ from collections.abc import Callable
 from typing import Any
 
 import torch
-import torch.nn.functional as F
-
-from nighttrack.denoisers.stage import CGDStage
-from nighttrack.stage import pad_to_multiple
 
 #: (name, CGDConfig overrides of ``small``, stage options, what it changes). ``ref`` is the bundled default.
 CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
-    ("ref", {}, {}, "small at half (the bundled default): dim 4, 2 heads, ffn 2.66"),
+    ("ref", {}, {}, "small at quarter (the bundled default): dim 4, 2 heads, ffn 2.66"),
     ("nchw", {}, {"channels_last": False}, "same network, NCHW memory format (maths unchanged)"),
     ("kernels", {}, {"compile": "kernels"}, "same network, compiled LayerNorm + attention map"),
-    ("native", {}, {"resolution": "native"}, "small at the crop's own size (the previous default)"),
+    ("half", {}, {"resolution": "half"}, "small at half the crop's size (the previous default)"),
+    ("native", {}, {"resolution": "native"}, "small at the crop's own size"),
     ("heads1", {"num_heads": 1}, {}, "one attention head"),
     ("ffn1", {"ffn_expansion_factor": 1.0}, {}, "GDFN hidden width x1.0"),
     ("ffn2", {"ffn_expansion_factor": 2.0}, {}, "GDFN hidden width x2.0"),
     ("heads1-ffn1", {"num_heads": 1, "ffn_expansion_factor": 1.0}, {}, "both"),
     ("dim3-heads1", {"dim": 3, "num_heads": 1}, {}, "dim 3 (condition 48 ch), one head"),
     ("dim3-heads1-ffn1", {"dim": 3, "num_heads": 1, "ffn_expansion_factor": 1.0}, {}, "all three"),
-    ("quarter", {}, {"factor": 4}, "small at a quarter of the crop's size"),
-    ("quarter-heads1-ffn1", {"num_heads": 1, "ffn_expansion_factor": 1.0}, {"factor": 4}, "quarter + both"),
 ]
 #: Only with ``--compile`` (about a minute of compilation per input size on a 2-core machine).
 COMPILED = [("network", {}, {"compile": "network"}, "same network, whole graph compiled, frozen weights")]
-
-
-class ReducedStage(torch.nn.Module):
-    """The ``half`` scheme with any power-of-two factor: average f x f, run, add the upsampled correction.
-
-    ``factor=2`` is exactly ``CGDStage(resolution="half")``'s maths (a test-free check: the script prints
-    the max difference to the stage for the reference).
-    """
-
-    def __init__(self, stage: CGDStage, factor: int):
-        super().__init__()
-        self.stage, self.factor = stage, factor
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h, w = x.shape[2], x.shape[3]
-        m = 4 * self.factor  # the network needs multiples of 4 at the reduced size
-        y, _, _ = pad_to_multiple(x, m)
-        small = F.avg_pool2d(y, self.factor)
-        correction = self.stage._run(small) - small
-        y = y + F.interpolate(correction, scale_factor=self.factor, mode="bilinear", align_corners=False)
-        return y[:, :, :h, :w].clamp(0.0, 1.0)
 
 
 def build(overrides: dict[str, Any], options: dict[str, Any]) -> torch.nn.Module:
@@ -81,12 +55,9 @@ def build(overrides: dict[str, Any], options: dict[str, Any]) -> torch.nn.Module
     from nighttrack.denoisers import build_denoiser
     from nighttrack.denoisers.config import get_config
 
-    options = dict(options)
-    factor = options.pop("factor", None)
     cfg = get_config("small", with_pe=False, **overrides)
     torch.manual_seed(0)
-    stage = build_denoiser("cgd", weights="random", config=cfg, precision="fp32", **options).eval()
-    return ReducedStage(stage, factor) if factor else stage
+    return build_denoiser("cgd", weights="random", config=cfg, precision="fp32", **options).eval()
 
 
 def interleaved_ms(fns: dict[str, Callable[[], Any]], runs: int, warmup: int = 2) -> dict[str, float]:
@@ -154,7 +125,7 @@ def main() -> int:
         if args.profile:
             prof = profile(build({}, {}), x, max(3, args.runs // 2))
             result["profile"] = prof
-            print(f"\nsmall at half, {args.size}: CPU ms per module (nested rows include their children)")
+            print(f"\nsmall at quarter, {args.size}: CPU ms per module (nested rows include their children)")
             for name, ms in prof.items():
                 print(f"  {name:<44}{ms:>8.2f}")
         chosen = CANDIDATES + (COMPILED if args.compile else [])
@@ -162,12 +133,8 @@ def main() -> int:
             keep = {"ref", *args.only.split(",")}
             chosen = [c for c in chosen if c[0] in keep]
         stages = {name: build(o, s) for name, o, s, _ in chosen}
-        ref2 = ReducedStage(stages["ref"], 2)
-        diff = float((ref2(x) - stages["ref"](x)).abs().max())
-        print(f"\n(check: the factor-2 wrapper vs the stage's half: max |diff| {diff:.1e})")
         ms = interleaved_ms({n: (lambda s=s: s(x)) for n, s in stages.items()}, args.runs)
-        params = {n: sum(p.numel() for p in (s.stage if isinstance(s, ReducedStage) else s).net.parameters())
-                  for n, s in stages.items()}  # fmt: skip
+        params = {n: sum(p.numel() for p in s.net.parameters()) for n, s in stages.items()}
         ref = ms["ref"]
         print(f"\ncandidates on a {args.size} crop, medians of {args.runs} interleaved calls")
         header = f"{'candidate':<22}{'ms':>9}{'ref / it':>10}{'params':>10}  what"
@@ -178,7 +145,7 @@ def main() -> int:
                          "overrides": overrides, "options": options, "what": what})  # fmt: skip
             print(f"{name:<22}{ms[name]:>9.2f}{ref / ms[name]:>9.2f}x{params[name]:>10,}  {what}")
         result["candidates"] = rows
-        print("\ntrain: each candidate with its overrides on halved SynthDark pairs (quarter: 4x4-averaged);")
+        print("\ntrain: each candidate with its overrides through its resolution (preset cpu-chain-task);")
         print("       then SynthDark val PSNR and the chain's tracking AUC complete this table.")
         if args.official:
             from nighttrack.denoisers import build_denoiser

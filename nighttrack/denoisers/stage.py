@@ -27,7 +27,7 @@ deterministic. ``latent="sample"`` with a ``seed`` gives reproducible samples fr
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import torch
 import torch.nn.functional as F
@@ -75,6 +75,14 @@ def add_upsampled_correction(
     """
     correction = small_out - small
     return x + F.interpolate(correction, scale_factor=factor, mode="bilinear", align_corners=False)
+
+
+def run_reduced(run: Callable[[torch.Tensor], torch.Tensor], x: torch.Tensor, factor: int) -> torch.Tensor:
+    """A reduced resolution end to end: pad ``x`` to a multiple of 4 x ``factor``, reduce, ``run``, add the
+    upsampled correction. Returns the padded-size output, not clamped (crop with ``[..., :h, :w]``)."""
+    y, _, _ = pad_to_multiple(x, 4 * factor)  # the network needs multiples of 4 at the reduced size
+    small = reduce(y, factor)
+    return add_upsampled_correction(y, small, run(small), factor)
 
 
 def official_pad_size(n: int) -> int:
@@ -175,10 +183,7 @@ class CGDStage(Stage):
             else:
                 y = self._run(y)
         elif self.resolution in REDUCTION:
-            f = REDUCTION[self.resolution]
-            y, _, _ = pad_to_multiple(x, 4 * f)  # the network needs multiples of 4 at the reduced size
-            small = reduce(y, f)
-            y = add_upsampled_correction(y, small, self._run(small), f)
+            y = run_reduced(self._run, x, REDUCTION[self.resolution])
         else:
             y = self._run(pad_to_multiple(x, 4)[0])
         return y[:, :, :h, :w].clamp(0.0, 1.0).to(dtype).contiguous()

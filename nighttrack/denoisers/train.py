@@ -49,7 +49,7 @@ from ..weights import save_state_dict
 from .config import REDUCTION
 from .data import PairSampler, find_pairs
 from .metrics import psnr, ssim
-from .stage import add_upsampled_correction, reduce
+from .stage import add_upsampled_correction, reduce, run_reduced
 
 log = logging.getLogger(__name__)
 
@@ -263,9 +263,7 @@ def validate(
         h, w = x.shape[2:]
         factor = REDUCTION.get(resolution, 1)
         if factor > 1:
-            full = pad_to_multiple(x, 4 * factor)[0]
-            small = reduce(full, factor)
-            out = add_upsampled_correction(full, small, net(small), factor)
+            out = run_reduced(net, x, factor)
         else:
             out = net(pad_to_multiple(x, 4)[0])
         out = out[:, :, :h, :w].clamp(0, 1)
