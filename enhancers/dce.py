@@ -20,7 +20,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from nighttrack.errors import InputContractError
-from nighttrack.stage import PAD_MODES, pad_to_multiple
+from nighttrack.stage import PAD_MODES, pad_to_multiple, upsample_bilinear
 
 from .base import LearnedEnhancer
 
@@ -97,7 +97,7 @@ class DCENet(nn.Module):
         x6 = self.relu(self.e_conv6(torch.cat([x2, x5], 1)))
         r = torch.tanh(self.e_conv7(torch.cat([x1, x6], 1)))
         if s != 1:  # the official up-sampling uses align_corners=True (down-sampling did not)
-            r = F.interpolate(r, scale_factor=s, mode="bilinear", align_corners=True)
+            r = upsample_bilinear(r, s, align_corners=True)
         return r
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

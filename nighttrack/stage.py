@@ -6,7 +6,8 @@ A learned stage exposes its network as ``.net`` (official state_dict keys and of
 
 The helpers every stage family shares live here too: :func:`bgr_to_tensor` and :func:`tensor_to_bgr`
 (a frame in and out of the stage contract), :func:`pad_to_multiple` (the one padding rule of the
-enhancers and the denoisers) and :class:`NetStage` (a fully convolutional network as a stage).
+enhancers and the denoisers), :func:`upsample_bilinear` (their integer-factor upsampling) and
+:class:`NetStage` (a fully convolutional network as a stage).
 """
 
 from __future__ import annotations
@@ -61,6 +62,60 @@ def pad_to_multiple(x: torch.Tensor, multiple: int, mode: str = "reflect") -> tu
     if mode == "reflect" and (ph >= h or pw >= w):
         mode = "replicate"
     return F.pad(x, (0, pw, 0, ph), mode=mode), h, w
+
+
+def _linear_weights(
+    n_in: int, n_out: int, align_corners: bool, dtype: torch.dtype, device: str
+) -> torch.Tensor:
+    """The n_out x n_in matrix of 1-d linear interpolation by an integer factor, torch's own weights.
+
+    Built by interpolating the identity with ``F.interpolate`` itself, so the weights are exactly those
+    of torch's bilinear kernel (one row per output sample, two non-zero taps).
+    """
+    key = (n_in, n_out, align_corners, dtype, device)
+    m = _LINEAR_WEIGHTS.get(key)
+    if m is None:
+        eye = torch.eye(n_in, dtype=dtype, device=device)[:, None, :]
+        m = F.interpolate(eye, scale_factor=n_out // n_in, mode="linear", align_corners=align_corners)
+        m = m[:, 0, :].t().contiguous()
+        if len(_LINEAR_WEIGHTS) > 64:  # a few crop sizes per process; never grow without bound
+            _LINEAR_WEIGHTS.clear()
+        _LINEAR_WEIGHTS[key] = m
+    return m
+
+
+_LINEAR_WEIGHTS: dict[tuple, torch.Tensor] = {}
+
+
+def upsample_bilinear(
+    x: torch.Tensor, factor: int, align_corners: bool = False, add_to: torch.Tensor | None = None
+) -> torch.Tensor:
+    """``F.interpolate(x, scale_factor=factor, mode="bilinear", align_corners=...)`` as two matrix products.
+
+    Bilinear upsampling by an integer factor is separable: ``R_h @ x @ R_w^T`` per channel. On CPU this is
+    4-25x faster than torch's kernel for the reduced-resolution stages' corrections and DCE++'s curve
+    maps (torch's kernel is slow at some factors, e.g. 36 -> 288), and equal to it within float rounding
+    (about 1e-7 in [0, 1]). ``add_to`` (N x C x fH x fW) is added inside the second product (one pass).
+
+    Args:
+        x: N x C x h x w float tensor.
+        factor: integer upsampling factor >= 1.
+        align_corners: as in ``F.interpolate``.
+        add_to: optional tensor of the output shape to add (not modified).
+    Returns:
+        N x C x (factor h) x (factor w).
+    """
+    n, c, h, w = x.shape
+    if factor == 1:
+        return x if add_to is None else add_to + x
+    dev = str(x.device)
+    rh = _linear_weights(h, h * factor, align_corners, x.dtype, dev)
+    rw_t = _linear_weights(w, w * factor, align_corners, x.dtype, dev).t()
+    rows = torch.matmul(rh, x.reshape(n * c, h, w))  # nc x fh x w
+    if add_to is None:
+        return torch.matmul(rows, rw_t).reshape(n, c, h * factor, w * factor)
+    base = add_to.reshape(n * c, h * factor, w * factor)
+    return torch.baddbmm(base, rows, rw_t.expand(n * c, w, w * factor)).reshape(n, c, h * factor, w * factor)
 
 
 class Stage(nn.Module):

@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--resolution",
         default=None,
-        choices=["native", "half", "quarter"],
+        choices=["native", "half", "quarter", "eighth"],
         help="train through the stage's resolution of that name (default: the preset's)",
     )
     parser.add_argument(

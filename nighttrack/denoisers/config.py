@@ -18,9 +18,9 @@ import yaml
 from ..config import from_mapping
 from ..errors import ConfigError, UnknownNameError
 
-RESOLUTIONS = ("official", "native", "half", "quarter")
+RESOLUTIONS = ("official", "native", "half", "quarter", "eighth")
 #: The reduced resolutions: the network runs at 1 / factor of the crop and adds its upsampled correction.
-REDUCTION = {"half": 2, "quarter": 4}
+REDUCTION = {"half": 2, "quarter": 4, "eighth": 8}
 
 
 @dataclass(frozen=True)

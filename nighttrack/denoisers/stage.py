@@ -37,7 +37,7 @@ from ..errors import InputContractError
 from ..inference import autocast
 from ..precision import PRECISIONS as PRECISIONS  # re-exported: it was defined here
 from ..precision import check_precision
-from ..stage import Stage, pad_to_multiple
+from ..stage import Stage, pad_to_multiple, upsample_bilinear
 from .blocks import set_kernels
 from .cgd import CGD
 from .config import REDUCTION, RESOLUTIONS
@@ -73,8 +73,7 @@ def add_upsampled_correction(
     The reduced resolutions' output before clamping; training through it (``resolution: half`` or
     ``quarter`` in a training preset) uses the same function, so the weights learn what the stage does.
     """
-    correction = small_out - small
-    return x + F.interpolate(correction, scale_factor=factor, mode="bilinear", align_corners=False)
+    return upsample_bilinear(small_out - small, factor, add_to=x)
 
 
 def run_reduced(run: Callable[[torch.Tensor], torch.Tensor], x: torch.Tensor, factor: int) -> torch.Tensor:

@@ -55,7 +55,7 @@ log = logging.getLogger(__name__)
 
 LOSSES = ("cgd", "mse_sum", "l1")
 #: How the network sees a training patch (the stage's ``native`` and ``half`` resolutions).
-TRAIN_RESOLUTIONS = ("native", "half", "quarter")
+TRAIN_RESOLUTIONS = ("native", *REDUCTION)
 #: A frozen feature network for the feature term: N x 3 x H x W RGB [0, 1] -> a map or a list of maps.
 Features = Callable[[torch.Tensor], "torch.Tensor | list[torch.Tensor]"]
 LOG_FIELDS = [

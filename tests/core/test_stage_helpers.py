@@ -8,7 +8,7 @@ import torch
 from torch import nn
 
 from nighttrack.errors import InputContractError
-from nighttrack.stage import NetStage, bgr_to_tensor, pad_to_multiple, tensor_to_bgr
+from nighttrack.stage import NetStage, bgr_to_tensor, pad_to_multiple, tensor_to_bgr, upsample_bilinear
 
 
 def test_frame_tensor_round_trip_is_exact():
@@ -40,3 +40,25 @@ def test_net_stage_crops_back_and_clamps():
     out = stage(x)
     assert out.shape == x.shape and out.dtype == torch.float64
     assert torch.allclose(out, (x + 0.5).clamp(0, 1))
+
+
+@pytest.mark.parametrize("align_corners", [False, True])
+@pytest.mark.parametrize(("h", "w", "factor"), [(9, 5, 2), (18, 18, 4), (36, 12, 8), (24, 24, 12), (7, 3, 1)])
+def test_upsample_bilinear_is_torch_bilinear(h, w, factor, align_corners):
+    x = torch.rand(2, 3, h, w)
+    ref = torch.nn.functional.interpolate(
+        x, scale_factor=factor, mode="bilinear", align_corners=align_corners
+    )
+    out = upsample_bilinear(x, factor, align_corners=align_corners)
+    assert out.shape == ref.shape and torch.allclose(out, ref, atol=1e-6)
+    base = torch.rand_like(ref)
+    assert torch.allclose(upsample_bilinear(x, factor, align_corners, add_to=base), base + ref, atol=1e-6)
+
+
+def test_upsample_bilinear_passes_gradients_and_keeps_dtype():
+    x = torch.rand(1, 3, 6, 6, dtype=torch.float64, requires_grad=True)
+    out = upsample_bilinear(x, 4)
+    assert out.dtype == torch.float64
+    out.sum().backward()
+    # every input sample spreads a total weight of factor^2 over the output (interior and edges alike)
+    assert torch.allclose(x.grad, torch.full_like(x, 16.0))

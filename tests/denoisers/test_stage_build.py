@@ -78,21 +78,26 @@ def test_half_resolution_adds_the_doubled_correction():
     with torch.no_grad():
         assert torch.allclose(stage(x), x, atol=1e-6)
     with pytest.raises(InputContractError, match="resolution"):
-        _tiny_stage(resolution="eighth")
+        _tiny_stage(resolution="tenth")
 
 
-def test_quarter_resolution_adds_the_correction_upsampled_4x():
-    stage = _tiny_stage(resolution="quarter", channels_last=False)
+@pytest.mark.parametrize(
+    ("resolution", "factor", "other"), [("quarter", 4, "half"), ("eighth", 8, "quarter")]
+)
+def test_reduced_resolution_adds_the_upsampled_correction(resolution, factor, other):
+    stage = _tiny_stage(resolution=resolution, channels_last=False)
     x = torch.rand(1, 3, 127, 61)
     with torch.no_grad():
         out = stage(x)
-        padded = pad_to_multiple(x, 16)[0]  # the network needs multiples of 4 at a quarter of the size
-        small = torch.nn.functional.avg_pool2d(padded, 4)
+        padded = pad_to_multiple(x, 4 * factor)[0]  # the network needs multiples of 4 at the reduced size
+        small = torch.nn.functional.avg_pool2d(padded, factor)
         correction = stage.net(small) - small
-        up = torch.nn.functional.interpolate(correction, scale_factor=4, mode="bilinear", align_corners=False)
+        up = torch.nn.functional.interpolate(
+            correction, scale_factor=factor, mode="bilinear", align_corners=False
+        )
         direct = (padded + up)[:, :, :127, :61].clamp(0, 1)
     assert out.shape == x.shape and torch.allclose(out, direct, atol=1e-5)
-    assert not torch.allclose(out, _tiny_stage(resolution="half", channels_last=False)(x), atol=1e-3)
+    assert not torch.allclose(out, _tiny_stage(resolution=other, channels_last=False)(x), atol=1e-3)
 
 
 def test_latent_options_and_official_mode():
@@ -166,7 +171,7 @@ def test_input_errors():
     with pytest.raises(InputContractError, match="float"):
         stage(torch.zeros(1, 3, 32, 32, dtype=torch.uint8))
     with pytest.raises(InputContractError, match="resolution"):
-        _tiny_stage(resolution="eighth")
+        _tiny_stage(resolution="tenth")
     with pytest.raises(InputContractError, match="quirks"):
         _tiny_stage(quirks=("bgr",))
     with pytest.raises(InputContractError, match="latent"):

@@ -83,6 +83,28 @@ cpu-chain-task:
   init: identity
   resolution: quarter
   feature_weight: 1.0
+cpu-chain-fast:
+  # cpu-chain-task with the network at an eighth of the size (resolution eighth, issue 13: the chain's
+  # CPU time): the same pairs, loss and feature term; larger late patches (256: the network sees 32 x 32,
+  # near the 36 x 36 of a 287 search crop at an eighth).
+  iters: 1500
+  lr: 1.0e-3
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 1.0e-4
+  grad_clip: 0.01
+  flat_fraction: 0.3
+  kl_weight: 100.0
+  loss: cgd
+  stages: [[0.4, 192, 8], [0.6, 256, 4]]
+  val_every: 250
+  ckpt_every: 25
+  log_every: 10
+  precision: auto
+  seed: 100
+  init: identity
+  resolution: eighth
+  feature_weight: 1.0
 smoke:
   # Tests: a few iterations on tiny patches.
   iters: 4
