@@ -31,6 +31,7 @@ from torch import nn
 
 from .errors import InputContractError, UnknownNameError
 from .precision import Precision, autocast, check_precision
+from .stage import Stage
 
 Kind = Literal["template", "search"]
 #: The stage orders :func:`build_chain` knows (see the module docstring).
@@ -174,7 +175,9 @@ class StageChain(nn.Module):
         """The stages on ``x`` (RGB [0, 1]), back to BGR 0-255 float32."""
         with self._autocast(x.device):
             for stage in stages:
-                x = stage(x)
+                # the chain's input is u / 255 and each stage's output is in [0, 1]: no range check again
+                trusted = isinstance(stage, Stage) and type(stage).forward is Stage.forward
+                x = stage.forward_trusted(x) if trusted else stage(x)
         return self._to_bgr(x)
 
     @torch.inference_mode()

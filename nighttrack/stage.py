@@ -139,7 +139,19 @@ class Stage(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.check_inputs:
             check_image_tensor(x, f"{self.name} input")
-        out = self.process(x)
+        return self._checked_output(x, self.process(x))
+
+    def forward_trusted(self, x: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward` without the range and finiteness reductions, for callers that guarantee them.
+
+        The chain calls this: its first input is a uint8 crop divided by 255 and every stage's output is
+        in [0, 1] by the contract, so checking each stage's input again costs about 0.5 ms per stage and
+        crop on CPU for nothing. The shape contract is still checked.
+        """
+        check_image_tensor(x, f"{self.name} input", check_range=False)
+        return self._checked_output(x, self.process(x))
+
+    def _checked_output(self, x: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
         if out.shape != x.shape:  # a stage bug, not a user error
             raise RuntimeError(f"{self.name} changed the shape {tuple(x.shape)} -> {tuple(out.shape)}")
         return out

@@ -62,3 +62,27 @@ def test_upsample_bilinear_passes_gradients_and_keeps_dtype():
     out.sum().backward()
     # every input sample spreads a total weight of factor^2 over the output (interior and edges alike)
     assert torch.allclose(x.grad, torch.full_like(x, 16.0))
+
+
+def test_chain_runs_stages_without_a_second_range_check(monkeypatch):
+    import nighttrack.stage as stage_mod
+    from nighttrack.chain import build_chain
+
+    calls = []
+    real = stage_mod.check_image_tensor
+    monkeypatch.setattr(
+        stage_mod,
+        "check_image_tensor",
+        lambda x, name="input", check_range=True: calls.append(check_range) or real(x, name, check_range),
+    )
+    a = NetStage(nn.Identity(), "a")
+    b = NetStage(nn.Identity(), "b")
+    chain = build_chain(enhancer=a, denoiser=b)
+    crop = torch.rand(1, 3, 16, 16) * 255
+    out = chain(crop)
+    assert calls == [False, False]  # shapes checked, range not
+    assert torch.allclose(out, crop.clamp(0, 255), atol=1e-3)
+    a(torch.rand(1, 3, 8, 8))
+    assert calls[-1] is True  # called directly, a stage checks everything
+    with pytest.raises(InputContractError, match="N x 3 x H x W"):
+        a.forward_trusted(torch.rand(1, 1, 8, 8))
