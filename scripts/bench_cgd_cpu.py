@@ -39,6 +39,7 @@ CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
     ("kernels", {}, {"compile": "kernels"}, "same network, compiled LayerNorm + attention map"),
     ("half", {}, {"resolution": "half"}, "small at half the crop's size (the previous default)"),
     ("native", {}, {"resolution": "native"}, "small at the crop's own size"),
+    ("eighth", {}, {"resolution": "eighth"}, "small at an eighth of the crop's size (cgd/small-eighth)"),
     ("heads1", {"num_heads": 1}, {}, "one attention head"),
     ("ffn1", {"ffn_expansion_factor": 1.0}, {}, "GDFN hidden width x1.0"),
     ("ffn2", {"ffn_expansion_factor": 2.0}, {}, "GDFN hidden width x2.0"),

@@ -94,7 +94,8 @@ def build_cgd(
 
     Args:
         weights: a file (``.pth``/``.pt``/``.safetensors``, bare or ``{'params': ...}``), a registered
-            name (``cgd/official``, ``cgd/small``, ``cgd/small-mkcr``, ``cgd/small-nrtc``), ``"random"``
+            name (``cgd/official``, ``cgd/small``, ``cgd/small-mkcr``, ``cgd/small-nrtc``,
+            ``cgd/small-eighth``), ``"random"``
             for an untrained network, or ``None`` for the bundled weights of the variant.
         config: configuration name (``official``, ``small``, ``tiny``) or a :class:`CGDConfig`; by
             default taken from the registered weights, or recognised from the file's keys and shapes.
@@ -102,7 +103,8 @@ def build_cgd(
         mkcr, nrtc: the ablation switches (alternative to ``variant``).
         latent: ``mean`` (default, deterministic), ``sample`` or ``ensemble:K``.
         seed: seed of the private generator for ``sample`` / ``ensemble`` (None: torch's global RNG).
-        resolution: ``official``, ``native``, ``half`` or ``quarter``; default: the configuration's own.
+        resolution: ``official``, ``native``, ``half``, ``quarter`` or ``eighth``; default: the registered
+            weights' (``cgd/small-eighth``: ``eighth``), else the configuration's own.
         precision: ``auto`` (default; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA).
         official: reproduce every official quirk (random latents from the global RNG, height-only
             resize check) and the official resolution handling.
@@ -138,6 +140,8 @@ def build_cgd(
         cfg = get_config(config)
     elif registered:
         cfg = get_config(registered["config"], mkcr=registered["mkcr"], nrtc=registered["nrtc"])
+        if "resolution" in registered:  # weights trained through another resolution than the config's
+            cfg = cfg.replace(resolution=registered["resolution"])
     elif state is not None:
         match = identify(state)
         if match is None or not match.exact:

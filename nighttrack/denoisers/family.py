@@ -57,6 +57,16 @@ CGD_WEIGHTS = (
         notes="small configuration, NRTC only (mkcr=False)",
         architecture={"config": "small", "mkcr": False, "nrtc": True},
     ),
+    WeightsSpec(
+        name="cgd/small-eighth",
+        file="cgd_small_eighth.safetensors",
+        bundled="weights/cgd_small_eighth.safetensors",
+        package=_PKG,
+        license="Apache-2.0 (ours)",
+        notes="small configuration, full model, trained through resolution eighth (preset cpu-chain-fast): "
+        "the faster, weaker option (weights/README.md)",
+        architecture={"config": "small", "mkcr": True, "nrtc": True, "resolution": "eighth"},
+    ),
 )
 
 #: The CGD rows share the weights, defaults (per ablation variant), configurations and filter.

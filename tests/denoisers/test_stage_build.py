@@ -244,3 +244,17 @@ def test_bundled_weights(name, variant):
 
     total = sum(p.stat().st_size for p in (Path(stage.weights_source).parent).glob("*.safetensors"))
     assert total < 10e6
+
+
+def test_eighth_weights_select_their_resolution():
+    from nighttrack.denoisers.build import bundled_weights_present
+
+    if not bundled_weights_present().get("cgd/small-eighth"):
+        pytest.skip("bundled weights not built yet")
+    stage = build_denoiser("cgd", weights="cgd/small-eighth")
+    assert stage.resolution == "eighth" and stage.net.config.name == "small"
+    assert build_denoiser("cgd", weights="cgd/small-eighth", resolution="quarter").resolution == "quarter"
+    x = torch.rand(1, 3, 127, 127)
+    with torch.no_grad():
+        out = stage(x)
+    assert out.shape == x.shape and float((out - x).abs().max()) > 1e-4
