@@ -73,4 +73,9 @@ for variant in full mkcr nrtc; do
     --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$RUNS/tracker-day/model.safetensors" \
     --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
 done
-echo "done: $RUNS/tracker-day/model.safetensors $RUNS/dce-night/final.safetensors $RUNS/cgd-task-*/model.safetensors"
+# the faster option, cgd/small-eighth (issue 13): the same recipe through resolution eighth
+$NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$RUNS/cgd-fast-full" --config small \
+  --variant full --preset cpu-chain-fast --feature-weight 1 \
+  --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$RUNS/tracker-day/model.safetensors" \
+  --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
+echo "done: $RUNS/tracker-day/model.safetensors $RUNS/dce-night/final.safetensors $RUNS/cgd-task-*/model.safetensors $RUNS/cgd-fast-full/model.safetensors"
