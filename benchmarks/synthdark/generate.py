@@ -225,6 +225,75 @@ def generate_benchmark(
     return out
 
 
+#: Folder of the noise-free copy written by :func:`write_clean_copy`, and its JPEG quality (near lossless:
+#: the copy stands for a perfect denoiser's output, which the night frames' coding would blur again).
+CLEAN_DIR, CLEAN_QUALITY = "clean", 98
+
+
+def _write_clean_sequence(job: tuple[Path, int, int, Preset, int, float | None, str]) -> str:
+    import torch
+
+    torch.set_num_threads(1)
+    root, seed, k, preset, frames, light, name = job
+    plan, params, renderer = render_sequence(seed, k, preset, frames, light)
+    if f"{plan.cls}{k + 1}" != name:
+        raise DataFormatError(f"{root / MANIFEST}: sequence {k + 1} is {name}, the generator now plans another")
+    camera = CameraModel(params)
+    out = root / "data_seq" / name
+    out.mkdir(parents=True)
+    for t in range(plan.frames):
+        frame = renderer.render(t)
+        raw = camera.expose(camera.unprocess(frame.day), frame.light)
+        clean = camera.finish(camera.process(raw), noisy=False)
+        (out / f"{t + 1:05d}.jpg").write_bytes(_encode(clean, CLEAN_QUALITY))
+    return name
+
+
+def write_clean_copy(root: str | os.PathLike, workers: int = 1) -> Path:
+    """Add the noise-free night copy ``<root>/clean/`` to a SynthDark benchmark (an oracle experiment).
+
+    Each frame is the same night exposure as in ``<root>/data_seq`` through the same camera processing,
+    without the sensor noise (what the CGD training pairs use as the clean side), stored at JPEG quality
+    98; the annotations and attribute files are copied. Running the chain on it bounds what any denoiser
+    trained towards that target can give. Re-renders every frame from the manifest (seed, preset, per
+    sequence its length and light), about the benchmark's generation time.
+
+    Args:
+        root: a SynthDark benchmark folder (with ``synthdark.json``).
+        workers: processes (one sequence at a time each).
+
+    Returns:
+        ``<root>/clean`` (written beside, then renamed: complete or absent).
+    """
+    import json
+
+    root = Path(root)
+    try:
+        manifest = json.loads((root / MANIFEST).read_text())
+        cfg = load_preset(manifest["preset"]).replace(
+            size=tuple(int(v) for v in manifest["size"]), shot_model=manifest["shot_model"]
+        )
+        jobs_of = [(int(manifest["seed"]), r["index"], r["frames"], r["name"]) for r in manifest["sequences"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise DataFormatError(f"{root / MANIFEST}: not a SynthDark manifest ({exc})") from None
+    out = root / CLEAN_DIR
+    if out.exists():
+        raise InputContractError(f"{out}: exists already")
+    with atomic_dir(out) as tmp:
+        jobs = [(tmp, seed, k, cfg, frames, manifest.get("light"), name) for seed, k, frames, name in jobs_of]
+        if workers > 1 and len(jobs) > 1:
+            import multiprocessing as mp
+
+            with mp.get_context("fork").Pool(min(workers, len(jobs))) as pool:
+                pool.map(_write_clean_sequence, jobs, chunksize=1)
+        else:
+            for job in jobs:
+                _write_clean_sequence(job)
+        shutil.copytree(root / "anno", tmp / "anno")
+        shutil.copy2(root / "attribute_names.txt", tmp / "attribute_names.txt")
+    return out
+
+
 def _cache_problems(path: Path) -> list[str]:
     # the manifest, the generator version, every file, leftovers
     return verify_benchmark_cache(path, preset="mini", seed=0)

@@ -285,3 +285,29 @@ def test_motion_curves_do_not_depend_on_sequence_length(n):
     assert abs(noise.std() - 1.0) < 0.15  # the process variance, not re-normalised per sequence
     steps = np.abs(np.diff(tr.smooth_noise(rng, n, 40)[:, 0]))
     assert steps.max() < 0.2  # smooth: about 1/sigma per frame
+
+
+def test_clean_copy_is_the_same_exposure_without_sensor_noise(tmp_path):
+    import cv2
+
+    from nighttrack.errors import DataFormatError
+
+    root = _tiny(tmp_path, sequences=1, frames=3)
+    clean = gen.write_clean_copy(root)
+    assert clean == root / "clean"
+    seq = next((root / "data_seq").iterdir()).name
+    assert (clean / "anno" / f"{seq}.txt").read_text() == (root / "anno" / f"{seq}.txt").read_text()
+    night = cv2.imread(str(root / "data_seq" / seq / "00002.jpg")).astype(np.float64)
+    noise_free = cv2.imread(str(clean / "data_seq" / seq / "00002.jpg")).astype(np.float64)
+    day = cv2.imread(str(root / "day" / "data_seq" / seq / "00002.jpg")).astype(np.float64)
+    # the same dark exposure (mean within a few DN, far from the day copy), not the same pixels (noise)
+    assert abs(night.mean() - noise_free.mean()) < 3 < abs(day.mean() - noise_free.mean())
+    assert np.abs(night - noise_free).mean() > 0.3
+    # the frames' local variation drops without the sensor noise
+    hp = lambda im: np.abs(im - cv2.blur(im, (3, 3))).mean()  # noqa: E731
+    assert hp(noise_free) < hp(night)
+    with pytest.raises(InputContractError, match="exists"):
+        gen.write_clean_copy(root)
+    (tmp_path / "bad").mkdir()
+    with pytest.raises(DataFormatError, match="synthdark.json"):
+        gen.write_clean_copy(tmp_path / "bad")
