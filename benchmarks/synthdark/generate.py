@@ -237,7 +237,7 @@ def _write_clean_sequence(job: tuple[Path, int, int, Preset, int, float | None, 
     root, seed, k, preset, frames, light, name = job
     plan, params, renderer = render_sequence(seed, k, preset, frames, light)
     if f"{plan.cls}{k + 1}" != name:
-        raise DataFormatError(f"{root / MANIFEST}: sequence {k + 1} is {name}, the generator now plans another")
+        raise DataFormatError(f"sequence {k + 1} is {name} in the manifest; this generator plans another")
     camera = CameraModel(params)
     out = root / "data_seq" / name
     out.mkdir(parents=True)
