@@ -1,5 +1,6 @@
-"""``nighttrack data synth-benchmark|synth-pairs|realism``: generate SynthDark night sequences or training
-pairs, or measure how much folders of frames look like real night footage."""
+"""``nighttrack data synth-benchmark|synth-clean-copy|synth-pairs|realism``: generate SynthDark night
+sequences (and their noise-free copy) or training pairs, or measure how much folders of frames look like
+real night footage."""
 
 from __future__ import annotations
 
@@ -38,6 +39,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     b.add_argument("--workers", type=int, default=1, help="parallel processes (one sequence each)")
     b.add_argument("--force", action="store_true", help="replace an existing --out folder")
     b.set_defaults(_data_run=_run_benchmark)
+    c = sub.add_parser(
+        "synth-clean-copy",
+        help="a benchmark's noise-free night copy in <benchmark>/clean (a perfect denoiser's oracle)",
+        description="Re-render a SynthDark benchmark's night frames without sensor noise into "
+        "<benchmark>/clean (the same exposures and camera processing; JPEG quality 98; annotations copied). "
+        "Evaluate a chain on it to bound what any denoiser can give.",
+    )
+    c.add_argument("benchmark", help="a SynthDark benchmark folder (with synthdark.json)")
+    c.add_argument("--workers", type=int, default=1, help="parallel processes (one sequence each)")
+    c.set_defaults(_data_run=_run_clean_copy)
     p = sub.add_parser(
         "synth-pairs",
         help="noisy/clean crops in Restormer's input_crops/target_crops layout, with a val split",
@@ -123,6 +134,17 @@ def _run_benchmark(args: argparse.Namespace) -> int:
         size=size,
     )
     print(f"SynthDark benchmark written to {out} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _run_clean_copy(args: argparse.Namespace) -> int:
+    import time
+
+    from nighttrack.benchmarks.synthdark.generate import write_clean_copy
+
+    start = time.perf_counter()
+    out = write_clean_copy(args.benchmark, workers=args.workers)
+    print(f"noise-free copy written to {out} in {time.perf_counter() - start:.1f} s")
     return 0
 
 

@@ -39,7 +39,12 @@ def test_synth_benchmark_command(tmp_path, capsys):
     assert manifest["seed"] == 3 and manifest["size"] == [96, 64] and manifest["shot_model"] == "poisson"
     assert manifest["sequences"][0]["light"] == 0.02
     assert len(list((out / "data_seq").rglob("*.jpg"))) == 3
+    # the noise-free copy of the same benchmark (fixed light: the manifest's light is reused)
+    assert main(["data", "synth-clean-copy", str(out)]) == 0
+    assert len(list((out / "clean" / "data_seq").rglob("*.jpg"))) == 3
     capsys.readouterr()
+    assert main(["data", "synth-clean-copy", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
     assert main(["data", "synth-benchmark", "--out", str(tmp_path / "x"), "--size", "96by64"]) == 2
     assert "--size" in capsys.readouterr().err
     assert main(["data", "synth-benchmark", "--out", str(tmp_path / "x"), "--preset", "huge"]) == 2
