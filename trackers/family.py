@@ -19,6 +19,7 @@ from nighttrack.weights import WeightsSpec
 
 PYSOT_ZOO = "https://github.com/STVIR/pysot/blob/master/MODEL_ZOO.md"
 SIAMCAR_ZOO = "https://github.com/ohhhyeahhh/SiamCAR#2-test"
+SIAMBAN_ZOO = "https://github.com/hqucv/siamban/blob/master/MODEL_ZOO.md"
 _PKG = "nighttrack.trackers"
 
 
@@ -117,6 +118,36 @@ TRACKERS.add(
             SIAMCAR_ZOO,
             notes="SiamCAR general_model (VID, YTBB, DET, COCO, GOT-10k), used for OTB and UAV123; "
             "a {'state_dict': ...} snapshot",
+        ),
+    ),
+)
+TRACKERS.add(
+    "siamban",
+    "nighttrack.trackers.factory:build_siamese",
+    help="SiamBAN (ResNet-50, multi-level BAN head, anchor-free)",
+    options="nighttrack.trackers.siamban:BANParams",
+    presets="presets/siamban.yaml",
+    package=_PKG,
+    network="nighttrack.trackers.siamban:SiamBANModel",
+    tracker="nighttrack.trackers.siamban:SiamBANTracker",
+    filter="nighttrack.weights:fill_batchnorm_counters",
+    # CGDenoiser siamban_pipeline.py denoises, then enhances, both crops (trackers.md §4.3)
+    official_order="cgdenoiser-other",
+    weights=(
+        WeightsSpec(
+            "siamban/r50-l234",
+            "siamban_r50_l234.pth",
+            SIAMBAN_ZOO,
+            license="CC BY-SA 3.0",
+            notes="experiments/siamban_r50_l234/model.pth (VID, YTBB, COCO, DET, GOT-10k, LaSOT; the "
+            "VOT model, also what SNOT / CGDenoiser run on UAV data); Google Drive, Baidu code f5dz",
+        ),
+        WeightsSpec(
+            "siamban/r50-l234-otb",
+            "siamban_r50_l234_otb.pth",
+            SIAMBAN_ZOO,
+            license="CC BY-SA 3.0",
+            notes="experiments/siamban_r50_l234_otb/model.pth (the OTB model; use preset otb100)",
         ),
     ),
 )

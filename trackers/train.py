@@ -42,6 +42,7 @@ from nighttrack.weights import save_state_dict
 from .factory import build_network
 from .presets import PRESET_DIR, load_variant
 from .targets import anchor_target, rpn_losses, training_anchors
+from .targets_ban import ban_losses, ban_points, point_target
 from .targets_car import car_locations, car_losses, car_target
 from .train_data import PairSampler
 
@@ -121,6 +122,11 @@ def _car_targets(boxes, negative, locations):
     return torch.from_numpy(np.stack(label)), torch.from_numpy(np.stack(ltrb))
 
 
+def _ban_targets(boxes, negative, points, cfg, rng):
+    label, delta = zip(*(point_target(points, b, n, cfg, rng) for b, n in zip(boxes, negative)))
+    return torch.from_numpy(np.stack(label)), torch.from_numpy(np.stack(delta))
+
+
 def _targets(boxes, negative, anchors, cfg, rng):
     cls, delta, weight = zip(*(anchor_target(anchors, b, n, cfg, rng) for b, n in zip(boxes, negative)))
     return (
@@ -177,8 +183,11 @@ def train(
     )
     sampler = PairSampler(sequences, cfg, _train_yaml()["color_pca"], seed=seed + 1000 * dist.rank)
     is_car = spec.model.head == "car"
+    is_ban = spec.model.head == "multiban"
     if is_car:
         locations = car_locations(cfg.output_size, cfg.search_size, cfg.stride)
+    elif is_ban:
+        points = ban_points(cfg.output_size, cfg.search_size, cfg.stride)
     else:
         anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
     steps_per_epoch = max(1, cfg.pairs_per_epoch // (cfg.batch_size * dist.world_size))
@@ -224,6 +233,10 @@ def train(
                 outs["cls"], outs["loc"], outs["cen"], label.to(device), ltrb.to(device)
             )
             loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc + cfg.cen_weight * loss_cen
+        elif is_ban:
+            label, delta = _ban_targets(boxes, negative, points, cfg, sampler.rng)
+            loss_cls, loss_loc = ban_losses(outs["cls"], outs["loc"], label.to(device), delta.to(device))
+            loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc
         else:
             label, delta, weight = _targets(boxes, negative, anchors, cfg, sampler.rng)
             loss_cls, loss_loc = rpn_losses(

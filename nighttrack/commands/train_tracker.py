@@ -23,7 +23,7 @@ DESCRIPTION = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("name", choices=["siamrpnpp", "siamcar"], help="tracker family to train")
+    parser.add_argument("name", choices=["siamrpnpp", "siamcar", "siamban"], help="tracker family to train")
     parser.add_argument(
         "--variant",
         default=None,
@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config",
         default=None,
-        help="training config in presets/train.yaml (default siamrpnpp-cpu / siamcar)",
+        help="training config in presets/train.yaml (default siamrpnpp-cpu / siamcar / siamban)",
     )
     parser.add_argument(
         "--set",
@@ -105,8 +105,8 @@ def run(args: argparse.Namespace) -> int:
     final = train(
         sequences,
         args.out,
-        variant=args.variant or ("r50" if args.name == "siamcar" else "alex-narrow"),
-        config=args.config or ("siamcar" if args.name == "siamcar" else "siamrpnpp-cpu"),
+        variant=args.variant or ("r50" if args.name in ("siamcar", "siamban") else "alex-narrow"),
+        config=args.config or {"siamcar": "siamcar", "siamban": "siamban"}.get(args.name, "siamrpnpp-cpu"),
         family=args.name,
         overrides=_overrides(args.set),
         seed=args.seed,
