@@ -270,3 +270,19 @@ def test_training_runs_on_the_ban_head(tmp_path, monkeypatch):
     assert out.is_file()
     log = (tmp_path / "log.csv").read_text().splitlines()
     assert len(log) == 2 and "nan" not in log[1]
+
+
+def test_fast_network_fuses_the_ban_levels():
+    from nighttrack.trackers.fast import FusedDepthwiseRPN, optimize_for_inference
+
+    frames, boxes = synthetic_sequence(2)
+    torch.manual_seed(0)
+    net = _sane(SiamBANModel(TINY), frames, boxes[0])
+    fast = optimize_for_inference(net)
+    assert sum(isinstance(m, FusedDepthwiseRPN) for m in fast.modules()) == 3
+    z, x = torch.rand(1, 3, 127, 127) * 255, torch.rand(1, 3, 255, 255) * 255
+    with torch.no_grad():
+        a = net.track(x, net.template(z))
+        b = fast.track(x.contiguous(memory_format=torch.channels_last), fast.template(z))
+    for k in a:
+        torch.testing.assert_close(b[k], a[k], rtol=1e-4, atol=1e-4 * float(a[k].abs().max()))
