@@ -120,6 +120,28 @@ TRACKERS.add(
         ),
     ),
 )
+TRACKERS.add(
+    "siammask",
+    "nighttrack.trackers.factory:build_siamese",
+    help="SiamMask (pysot siammask_r50_l3: ResNet-50 to layer3, RPN, mask refine; box from the mask)",
+    options="nighttrack.trackers.siammask:MaskParams",
+    presets="presets/siammask.yaml",
+    package=_PKG,
+    network="nighttrack.trackers.siammask:SiamMaskModel",
+    tracker="nighttrack.trackers.siammask:SiamMaskTracker",
+    filter="nighttrack.weights:fill_batchnorm_counters",
+    # CGDenoiser siammask_pipeline.py denoises, then enhances, template and search crops (trackers.md §4.3)
+    official_order="cgdenoiser-other",
+    weights=(
+        WeightsSpec(
+            "siammask/r50-l3-pysot",
+            "siammask_r50_l3.pth",
+            PYSOT_ZOO,
+            license="CC BY-SA 3.0",
+            notes="experiments/siammask_r50_l3/model.pth",
+        ),
+    ),
+)
 TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
 
 #: Every registered tracker checkpoint, name -> spec.

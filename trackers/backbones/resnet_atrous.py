@@ -58,21 +58,29 @@ class ResNet50Atrous(nn.Module):
     Args:
         used_layers: which of [stem, layer1, layer2, layer3, layer4] to return (official [2, 3, 4]);
             layer3 / layer4 are not built when not used (SiamMask's case).
+        width_mult: scales every width (1.0 = official; small values give the cheap networks the
+            tests and CPU training use, with the same layers and key names).
     """
 
-    def __init__(self, used_layers: Sequence[int] = (2, 3, 4)):
+    def __init__(self, used_layers: Sequence[int] = (2, 3, 4), width_mult: float = 1.0):
         super().__init__()
         self.used_layers = list(used_layers)
-        self.inplanes = 64
-        self.conv1 = nn.Conv2d(3, 64, 7, 2, 0, bias=False)
-        self.bn1 = nn.BatchNorm2d(64)
+        w = [max(1, int(c * width_mult)) for c in (64, 128, 256, 512)]
+        self.inplanes = w[0]
+        self.conv1 = nn.Conv2d(3, w[0], 7, 2, 0, bias=False)
+        self.bn1 = nn.BatchNorm2d(w[0])
         self.relu = nn.ReLU(inplace=True)
         self.maxpool = nn.MaxPool2d(3, 2, 1)
-        self.layer1 = self._make_layer(64, BLOCKS[0])
-        self.layer2 = self._make_layer(128, BLOCKS[1], stride=2)
-        self.layer3 = self._make_layer(256, BLOCKS[2], dilation=2) if 3 in self.used_layers else nn.Identity()
-        self.layer4 = self._make_layer(512, BLOCKS[3], dilation=4) if 4 in self.used_layers else nn.Identity()
-        self.out_channels = [(64, 256, 512, 1024, 2048)[i] for i in self.used_layers]
+        self.layer1 = self._make_layer(w[0], BLOCKS[0])
+        self.layer2 = self._make_layer(w[1], BLOCKS[1], stride=2)
+        self.layer3 = (
+            self._make_layer(w[2], BLOCKS[2], dilation=2) if 3 in self.used_layers else nn.Identity()
+        )
+        self.layer4 = (
+            self._make_layer(w[3], BLOCKS[3], dilation=4) if 4 in self.used_layers else nn.Identity()
+        )
+        widths = (w[0], w[0] * EXPANSION, w[1] * EXPANSION, w[2] * EXPANSION, w[3] * EXPANSION)
+        self.out_channels = [widths[i] for i in self.used_layers]
         for m in self.modules():
             if isinstance(m, nn.Conv2d):
                 n = m.kernel_size[0] * m.kernel_size[1] * m.out_channels
