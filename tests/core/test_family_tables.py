@@ -82,7 +82,8 @@ def test_every_stage_keeps_the_contract_on_a_tiny_crop(kind, name):
 
 def _smallest_variant(name):
     variants = list_variants(name)
-    return ("alex-narrow" if "alex-narrow" in variants else variants[0]) if variants else None
+    narrow = [v for v in variants if v.endswith("narrow")]  # alex-narrow, r50-l3-narrow: the cheap ones
+    return (narrow[0] if narrow else variants[0]) if variants else None
 
 
 @pytest.mark.parametrize("name", TRACKERS.names())
