@@ -1,4 +1,4 @@
-"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow) and SiamCAR, plus ``identity``.
+"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow), SiamCAR and SiamMask, plus ``identity``.
 
 Public API::
 
