@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import logging
 import os
 import time
@@ -338,12 +337,10 @@ def run_chain(folder: Path):
     when there is no manifest or the run has no stage."""
     import dataclasses
 
+    from nighttrack.manifest import read_manifest
     from nighttrack.pipeline import RunSpec
 
-    path = folder / "manifest.json"
-    if not path.is_file():
-        return None
-    record = json.loads(path.read_text(encoding="utf-8")).get("chain") or {}
+    record = read_manifest(folder) or {}
     if not record.get("search_stages"):
         return None
     names = {f.name for f in dataclasses.fields(RunSpec)}

@@ -31,6 +31,7 @@ from .errors import NightTrackError, os_error_message
 COMMANDS: dict[str, str] = {
     "eval": "eval",
     "report": "report",
+    "figure": "figure",
     "import": "import_results",
     "ablate": "ablate",
     "study": "study",

@@ -4,6 +4,7 @@
   built: every field, the sha256 of the weights files and of the state_dicts actually loaded.
 * :func:`write_manifest`: writes it with the software versions, refusing a folder that holds another
   run's results.
+* :func:`read_manifest`: the chain record of a results folder, for the tools that read results.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputContractError
+from .errors import DataFormatError, InputContractError
 
 
 def state_digest(module: Any) -> str | None:
@@ -146,3 +147,26 @@ def write_manifest(results_dir: str | os.PathLike, chain: dict[str, Any], overwr
         "written": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
     return atomic_write_json(path, manifest)
+
+
+def read_manifest(results_dir: str | os.PathLike) -> dict[str, Any] | None:
+    """The chain record (``manifest["chain"]``, see :func:`describe_run`) of ``<results_dir>/manifest.json``;
+    ``None`` when the folder has no manifest (results written by other toolkits).
+
+    Raises:
+        DataFormatError: a manifest that is not JSON or holds no ``chain`` object (names the file).
+    """
+    import json
+
+    path = Path(results_dir) / MANIFEST_NAME
+    if not path.is_file():
+        return None
+    try:
+        chain = json.loads(path.read_text(encoding="utf-8")).get("chain")
+    except (ValueError, AttributeError) as exc:
+        raise DataFormatError(
+            f"{path}: not a manifest (expected JSON with a 'chain' object): {exc}"
+        ) from None
+    if not isinstance(chain, dict):
+        raise DataFormatError(f"{path}: not a manifest (expected a JSON object with a 'chain' object)")
+    return chain

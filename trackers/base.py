@@ -71,6 +71,13 @@ class SiameseTracker:
         self.channels_last = channels_last
         self._shape: tuple[int, int] | None = None
         self._warned: set[str] = set()
+        #: The last search step's response: the S x S map the tracker ranks before its motion priors
+        #: (set by each subclass's ``_track``; cell (i, j) sits ``stride`` px apart around the crop
+        #: centre); ``None`` before the first ``track``. See :meth:`response_on_crop`.
+        self.last_response: np.ndarray | None = None
+        #: Where the last search crop was cut: ``(cx, cy, side)`` in frame px (centre, window side),
+        #: resized to ``params.instance_size``; ``None`` before the first ``track``.
+        self.last_window: tuple[float, float, int] | None = None
 
     # -- input checks -----------------------------------------------------------------------------
     def _frame(self, frame: np.ndarray) -> np.ndarray:
@@ -155,8 +162,30 @@ class SiameseTracker:
         s_z = context_size(self.size[0], self.size[1], p.context_amount)
         scale_z = p.exemplar_size / s_z
         s_x = s_z * (p.instance_size / p.exemplar_size)
+        self.last_window = (float(self.center[0]), float(self.center[1]), round(s_x))
         x = self.crop(frame, self.center, p.instance_size, round(s_x), "search")
         return self.net.track(x, self.template_features), scale_z
+
+    def response_on_crop(self) -> np.ndarray | None:
+        """:attr:`last_response` on the search crop's pixel grid: ``instance x instance`` float32.
+
+        Cell k of the S x S map lies at crop pixel ``(instance - 1) / 2 + (k - (S - 1) / 2) * stride``
+        (the anchor / location grid of pysot's trackers); between cells the map is interpolated
+        bilinearly (corners aligned), outside the grid's span it is 0. ``None`` before the first
+        ``track`` or for a tracker that does not set :attr:`last_response`.
+        """
+        if self.last_response is None:
+            return None
+        p = self.params
+        response = torch.as_tensor(np.asarray(self.last_response, np.float32))[None, None]
+        cells = response.shape[-1]
+        span = (cells - 1) * p.stride + 1
+        up = torch.nn.functional.interpolate(response, size=(span, span), mode="bilinear", align_corners=True)
+        out = np.zeros((p.instance_size, p.instance_size), np.float32)
+        first = round((p.instance_size - 1) / 2 - (cells - 1) / 2 * p.stride)
+        lo, hi = max(first, 0), min(first + span, p.instance_size)
+        out[lo:hi, lo:hi] = up[0, 0].numpy()[lo - first : hi - first, lo - first : hi - first]
+        return out
 
     def _track(self, frame: np.ndarray) -> TrackResult:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -96,6 +96,7 @@ class SiamRPNTracker(SiameseTracker):
                 f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
             )
         score = decode_scores(out["cls"])
+        self.last_response = score.reshape(self.anchor_num, self.score_size, self.score_size).max(axis=0)
         pred = decode_boxes(out["loc"], self.anchors)
 
         s_c = change(
