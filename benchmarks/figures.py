@@ -247,31 +247,43 @@ class CLESeries:
     lost: np.ndarray
 
 
-def cle_figure(series: Sequence[CLESeries], sequence: str, threshold: float = CLE_THRESHOLD,
-               ymax: float | None = None, height: float = 2.2):  # fmt: skip
-    """CLE against the frame index for each run; the ``threshold`` dotted (green, as in the paper);
-    each run's lost frames shaded in its colour. ``ymax``: the y limit (default: the data's, at least
-    twice the threshold); higher values are drawn at the top edge."""
+def cle_figure(
+    series: Sequence[CLESeries],
+    sequence: str,
+    threshold: float = CLE_THRESHOLD,
+    ymax: float | None = None,
+    height: float = 2.4,
+):
+    """CLE against the frame index for each run, the ``threshold`` dotted (green, as in the paper); under
+    it one band per run, shaded in the run's colour where it has lost the target. ``ymax``: the y limit
+    (default: the data's, at least twice the threshold); a curve above it leaves the top."""
     fig = _column_figure(height)
-    ax = fig.add_subplot(1, 1, 1)
-    top = 0.0
-    n = 0
+    ax, bands = fig.subplots(
+        2, 1, sharex=True, gridspec_kw={"height_ratios": [1.0, 0.06 * max(1, len(series)) + 0.04]}
+    )
+    top, n = 0.0, 0
     for i, s in enumerate(series):
         colour, ls = _style(i)
-        frames = np.arange(len(s.cle))
         n = max(n, len(s.cle))
-        for a, b in spans(s.lost):
-            ax.axvspan(a - 0.5, b + 0.5, color=colour, alpha=0.15, linewidth=0, zorder=1)
         finite = s.cle[np.isfinite(s.cle)]
         top = max(top, float(finite.max()) if len(finite) else 0.0)
-        ax.plot(frames, s.cle, color=colour, linestyle=ls, linewidth=0.9, label=s.label, zorder=3)
+        ax.plot(
+            np.arange(len(s.cle)), s.cle, color=colour, linestyle=ls, linewidth=0.9, label=s.label, zorder=3
+        )
+        row = len(series) - 1 - i  # the first run on top
+        for a, b in spans(s.lost):
+            bands.axvspan(a - 0.5, b + 0.5, ymin=row / len(series), ymax=(row + 0.85) / len(series),
+                          color=colour, alpha=0.7, linewidth=0)  # fmt: skip
     ax.axhline(threshold, color="green", linestyle=":", linewidth=1.0, zorder=2, label=f"{threshold:g} px")
-    limit = ymax if ymax is not None else max(top * 1.05, 2 * threshold)
-    ax.set_ylim(0, limit)
-    ax.set_xlim(0, max(1, n - 1))
+    ax.set_ylim(0, ymax if ymax is not None else max(top * 1.05, 2 * threshold))
+    ax.set_xlim(-0.5, max(1, n) - 0.5)
     ax.legend(loc="upper left", fontsize=LEGEND_PT, framealpha=0.85)
-    _tidy(ax, "Frame", "CLE (px)", f"{sequence}: centre location error (shaded: lost)")
-    fig.tight_layout(pad=0.3)
+    _tidy(ax, "", "CLE (px)", f"{sequence}: centre location error")
+    bands.set_yticks([])
+    bands.set_ylabel("lost", fontsize=LEGEND_PT, rotation=0, ha="right", va="center")
+    bands.tick_params(labelsize=LEGEND_PT)
+    bands.set_xlabel("Frame", fontsize=FONT_PT)
+    fig.tight_layout(pad=0.3, h_pad=0.2)
     return fig
 
 
@@ -325,8 +337,8 @@ class HeatmapPanel:
     Attributes:
         title: the chain (e.g. ``raw``, ``+ dce``, ``+ dce + cgd``).
         crop: S x S x 3 uint8 BGR, after the chain's stages.
-        response: S x S float in [0, 1] on the crop's pixel grid
-            (:meth:`~nighttrack.trackers.base.SiameseTracker.response_on_crop`).
+        response: S x S float in [0, 1] on the crop's pixel grid, NaN where the tracker has no cell
+            (:meth:`~nighttrack.trackers.base.SiameseTracker.response_on_crop`); NaN is not drawn.
         gt, pred: boxes in crop px (x, y, w, h), or ``None``.
         note: a short line under the title (e.g. the IoU).
     """

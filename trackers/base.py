@@ -171,8 +171,8 @@ class SiameseTracker:
 
         Cell k of the S x S map lies at crop pixel ``(instance - 1) / 2 + (k - (S - 1) / 2) * stride``
         (the anchor / location grid of pysot's trackers); between cells the map is interpolated
-        bilinearly (corners aligned), outside the grid's span it is 0. ``None`` before the first
-        ``track`` or for a tracker that does not set :attr:`last_response`.
+        bilinearly (corners aligned), outside the grid's span it is NaN (no response there). ``None``
+        before the first ``track`` or for a tracker that does not set :attr:`last_response`.
         """
         if self.last_response is None:
             return None
@@ -181,7 +181,7 @@ class SiameseTracker:
         cells = response.shape[-1]
         span = (cells - 1) * p.stride + 1
         up = torch.nn.functional.interpolate(response, size=(span, span), mode="bilinear", align_corners=True)
-        out = np.zeros((p.instance_size, p.instance_size), np.float32)
+        out = np.full((p.instance_size, p.instance_size), np.nan, np.float32)
         first = round((p.instance_size - 1) / 2 - (cells - 1) / 2 * p.stride)
         lo, hi = max(first, 0), min(first + span, p.instance_size)
         out[lo:hi, lo:hi] = up[0, 0].numpy()[lo - first : hi - first, lo - first : hi - first]

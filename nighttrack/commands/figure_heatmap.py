@@ -90,7 +90,7 @@ def track_panels(spec, sequence, frames: Sequence[int], title: str) -> list:
             crop = stage_crops(crop, tracker.preprocess)[-1][1]
         gt = np.asarray(sequence.groundtruth[i], np.float64)
         iou = float(iou_xywh(gt[None], np.asarray(box, np.float64)[None])[0])
-        note = f"IoU {iou:.2f}, peak {float(response.max()):.2f}"
+        note = f"IoU {iou:.2f}, peak {float(np.nanmax(response)):.2f}"
         gt_box = crop_box(gt, window, instance) if np.isfinite(gt).all() else None
         panels.append(HeatmapPanel(title, crop, response, gt_box, crop_box(box, window, instance), note))
     return panels
