@@ -308,6 +308,8 @@ def denoisers_figure(
 ):
     """Precision (P@20) against processing speed (fps, log axis), one labelled point per denoiser;
     ``baseline`` (the run without a denoiser) as a dashed line, ``real_time`` fps as a dotted one."""
+    from matplotlib.ticker import FuncFormatter
+
     fig = _column_figure(height)
     ax = fig.add_subplot(1, 1, 1)
     for i, p in enumerate(points):
@@ -322,8 +324,12 @@ def denoisers_figure(
     if real_time is not None:
         ax.axvline(real_time, color="green", linestyle=":", linewidth=0.9, label=f"{real_time:g} fps")
     if baseline is not None or real_time is not None:
-        ax.legend(loc="lower left", fontsize=LEGEND_PT, framealpha=0.85)
+        ax.legend(loc="best", fontsize=LEGEND_PT, framealpha=0.85)
     _tidy(ax, "Denoiser speed (fps, search crops)", "Precision (P@20)", title)
+    plain = FuncFormatter(lambda v, _: f"{v:g}")  # 10, 20, 50 rather than 2 x 10^1 on the log axis
+    ax.xaxis.set_major_formatter(plain)
+    ax.xaxis.set_minor_formatter(plain)
+    ax.tick_params(which="both", labelsize=LEGEND_PT)
     ax.margins(x=0.3, y=0.25)
     fig.tight_layout(pad=0.3)
     return fig

@@ -424,10 +424,11 @@ def run_heatmap(args: argparse.Namespace) -> int:
     frames = check_frames(args.frame, len(seq), seq.name)
     columns = []
     for title, chain_spec in chains_of(spec):
-        panels = track_panels(chain_spec, seq, frames, title)
-        columns.append(panels)
-        for n, p in zip(frames, panels):
-            print(f"  {chain_spec.run_name:<40} frame {n:>5}: {p.note}")
+        tracked = track_panels(chain_spec, seq, frames, title)
+        columns.append([panel for panel, _ in tracked])
+        for n, (panel, box) in zip(frames, tracked):
+            where = ",".join(f"{v:.2f}" for v in box)
+            print(f"  {chain_spec.run_name:<40} frame {n:>5}: {panel.note}; box {where}")
     rows = [[col[i] for col in columns] for i in range(len(frames))]
     fig = heatmap_figure(rows, [f"{seq.name} #{n}" for n in frames])
     if args.title:

@@ -57,9 +57,9 @@ def crop_box(box: Sequence[float], window: tuple[float, float, int], instance: i
     return ((x - xmin) * scale, (y - ymin) * scale, w * scale, h * scale)
 
 
-def track_panels(spec, sequence, frames: Sequence[int], title: str) -> list:
-    """One :class:`~nighttrack.benchmarks.figures.HeatmapPanel` per frame in ``frames`` (sorted, >= 1)
-    for the chain of ``spec`` on ``sequence`` (tracked from frame 0).
+def track_panels(spec, sequence, frames: Sequence[int], title: str) -> list[tuple[object, tuple]]:
+    """``(HeatmapPanel, predicted box in frame px)`` per frame in ``frames`` (sorted, >= 1) for the
+    chain of ``spec`` on ``sequence`` (tracked from frame 0; the boxes are those of an OPE run).
 
     Raises:
         InputContractError: a tracker that exposes no response map.
@@ -92,5 +92,6 @@ def track_panels(spec, sequence, frames: Sequence[int], title: str) -> list:
         iou = float(iou_xywh(gt[None], np.asarray(box, np.float64)[None])[0])
         note = f"IoU {iou:.2f}, peak {float(np.nanmax(response)):.2f}"
         gt_box = crop_box(gt, window, instance) if np.isfinite(gt).all() else None
-        panels.append(HeatmapPanel(title, crop, response, gt_box, crop_box(box, window, instance), note))
+        panel = HeatmapPanel(title, crop, response, gt_box, crop_box(box, window, instance), note)
+        panels.append((panel, tuple(float(v) for v in box)))
     return panels

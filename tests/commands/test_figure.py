@@ -251,7 +251,12 @@ def test_heatmap_panels_and_the_response_changes_with_the_stage(bench, tmp_path,
     seq = load_benchmark(bench).sequences[0]
     chains = chains_of(spec)
     assert [t for t, _ in chains] == ["raw", "+ gamma", "+ gamma + bilateral"]
-    columns = [track_panels(s, seq, [1, 3], t) for t, s in chains]
+    tracked = [track_panels(s, seq, [1, 3], t) for t, s in chains]
+    columns = [[panel for panel, _ in col] for col in tracked]
+    from nighttrack.loop import run_sequence
+
+    boxes, _ = run_sequence(chains[1][1].build_tracker(), seq)  # the panels' boxes are the OPE run's
+    np.testing.assert_allclose([box for _, box in tracked[1]], boxes[[1, 3]], atol=1e-9)
     assert [len(c) for c in columns] == [2, 2, 2]
     for panels in columns:
         for p in panels:
