@@ -210,7 +210,8 @@ def find_runs(results: list[Path], benchmark_name: str, only: list[str] | None =
     from nighttrack.manifest import read_manifest
     from nighttrack.results import list_trackers, tracker_dir
 
-    found = [(root, name) for root in results for name in list_trackers(root, benchmark_name)]
+    roots = list({Path(r).resolve(): Path(r) for r in results}.values())  # a root given twice counts once
+    found = [(root, name) for root in roots for name in list_trackers(root, benchmark_name)]
     runs = []
     for (root, name), label in zip(found, _labels(found)):
         record = read_manifest(tracker_dir(root, benchmark_name, name))
