@@ -85,8 +85,8 @@ def _style(i: int) -> tuple[str, str]:
     return colours[i % len(colours)], LINESTYLES[(i // len(colours)) % len(LINESTYLES)]
 
 
-def save_figure(fig, stem: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:
-    """Write ``fig`` as ``<stem>.<fmt>`` for each format, atomically; returns the paths."""
+def save_figure(fig, stem: Path, formats: Iterable[str] = PLOT_FORMATS, dpi: int = DPI) -> list[Path]:
+    """Write ``fig`` as ``<stem>.<fmt>`` for each format, atomically (PNG at ``dpi``); returns the paths."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
@@ -94,7 +94,7 @@ def save_figure(fig, stem: Path, formats: Iterable[str] = PLOT_FORMATS) -> list[
     for fmt in formats:
         path = stem.with_name(f"{stem.name}.{fmt}")
         with atomic_open(path, "wb") as f:
-            fig.savefig(f, format=fmt, dpi=DPI, bbox_inches="tight")
+            fig.savefig(f, format=fmt, dpi=dpi, bbox_inches="tight")
         written.append(path)
     return written
 

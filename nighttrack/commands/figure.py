@@ -57,6 +57,7 @@ def _out_argument(p: argparse.ArgumentParser, default: str) -> None:
         help=f"output file, with or without .png / .pdf: both are written (default {default})",
     )  # fmt: skip
     p.add_argument("--title", default=None, help="figure title (default: what and where)")
+    p.add_argument("--dpi", type=int, default=150, help="PNG resolution in dots per inch (default 150)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -239,12 +240,17 @@ def _scores(runs: list[Run], benchmark, args: argparse.Namespace):
     return out
 
 
-def save(fig, out: Path) -> list[Path]:
-    """Write ``fig`` as ``<out>.png`` and ``<out>.pdf`` (``out`` with or without either suffix)."""
+def save(fig, args: argparse.Namespace) -> list[Path]:
+    """Write ``fig`` as ``<out>.png`` (at ``--dpi``) and ``<out>.pdf`` (``--out`` with or without either
+    suffix)."""
     from nighttrack.benchmarks.plots import save_figure
+    from nighttrack.errors import InputContractError
 
+    if args.dpi < 20:
+        raise InputContractError(f"--dpi {args.dpi}: expected at least 20")
+    out = args.out
     stem = out.with_suffix("") if out.suffix.lower() in (".png", ".pdf") else out
-    written = save_figure(fig, stem, FORMATS)
+    written = save_figure(fig, stem, FORMATS, dpi=args.dpi)
     for path in written:
         print(f"wrote {path}")
     return written
@@ -267,7 +273,7 @@ def run_rainbow(args: argparse.Namespace) -> int:
     for a in arrows:
         print(f"  {a.base.label} -> {a.run.label}: {a.label}")
     title = args.title if args.title is not None else f"with and without the denoiser on {benchmark.name}"
-    save(rainbow_figure(scores, title), args.out)
+    save(rainbow_figure(scores, title), args)
     return 0
 
 
@@ -297,7 +303,7 @@ def run_cle(args: argparse.Namespace) -> int:
         mean = float(tracked.mean()) if len(tracked) else float("nan")
         print(f"  {r.label:<44} lost {int(lost.sum())}/{len(lost)} frames, mean CLE {mean:.2f} px elsewhere")
     title = args.title or seq.name
-    save(cle_figure(series, title, ymax=args.ymax), args.out)
+    save(cle_figure(series, title, ymax=args.ymax), args)
     return 0
 
 
@@ -406,7 +412,7 @@ def run_denoisers(args: argparse.Namespace) -> int:
               f"AUC {s.success_auc:.3f}{over}")  # fmt: skip
     title = args.title if args.title is not None else f"denoisers on {benchmark.name}"
     fig = denoisers_figure(points, base.precision_20 if base else None, base.label if base else "", title)
-    save(fig, args.out)
+    save(fig, args)
     return 0
 
 
@@ -434,5 +440,5 @@ def run_heatmap(args: argparse.Namespace) -> int:
     fig = heatmap_figure(rows, [f"{seq.name} #{n}" for n in frames])
     if args.title:
         fig.suptitle(args.title, fontsize=7)
-    save(fig, args.out)
+    save(fig, args)
     return 0

@@ -233,6 +233,7 @@ def test_bad_input_gives_one_line_errors(bench, results, tmp_path, capsys):
         (["heatmap", "--benchmark", bench, "--sequence", seq, "--frame", "0", "--enhancer", "gamma"],
          "--frame 0"),
         (["heatmap", "--benchmark", bench, "--sequence", seq, "--frame", "2"], "give --enhancer and/or"),
+        (["cle", "--results", a, "--benchmark", bench, "--sequence", seq, "--dpi", "5"], "--dpi 5"),
     ]  # fmt: skip
     for argv, message in cases:
         rc, _, err = _cli(capsys, *argv, "--out", tmp_path / "bad")
