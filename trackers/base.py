@@ -118,6 +118,7 @@ class SiameseTracker:
             InputContractError: w or h <= 0, a non-finite box, or a box entirely outside the frame.
         """
         self._shape = None
+        self.last_response, self.last_window = None, None  # a new sequence: no response yet
         frame = self._frame(frame)
         x, y, w, h = check_box(box, frame.shape, "init box")
         self._shape = frame.shape[:2]

@@ -47,6 +47,8 @@ def test_siamrpn_response_is_the_foreground_score_max_over_anchors():
         context_size(*tracker._last[1], p.context_amount) * p.instance_size / p.exemplar_size
     )
     np.testing.assert_allclose((cx, cy), tracker._last[0])
+    tracker.init(frames[0], boxes[0])  # a new sequence forgets the last one's response
+    assert tracker.last_response is None and tracker.last_window is None
 
 
 def test_response_on_crop_puts_each_cell_at_its_crop_pixel():
