@@ -108,6 +108,9 @@ def upsample_bilinear(
     n, c, h, w = x.shape
     if factor == 1:
         return x if add_to is None else add_to + x
+    if torch.onnx.is_in_onnx_export():  # ONNX has Resize (the matrices would be built at trace time)
+        up = F.interpolate(x, scale_factor=factor, mode="bilinear", align_corners=align_corners)
+        return up if add_to is None else add_to + up
     dev = str(x.device)
     rh = _linear_weights(h, h * factor, align_corners, x.dtype, dev)
     rw_t = _linear_weights(w, w * factor, align_corners, x.dtype, dev).t()
