@@ -19,6 +19,7 @@ from nighttrack.weights import WeightsSpec
 
 PYSOT_ZOO = "https://github.com/STVIR/pysot/blob/master/MODEL_ZOO.md"
 SIAMCAR_ZOO = "https://github.com/ohhhyeahhh/SiamCAR#2-test"
+SIAMGAT_ZOO = "https://github.com/ohhhyeahhh/SiamGAT#2-test"
 _PKG = "nighttrack.trackers"
 
 
@@ -117,6 +118,50 @@ TRACKERS.add(
             SIAMCAR_ZOO,
             notes="SiamCAR general_model (VID, YTBB, DET, COCO, GOT-10k), used for OTB and UAV123; "
             "a {'state_dict': ...} snapshot",
+        ),
+    ),
+)
+TRACKERS.add(
+    "siamgat",
+    "nighttrack.trackers.factory:build_siamese",
+    help="SiamGAT (GoogLeNet, graph attention, CAR head)",
+    options="nighttrack.trackers.siamgat:GATParams",
+    presets="presets/siamgat.yaml",
+    package=_PKG,
+    network="nighttrack.trackers.siamgat:SiamGATModel",
+    tracker="nighttrack.trackers.siamgat:SiamGATTracker",
+    filter="nighttrack.weights:fill_batchnorm_counters",
+    official_order="cgdenoiser-other",
+    # the README's SiamGAT models (not SiamGAT*, the googlenet_ct network); links in SIAMGAT_ZOO
+    weights=(
+        WeightsSpec(
+            "siamgat/googlenet-otb-uav",
+            "siamgat_otb_uav_model.pth",
+            "https://drive.google.com/file/d/1LKU6DuOzmLGJr-LYm4yXciJwIizbV_Zf/view?usp=sharing",
+            notes="variant googlenet (siamgat_googlenet), presets otb100 / uav123; BaiduYun "
+            "https://pan.baidu.com/s/1nuK-gAX12K96CQpHbHr3tA (code w1rs); README: " + SIAMGAT_ZOO,
+        ),
+        WeightsSpec(
+            "siamgat/googlenet-got10k",
+            "siamgat_got10k_model.pth",
+            "https://drive.google.com/file/d/1g4ETsJF_jtvpn0-6XF0VGxCtg67-EFmc/view?usp=sharing",
+            notes="variant googlenet-round (siamgat_googlenet_got10k), preset got10k; BaiduYun "
+            "https://pan.baidu.com/s/1wap-r-57Rl9NGndiSNAfHw (code zktx)",
+        ),
+        WeightsSpec(
+            "siamgat/googlenet-lasot",
+            "siamgat_lasot_model.pth",
+            "https://drive.google.com/file/d/167ANy1557rcIsAjuH6_bSS_OFEvgG93s/view?usp=sharing",
+            notes="variant googlenet-round (siamgat_googlenet_lasot), preset lasot; BaiduYun "
+            "https://pan.baidu.com/s/17-pG-Mytg4sT330mhd584A (code dilp)",
+        ),
+        WeightsSpec(
+            "siamgat/googlenet-trackingnet",
+            "siamgat_trackingnet_model.pth",
+            "https://drive.google.com/file/d/1D2FSYDepz8LU0D3ZsWPYdEIVpNItgHwl/view?usp=sharing",
+            notes="variant googlenet-round (siamgat_googlenet_trackingnet; no TrackingNet hp row is "
+            "active in the official config); BaiduYun https://pan.baidu.com/s/1Zst1o1cg_zK9YqN3meJ7Bw "
+            "(code n2sm)",
         ),
     ),
 )
