@@ -13,7 +13,8 @@ is centred on crop pixel 8 k + 13.
 The two official names differ only in how the box is turned into map cells: ``googlenet_ou`` (the
 ``siamgat_googlenet`` config) truncates towards zero, ``googlenet`` (the GOT-10k / LaSOT / TrackingNet
 configs) rounds. Keys (``backbone.`` in the checkpoints) are torchvision's Inception-v3 names
-(``Conv2d_1a_3x3.conv.weight``, ``Mixed_6e.branch7x7dbl_5.bn.running_var``, ...) plus ``channel_reduce.{0,1}``.
+(``Conv2d_1a_3x3.conv.weight``, ``Mixed_6e.branch7x7dbl_5.bn.running_var``, ...) plus
+``channel_reduce.{0,1}``.
 """
 
 from __future__ import annotations

@@ -38,10 +38,14 @@ class GraphAttentionUnion(nn.Module):
         self.support = nn.Conv2d(in_channels, in_channels, 1, 1)
         self.query = nn.Conv2d(in_channels, in_channels, 1, 1)
         self.g = nn.Sequential(
-            nn.Conv2d(in_channels, in_channels, 1, 1), nn.BatchNorm2d(in_channels), nn.ReLU(inplace=True)
+            nn.Conv2d(in_channels, in_channels, 1, 1),
+            nn.BatchNorm2d(in_channels),
+            nn.ReLU(inplace=True),
         )
         self.fi = nn.Sequential(
-            nn.Conv2d(in_channels * 2, out_channels, 1, 1), nn.BatchNorm2d(out_channels), nn.ReLU(inplace=True)
+            nn.Conv2d(in_channels * 2, out_channels, 1, 1),
+            nn.BatchNorm2d(out_channels),
+            nn.ReLU(inplace=True),
         )
 
     def template(self, zf: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
