@@ -43,6 +43,7 @@ from .factory import build_network
 from .presets import PRESET_DIR, load_variant
 from .targets import anchor_target, rpn_losses, training_anchors
 from .targets_car import car_locations, car_losses, car_target
+from .targets_gat import gat_locations, gat_losses, gat_target
 from .train_data import PairSampler
 
 log = logging.getLogger(__name__)
@@ -121,6 +122,11 @@ def _car_targets(boxes, negative, locations):
     return torch.from_numpy(np.stack(label)), torch.from_numpy(np.stack(ltrb))
 
 
+def _gat_targets(boxes, negative, locations):
+    label, ltrb, in_box = zip(*(gat_target(locations, b, n) for b, n in zip(boxes, negative)))
+    return tuple(torch.from_numpy(np.stack(t)) for t in (label, ltrb, in_box))
+
+
 def _targets(boxes, negative, anchors, cfg, rng):
     cls, delta, weight = zip(*(anchor_target(anchors, b, n, cfg, rng) for b, n in zip(boxes, negative)))
     return (
@@ -157,7 +163,7 @@ def train(
     cfg = load_train_config(config, overrides)
     spec = load_variant(family, variant)
     p = spec.params
-    base = getattr(p, "base_size", 8)  # SiamCAR: (255 - 127) // 8 + 1 + 8 = 25
+    base = getattr(p, "base_size", 8)  # SiamCAR: (255 - 127) // 8 + 1 + 8 = 25; SiamGAT: 4 (25 at 287)
     score = (cfg.search_size - cfg.exemplar_size) // cfg.stride + 1 + base
     if score != cfg.output_size:
         raise ConfigError(
@@ -176,8 +182,11 @@ def train(
         net.parameters(), lr=cfg.warmup_start_lr, momentum=cfg.momentum, weight_decay=cfg.weight_decay
     )
     sampler = PairSampler(sequences, cfg, _train_yaml()["color_pca"], seed=seed + 1000 * dist.rank)
-    is_car = spec.model.head == "car"
-    if is_car:
+    is_gat = family == "siamgat"  # SiamGAT: its own labels, and the template boxes for its mask
+    is_car = spec.model.head == "car" and not is_gat
+    if is_gat:
+        locations = gat_locations(cfg.output_size, cfg.stride, p.offset)
+    elif is_car:
         locations = car_locations(cfg.output_size, cfg.search_size, cfg.stride)
     else:
         anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
@@ -214,11 +223,18 @@ def train(
         lr = lr_at_epoch(cfg, epoch)
         for g in opt.param_groups:
             g["lr"] = lr
-        z, x, boxes, negative = sampler.batch(cfg.batch_size)
+        z, x, boxes, negative, *zboxes = sampler.batch(cfg.batch_size, template_boxes=is_gat)
         z, x = torch.from_numpy(z).to(device), torch.from_numpy(x).to(device)
+        inputs = (z, x, torch.from_numpy(zboxes[0]).to(device)) if is_gat else (z, x)
         with autocast(device, precision):
-            outs = model(z, x)
-        if is_car:
+            outs = model(*inputs)
+        if is_gat:
+            label, ltrb, in_box = _gat_targets(boxes, negative, locations)
+            loss_cls, loss_loc, loss_cen = gat_losses(
+                outs["cls"], outs["loc"], outs["cen"], label.to(device), ltrb.to(device), in_box.to(device)
+            )
+            loss = cfg.cls_weight * loss_cls + cfg.loc_weight * loss_loc + cfg.cen_weight * loss_cen
+        elif is_car:
             label, ltrb = _car_targets(boxes, negative, locations)
             loss_cls, loss_loc, loss_cen = car_losses(
                 outs["cls"], outs["loc"], outs["cen"], label.to(device), ltrb.to(device)

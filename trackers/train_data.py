@@ -33,6 +33,7 @@ class Pair:
     search: np.ndarray  # 3 x 255 x 255 float32 BGR 0-255
     box: np.ndarray  # (x1, y1, x2, y2) of the target in the search crop, px
     negative: bool
+    template_box: np.ndarray | None = None  # (x1, y1, x2, y2) of the target in the template crop, px
 
 
 def valid_frames(seq: TrackSequence) -> np.ndarray:
@@ -155,7 +156,7 @@ class PairSampler:
             xi = int(frames[int(self.rng.integers(lo, hi))])
         tbox = self.sequences[si].groundtruth[ti]
         xbox = self.sequences[sj].groundtruth[xi]
-        z, _ = self._crop(
+        z, zbox = self._crop(
             self._frame(si, ti),
             tbox,
             c.exemplar_size,
@@ -173,14 +174,16 @@ class PairSampler:
             c.search_blur,
             c.search_color,
         )
-        return Pair(z, x, box, negative)
+        return Pair(z, x, box, negative, zbox)
 
-    def batch(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """n pairs stacked: templates n x 3 x 127 x 127, searches n x 3 x 255 x 255, boxes n x 4, neg n."""
+    def batch(self, n: int, template_boxes: bool = False) -> tuple[np.ndarray, ...]:
+        """n pairs stacked: templates n x 3 x 127 x 127, searches n x 3 x 255 x 255, boxes n x 4, neg n;
+        with ``template_boxes`` also the template-crop boxes n x 4 (SiamGAT's template mask)."""
         pairs = [self.sample() for _ in range(n)]
-        return (
+        out = (
             np.stack([p.template for p in pairs]),
             np.stack([p.search for p in pairs]),
             np.stack([p.box for p in pairs]),
             np.array([p.negative for p in pairs]),
         )
+        return (*out, np.stack([p.template_box for p in pairs])) if template_boxes else out

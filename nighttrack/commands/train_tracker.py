@@ -1,4 +1,4 @@
-"""``nighttrack train tracker {siamrpnpp,siamcar} --data DIR ... --out DIR``: train a Siamese tracker."""
+"""``nighttrack train tracker {siamrpnpp,siamcar,siamgat} --data DIR ... --out DIR``: train a Siamese tracker."""
 
 from __future__ import annotations
 
@@ -22,12 +22,16 @@ DESCRIPTION = (
 )
 
 
+#: The variant each family trains by default (siamrpnpp: alex-narrow); the training config is its name.
+DEFAULT_VARIANT = {"siamcar": "r50", "siamgat": "googlenet"}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("name", choices=["siamrpnpp", "siamcar"], help="tracker family to train")
+    parser.add_argument("name", choices=["siamrpnpp", "siamcar", "siamgat"], help="tracker family to train")
     parser.add_argument(
         "--variant",
         default=None,
-        help="configuration (siamrpnpp: alex-narrow (default), alex, mobilev2, r50)",
+        help="configuration (siamrpnpp: alex-narrow (default), alex, mobilev2, r50; siamgat: googlenet)",
     )
     parser.add_argument("--data", action="append", required=True, help="training sequences (repeatable)")
     parser.add_argument(
@@ -36,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config",
         default=None,
-        help="training config in presets/train.yaml (default siamrpnpp-cpu / siamcar)",
+        help="training config in presets/train.yaml (default siamrpnpp-cpu / siamcar / siamgat)",
     )
     parser.add_argument(
         "--set",
@@ -105,8 +109,8 @@ def run(args: argparse.Namespace) -> int:
     final = train(
         sequences,
         args.out,
-        variant=args.variant or ("r50" if args.name == "siamcar" else "alex-narrow"),
-        config=args.config or ("siamcar" if args.name == "siamcar" else "siamrpnpp-cpu"),
+        variant=args.variant or DEFAULT_VARIANT.get(args.name, "alex-narrow"),
+        config=args.config or (args.name if args.name in DEFAULT_VARIANT else "siamrpnpp-cpu"),
         family=args.name,
         overrides=_overrides(args.set),
         seed=args.seed,

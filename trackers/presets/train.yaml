@@ -19,6 +19,13 @@ configs:
     loc_weight: 3.0
     neg: 0.0
     search_blur: 0.0
+  siamgat:                   # SiamGAT's siamgat_googlenet config.yaml (TRAIN / DATASET), search 287, 25 x 25
+    search_size: 287
+    output_size: 25
+    batch_size: 76
+    loc_weight: 3.0
+    neg: 0.2
+    pairs_per_epoch: 800000
 # pysot's colour augmentation "variance" matrix (RGB rows; applied reversed, i.e. in BGR order).
 color_pca: [[-0.55919361, 0.98062831, -0.41940627], [1.72091413, 0.19879334, -1.82968581],
             [4.64467907, 4.73710203, 4.88324118]]
