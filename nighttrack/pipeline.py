@@ -51,7 +51,8 @@ class RunSpec:
     """A run by names (tracker, stages, modes); ``spec()`` builds a fresh tracker with its stage chain.
 
     Attributes:
-        tracker: tracker name (``siamrpnpp``, ``siamcar``, ``identity``); see ``nighttrack.trackers``.
+        tracker: tracker name (``siamrpnpp``, ``siamcar``, ``siamgat``, ``identity``); see
+            ``nighttrack.trackers``.
         variant: tracker configuration (``alex``, ``mobilev2``, ``r50``); ``None``: the tracker's default.
         enhancer: enhancer name (``none``, ``dce``, ``sct``, ``darklighter``, ``gamma``, ``clahe``).
         denoiser: denoiser name (``none``, ``cgd``, ``nlm``, ``bilateral``, ``dncnn``, ``restormer``).

@@ -1,4 +1,4 @@
-"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow) and SiamCAR, plus ``identity``.
+"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow), SiamCAR and SiamGAT, plus ``identity``.
 
 Public API::
 
@@ -30,12 +30,13 @@ def build_tracker(
     preset: str | None = None,
     **hyper: Any,
 ) -> Any:
-    """Build a tracker by registered name (``siamrpnpp``, ``siamcar``, ``identity``).
+    """Build a tracker by registered name (``siamrpnpp``, ``siamcar``, ``siamgat``, ``identity``).
 
     Args:
         name: tracker family.
         variant: configuration (``list_variants(name)``); default: the family's default
-            (``siamrpnpp``: ``alex-narrow`` with our bundled SynthDark weights; ``siamcar``: ``r50``).
+            (``siamrpnpp``: ``alex-narrow`` with our bundled SynthDark weights; ``siamcar``: ``r50``;
+            ``siamgat``: ``googlenet``).
         weights: checkpoint path or registered name (``WEIGHTS``, the family table's); ``None``: the default
             (bundled for ``alex-narrow``; random init, logged, for the official variants);
             ``"random"``: random initialisation in every case.

@@ -1,4 +1,4 @@
-"""``nighttrack train tracker {siamrpnpp,siamcar,siamgat} --data DIR ... --out DIR``: train a Siamese tracker."""
+"""``nighttrack train tracker {siamrpnpp,siamcar,siamgat} --data DIR ... --out DIR``: train a tracker."""
 
 from __future__ import annotations
 

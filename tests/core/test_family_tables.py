@@ -80,9 +80,14 @@ def test_every_stage_keeps_the_contract_on_a_tiny_crop(kind, name):
     assert getattr(stage, "name", name) in (name, KINDS[kind].canonical(name))
 
 
+#: Variants built for speed, tried in this order before a family's first variant.
+SMALL_VARIANTS = ("alex-narrow", "tiny")
+
+
 def _smallest_variant(name):
     variants = list_variants(name)
-    return ("alex-narrow" if "alex-narrow" in variants else variants[0]) if variants else None
+    small = [v for v in SMALL_VARIANTS if v in variants]
+    return (small or variants or [None])[0]
 
 
 @pytest.mark.parametrize("name", TRACKERS.names())

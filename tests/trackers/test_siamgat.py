@@ -296,9 +296,9 @@ def test_gat_losses_match_hand_computation():
 
 
 def test_one_training_step_with_the_template_mask(tmp_path):
-    from .test_train import _memory_sequence
-
     from nighttrack.trackers.train import train
+
+    from .test_train import _memory_sequence
 
     overrides = {"batch_size": 2, "pairs_per_epoch": 2, "epochs": 1, "warmup_epochs": 1, "neg": 0.5}
     final = train(
