@@ -291,7 +291,7 @@ def test_gat_losses_match_hand_computation():
     assert float(le) == pytest.approx(float(bce), rel=1e-6)
     # no positive: no regression, and the graph still backpropagates
     lc, ll, le = gat_losses(cls.requires_grad_(), loc, cen, torch.zeros_like(label), ltrb, in_box)
-    assert float(ll) == 0 and float(le) == 0
+    assert float(ll.detach()) == 0 and float(le.detach()) == 0
     (lc + ll + le).backward()
 
 
