@@ -161,6 +161,7 @@ class SiamBANTracker(SiameseTracker):
                 f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
             )
         score = decode_scores(out["cls"])
+        self.last_response = score.reshape(self.score_size, self.score_size)  # foreground, before penalty
         pred = decode_points(out["loc"], self.points)
 
         s_c = change(

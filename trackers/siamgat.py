@@ -204,6 +204,7 @@ class SiamGATTracker(SiameseTracker):
         else:  # a flat centerness map carries no preference (the official code divides by 0)
             cen = np.ones_like(cen)
         lrtbs = out["loc"].float()[0].cpu().numpy()  # 4 x S x S: l, t, r, b (crop px)
+        self.last_response = cls * cen  # the foreground score, before the penalty and the window
 
         penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)
         p_score = penalty * cls * cen

@@ -263,6 +263,7 @@ class SiamMaskTracker(SiamRPNTracker):
                 f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
             )
         score = decode_scores(out["cls"])
+        self.last_response = score.reshape(-1, self.score_size, self.score_size).max(axis=0)  # best anchor
         pred = decode_boxes(out["loc"], self.anchors)
         s_c = change(
             padded_size(pred[2], pred[3]) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z)

@@ -4,6 +4,7 @@ score before the motion priors), ``last_window`` and ``response_on_crop`` (the m
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 from nighttrack.trackers import build_tracker
 from nighttrack.trackers.presets import load_variant
@@ -86,3 +87,16 @@ def test_siamcar_response_is_cls_times_normalised_centerness():
     offset = int((p.instance_size - (s - 1) * p.stride) / 2)  # SiamCAR's own cell -> crop pixel offset
     pixels = offset + p.stride * np.arange(s)
     np.testing.assert_allclose(crop[np.ix_(pixels, pixels)], tracker.last_response, atol=1e-6)
+
+
+@pytest.mark.parametrize(("name", "variant"), [("siamgat", "tiny"), ("siammask", "r50-l3-narrow")])
+def test_the_other_trackers_expose_their_response(name, variant):
+    torch.manual_seed(0)
+    tracker = build_tracker(name, variant=variant, weights="random")
+    frames, boxes = synthetic_sequence(2)
+    tracker.init(frames[0], boxes[0])
+    tracker.track(frames[1])
+    s = tracker.score_size
+    assert tracker.last_response.shape == (s, s) and np.isfinite(tracker.last_response).all()
+    on_crop = tracker.response_on_crop()
+    assert on_crop.shape == (tracker.params.instance_size,) * 2
