@@ -170,10 +170,11 @@ class SiameseTracker:
     def response_on_crop(self) -> np.ndarray | None:
         """:attr:`last_response` on the search crop's pixel grid: ``instance x instance`` float32.
 
-        Cell k of the S x S map lies at crop pixel ``(instance - 1) / 2 + (k - (S - 1) / 2) * stride``
-        (the anchor / location grid of pysot's trackers); between cells the map is interpolated
-        bilinearly (corners aligned), outside the grid's span it is NaN (no response there). ``None``
-        before the first ``track`` or for a tracker that does not set :attr:`last_response`.
+        Cell k of the S x S map lies at crop pixel ``response_origin(S) + k * stride`` (by default
+        ``(instance - 1) / 2 + (k - (S - 1) / 2) * stride``, the anchor / location grid of pysot's
+        trackers); between cells the map is interpolated bilinearly (corners aligned), outside the grid's
+        span it is NaN (no response there). ``None`` before the first ``track`` or for a tracker that does
+        not set :attr:`last_response`.
         """
         if self.last_response is None:
             return None
@@ -183,10 +184,16 @@ class SiameseTracker:
         span = (cells - 1) * p.stride + 1
         up = torch.nn.functional.interpolate(response, size=(span, span), mode="bilinear", align_corners=True)
         out = np.full((p.instance_size, p.instance_size), np.nan, np.float32)
-        first = round((p.instance_size - 1) / 2 - (cells - 1) / 2 * p.stride)
+        first = round(self.response_origin(cells))
         lo, hi = max(first, 0), min(first + span, p.instance_size)
         out[lo:hi, lo:hi] = up[0, 0].numpy()[lo - first : hi - first, lo - first : hi - first]
         return out
+
+    def response_origin(self, cells: int) -> float:
+        """Crop pixel of map cell 0 for an S = ``cells`` map: the grid centred on the crop (pysot's trackers;
+        a tracker with another grid, SiamGAT's fixed offset, overrides this)."""
+        p = self.params
+        return (p.instance_size - 1) / 2 - (cells - 1) / 2 * p.stride
 
     def _track(self, frame: np.ndarray) -> TrackResult:  # pragma: no cover - abstract
         raise NotImplementedError

@@ -187,6 +187,10 @@ class SiamGATTracker(SiameseTracker):
         r_c = change((self.size[0] / self.size[1]) / (w / h))
         return np.exp(-(r_c * s_c - 1) * self.params.penalty_k)
 
+    def response_origin(self, cells: int) -> float:
+        """Map cell k sits at crop pixel ``offset + stride * k`` (SiamGAT's fixed grid, 45 at 287)."""
+        return float(self.params.offset)
+
     def _track(self, frame: np.ndarray) -> TrackResult:
         p = self.params
         out, scale_z = self._search(frame)

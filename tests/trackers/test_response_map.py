@@ -100,3 +100,17 @@ def test_the_other_trackers_expose_their_response(name, variant):
     assert tracker.last_response.shape == (s, s) and np.isfinite(tracker.last_response).all()
     on_crop = tracker.response_on_crop()
     assert on_crop.shape == (tracker.params.instance_size,) * 2
+
+
+def test_siamgat_response_sits_on_its_own_grid():
+    torch.manual_seed(0)
+    tracker = build_tracker("siamgat", variant="tiny", weights="random")
+    frames, boxes = synthetic_sequence(2)
+    tracker.init(frames[0], boxes[0])
+    tracker.track(frames[1])
+    on_crop = tracker.response_on_crop()
+    p, s = tracker.params, tracker.score_size
+    first = p.offset  # cell 0 at 45, cell S-1 at 45 + 8 (S - 1)
+    assert np.isnan(on_crop[first - 1, first]) and not np.isnan(on_crop[first, first])
+    last = first + (s - 1) * p.stride
+    np.testing.assert_allclose(on_crop[last, last], tracker.last_response[-1, -1], rtol=1e-5)
