@@ -31,7 +31,7 @@ from .base import SiameseTracker
 from .heads.ban import MultiBAN
 from .models import ModelConfig
 from .neck import AdjustAllLayer
-from .siamrpn import DEGENERATE, MIN_SIDE, change, decode_scores, padded_size
+from .siamrpn import decode_scores, penalised_update
 
 
 @dataclass(frozen=True)
@@ -153,7 +153,6 @@ class SiamBANTracker(SiameseTracker):
         self.window = np.outer(h, h).reshape(-1)
 
     def _track(self, frame: np.ndarray) -> TrackResult:
-        p = self.params
         out, scale_z = self._search(frame)
         if out["cls"].shape[-1] != self.score_size:
             raise ConfigError(
@@ -164,30 +163,4 @@ class SiamBANTracker(SiameseTracker):
         self.last_response = score.reshape(self.score_size, self.score_size)  # foreground, before penalty
         pred = decode_points(out["loc"], self.points)
 
-        s_c = change(
-            padded_size(pred[2], pred[3]) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z)
-        )
-        r_c = change((self.size[0] / self.size[1]) / (pred[2] / pred[3]))
-        penalty = np.exp(-(r_c * s_c - 1) * p.penalty_k)
-        pscore = penalty * score
-        pscore = pscore * (1 - p.window_influence) + self.window * p.window_influence
-        best = int(np.argmax(pscore))
-        if not np.isfinite(pscore[best]):
-            return DEGENERATE
-
-        bbox = pred[:, best] / scale_z
-        lr = penalty[best] * score[best] * p.lr
-        cx = bbox[0] + self.center[0]
-        cy = bbox[1] + self.center[1]
-        width = self.size[0] * (1 - lr) + bbox[2] * lr
-        height = self.size[1] * (1 - lr) + bbox[3] * lr
-        if not np.isfinite([cx, cy, width, height]).all():
-            return DEGENERATE  # the base class keeps the last box with score 0
-        img_h, img_w = frame.shape[:2]
-        cx = max(0.0, min(float(cx), img_w))
-        cy = max(0.0, min(float(cy), img_h))
-        width = max(float(MIN_SIDE), min(float(width), img_w))
-        height = max(float(MIN_SIDE), min(float(height), img_h))
-        self.center = np.array([cx, cy])
-        self.size = np.array([width, height])
-        return TrackResult(self.last_box(), float(score[best]))
+        return penalised_update(self, frame, score, pred, scale_z)  # pysot's, on points

@@ -55,6 +55,52 @@ def decode_boxes(loc: torch.Tensor, anchors: np.ndarray) -> np.ndarray:
     return out
 
 
+def penalised_update(
+    tracker: SiameseTracker, frame: np.ndarray, score: np.ndarray, pred: np.ndarray, scale_z: float
+) -> TrackResult:
+    """pysot's selection and update, shared by the anchor (SiamRPN++) and point (SiamBAN) trackers.
+
+    Scale and ratio change penalty (``penalty_k``), cosine window (``window_influence``), argmax, the
+    size smoothed by ``lr`` x penalty x score, the centre and size clipped to the frame; sets
+    ``tracker.center`` / ``tracker.size``.
+
+    Args:
+        tracker: the tracker (its ``params``, ``size``, ``center``, ``window``).
+        frame: the H x W x 3 frame (for the clipping).
+        score: N foreground probabilities (anchors or points, the window's order).
+        pred: 4 x N boxes (cx, cy, w, h) in search-crop px around the crop centre.
+        scale_z: crop px per frame px.
+    """
+    p = tracker.params
+    s_c = change(
+        padded_size(pred[2], pred[3]) / padded_size(tracker.size[0] * scale_z, tracker.size[1] * scale_z)
+    )
+    r_c = change((tracker.size[0] / tracker.size[1]) / (pred[2] / pred[3]))
+    penalty = np.exp(-(r_c * s_c - 1) * p.penalty_k)
+    pscore = penalty * score
+    pscore = pscore * (1 - p.window_influence) + tracker.window * p.window_influence
+    best = int(np.argmax(pscore))
+    if not np.isfinite(pscore[best]):
+        return DEGENERATE
+
+    bbox = pred[:, best] / scale_z
+    lr = penalty[best] * score[best] * p.lr
+    cx = bbox[0] + tracker.center[0]
+    cy = bbox[1] + tracker.center[1]
+    width = tracker.size[0] * (1 - lr) + bbox[2] * lr
+    height = tracker.size[1] * (1 - lr) + bbox[3] * lr
+    if not np.isfinite([cx, cy, width, height]).all():
+        return DEGENERATE  # the base class keeps the last box with score 0
+    img_h, img_w = frame.shape[:2]
+    cx = max(0.0, min(float(cx), img_w))
+    cy = max(0.0, min(float(cy), img_h))
+    width = max(float(MIN_SIDE), min(float(width), img_w))
+    height = max(float(MIN_SIDE), min(float(height), img_h))
+    tracker.center = np.array([cx, cy])
+    tracker.size = np.array([width, height])
+    return TrackResult(tracker.last_box(), float(score[best]))
+
+
 class SiamRPNTracker(SiameseTracker):
     """SiamRPN++ (alex / mobilev2 / r50 networks) with pysot's post-processing.
 
@@ -88,7 +134,6 @@ class SiamRPNTracker(SiameseTracker):
         self.window = hann_window(self.score_size, self.anchor_num)
 
     def _track(self, frame: np.ndarray) -> TrackResult:
-        p = self.params
         out, scale_z = self._search(frame)
         if out["cls"].shape[-1] != self.score_size:
             raise ConfigError(
@@ -99,30 +144,4 @@ class SiamRPNTracker(SiameseTracker):
         self.last_response = score.reshape(self.anchor_num, self.score_size, self.score_size).max(axis=0)
         pred = decode_boxes(out["loc"], self.anchors)
 
-        s_c = change(
-            padded_size(pred[2], pred[3]) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z)
-        )
-        r_c = change((self.size[0] / self.size[1]) / (pred[2] / pred[3]))
-        penalty = np.exp(-(r_c * s_c - 1) * p.penalty_k)
-        pscore = penalty * score
-        pscore = pscore * (1 - p.window_influence) + self.window * p.window_influence
-        best = int(np.argmax(pscore))
-        if not np.isfinite(pscore[best]):
-            return DEGENERATE
-
-        bbox = pred[:, best] / scale_z
-        lr = penalty[best] * score[best] * p.lr
-        cx = bbox[0] + self.center[0]
-        cy = bbox[1] + self.center[1]
-        width = self.size[0] * (1 - lr) + bbox[2] * lr
-        height = self.size[1] * (1 - lr) + bbox[3] * lr
-        if not np.isfinite([cx, cy, width, height]).all():
-            return DEGENERATE  # the base class keeps the last box with score 0
-        img_h, img_w = frame.shape[:2]
-        cx = max(0.0, min(float(cx), img_w))
-        cy = max(0.0, min(float(cy), img_h))
-        width = max(float(MIN_SIDE), min(float(width), img_w))
-        height = max(float(MIN_SIDE), min(float(height), img_h))
-        self.center = np.array([cx, cy])
-        self.size = np.array([width, height])
-        return TrackResult(self.last_box(), float(score[best]))
+        return penalised_update(self, frame, score, pred, scale_z)
