@@ -29,6 +29,64 @@ def _clip(v: float, lo: float, hi: float) -> float:
     return max(lo, min(v, hi))
 
 
+def refine_peak(
+    tracker: SiameseTracker,
+    frame: np.ndarray,
+    p_up: np.ndarray,
+    cls_up: np.ndarray,
+    lrtbs_up: np.ndarray,
+    coarse: tuple[int, int],
+    region: np.ndarray,
+    bounds: tuple[int, int],
+    offset: float,
+    scale_z: float,
+) -> tuple[int, int] | None:
+    """SiamCAR's fine step (shared with SiamGAT): the peak near the coarse one, and the box update.
+
+    Around the coarse peak ``coarse`` (row, col on the upsampled map) a box mask bounded by the coarse
+    cell's ltrb ``region`` (each side clipped to ``bounds``, halved) selects the fine peak of the
+    penalised score ``p_up``. Its displacement (upsampled cell k at crop px ``offset + k``) moves the
+    centre; the size is smoothed by ``lr`` x the second penalty x the class score, the centre and size
+    clipped to the frame (sides of at least 1 px outside official mode). Sets ``tracker.center`` and
+    ``tracker.size``.
+
+    Returns:
+        The fine peak (row, col) on the upsampled map, or ``None`` when the update is not finite.
+    """
+    p = tracker.params
+    r_hp, c_hp = coarse
+    lo, hi = bounds
+    upsize = p_up.shape[0]
+    left = int(min(c_hp, _clip(region[0], lo, hi)) / 2)
+    top = int(min(r_hp, _clip(region[1], lo, hi)) / 2)
+    right = int(min(upsize - c_hp, _clip(region[2], lo, hi)) / 2)
+    bottom = int(min(upsize - r_hp, _clip(region[3], lo, hi)) / 2)
+    mask = np.zeros_like(p_up)
+    mask[r_hp - top : r_hp + bottom + 1, c_hp - left : c_hp + right + 1] = 1
+    r_up, c_up = np.unravel_index(int((p_up * mask).argmax()), p_up.shape)
+
+    disp_r = (r_up + offset - (p.instance_size - 1) / 2) / scale_z
+    disp_c = (c_up + offset - (p.instance_size - 1) / 2) / scale_z
+    new_cx = disp_c + tracker.center[0]
+    new_cy = disp_r + tracker.center[1]
+    ltrb = lrtbs_up[r_up, c_up]
+    ave_w = (ltrb[0] + ltrb[2]) / scale_z
+    ave_h = (ltrb[1] + ltrb[3]) / scale_z
+    # as the official code: the frame-px size against the crop-px previous size
+    penalty2 = float(tracker._penalty(ave_w, ave_h, scale_z))
+    lr = penalty2 * float(cls_up[r_up, c_up]) * p.lr
+    width = lr * ave_w + (1 - lr) * tracker.size[0]
+    height = lr * ave_h + (1 - lr) * tracker.size[1]
+    if not np.isfinite([new_cx, new_cy, width, height]).all():
+        return None
+    img_h, img_w = frame.shape[:2]
+    tracker.center = np.array([_clip(float(new_cx), 0, img_w), _clip(float(new_cy), 0, img_h)])
+    tracker.size = np.array([_clip(float(width), 0, img_w), _clip(float(height), 0, img_h)])
+    if not tracker.official:  # a zero-size box would make the next crop (and scale_z) degenerate
+        tracker.size = np.maximum(tracker.size, 1.0)
+    return int(r_up), int(c_up)
+
+
 class SiamCARTracker(SiameseTracker):
     """SiamCAR (ResNet-50 + CAR head) with the official post-processing.
 
@@ -104,31 +162,10 @@ class SiamCARTracker(SiameseTracker):
         c = int(_clip(int(round(c_hp / ratio)), 0, top))
         lo, hi = int(p.region_s * p.exemplar_size), int(p.region_l * p.exemplar_size)
         region = lrtbs_hw[min(r, s - 1), min(c, s - 1)]
-        left = int(min(c_hp, _clip(region[0], lo, hi)) / 2.0)
-        top_ = int(min(r_hp, _clip(region[1], lo, hi)) / 2.0)
-        right = int(min(self.upsize - c_hp, _clip(region[2], lo, hi)) / 2.0)
-        bottom = int(min(self.upsize - r_hp, _clip(region[3], lo, hi)) / 2.0)
-        mask = np.zeros_like(p_up)
-        mask[r_hp - top_ : r_hp + bottom + 1, c_hp - left : c_hp + right + 1] = 1
-        r_up, c_up = np.unravel_index(int((p_up * mask).argmax()), p_up.shape)
-
         offset = int((p.instance_size - (s - 1) * p.stride) / 2)
-        disp_r = (r_up + offset - (p.instance_size - 1) / 2) / scale_z
-        disp_c = (c_up + offset - (p.instance_size - 1) / 2) / scale_z
-        new_cx = disp_c + self.center[0]
-        new_cy = disp_r + self.center[1]
-        ltrb = lrtbs_up[r_up, c_up]
-        ave_w = (ltrb[0] + ltrb[2]) / scale_z
-        ave_h = (ltrb[1] + ltrb[3]) / scale_z
-        penalty2 = float(self._penalty(ave_w, ave_h, scale_z))
-        lr = penalty2 * float(cls_up[r_up, c_up]) * p.lr
-        width = lr * ave_w + (1 - lr) * self.size[0]
-        height = lr * ave_h + (1 - lr) * self.size[1]
-        if not np.isfinite([new_cx, new_cy, width, height]).all():
+        peak = refine_peak(
+            self, frame, p_up, cls_up, lrtbs_up, (r_hp, c_hp), region, (lo, hi), offset, scale_z
+        )
+        if peak is None:
             return DEGENERATE
-        img_h, img_w = frame.shape[:2]
-        self.center = np.array([_clip(float(new_cx), 0, img_w), _clip(float(new_cy), 0, img_h)])
-        self.size = np.array([_clip(float(width), 0, img_w), _clip(float(height), 0, img_h)])
-        if not self.official:  # a zero-size box would make the next crop (and scale_z) degenerate
-            self.size = np.maximum(self.size, 1.0)
-        return TrackResult(self.last_box(), float(np.clip(cls_up[r_up, c_up], 0.0, 1.0)))
+        return TrackResult(self.last_box(), float(np.clip(cls_up[peak], 0.0, 1.0)))

@@ -35,6 +35,7 @@ from .backbones import build_backbone
 from .base import SiameseTracker
 from .heads import CARHead, GraphAttentionUnion
 from .models import ModelConfig
+from .siamcar import refine_peak
 from .siamrpn import DEGENERATE, change, padded_size
 
 
@@ -231,33 +232,11 @@ class SiamGATTracker(SiameseTracker):
         c = int(_clip(int(round(c_hp / self.scale_score)), 0, s - 1))
         lo, hi = int(p.region_s * p.exemplar_size), int(p.region_l * p.exemplar_size)
         region = lrtbs_hw[r, c]
-        left = int(min(c_hp, _clip(region[0], lo, hi)) / 2)
-        top = int(min(r_hp, _clip(region[1], lo, hi)) / 2)
-        right = int(min(self.upsize - c_hp, _clip(region[2], lo, hi)) / 2)
-        bottom = int(min(self.upsize - r_hp, _clip(region[3], lo, hi)) / 2)
-        mask = np.zeros_like(p_up)
-        mask[r_hp - top : r_hp + bottom + 1, c_hp - left : c_hp + right + 1] = 1
-        r_up, c_up = np.unravel_index(int((p_up * mask).argmax()), p_up.shape)
-
-        # fine peak -> crop px (cell k at offset + stride k) -> frame displacement
-        disp_r = (r_up + p.offset - (p.instance_size - 1) / 2) / scale_z
-        disp_c = (c_up + p.offset - (p.instance_size - 1) / 2) / scale_z
-        new_cx = disp_c + self.center[0]
-        new_cy = disp_r + self.center[1]
-        ltrb = lrtbs_up[r_up, c_up]
-        ave_w = (ltrb[0] + ltrb[2]) / scale_z
-        ave_h = (ltrb[1] + ltrb[3]) / scale_z
-        # as the official code: frame-px size against the crop-px previous size
-        penalty2 = float(self._penalty(ave_w, ave_h, scale_z))
-        lr = penalty2 * float(cls_up[r_up, c_up]) * p.lr
-        width = lr * ave_w + (1 - lr) * self.size[0]
-        height = lr * ave_h + (1 - lr) * self.size[1]
-        if not np.isfinite([new_cx, new_cy, width, height]).all():
+        # the fine step as SiamCAR's, with SiamGAT's fixed grid (cell k at offset + stride k)
+        peak = refine_peak(
+            self, frame, p_up, cls_up, lrtbs_up, (r_hp, c_hp), region, (lo, hi), p.offset, scale_z
+        )
+        if peak is None:
             return DEGENERATE
-        img_h, img_w = frame.shape[:2]
-        self.center = np.array([_clip(float(new_cx), 0, img_w), _clip(float(new_cy), 0, img_h)])
-        self.size = np.array([_clip(float(width), 0, img_w), _clip(float(height), 0, img_h)])
-        if not self.official:  # a zero-size box would make the next crop (and scale_z) degenerate
-            self.size = np.maximum(self.size, 1.0)
-        score = float(np.clip(cls_up[r_up, c_up] - p.cls_bias, 0.0, 1.0))
+        score = float(np.clip(cls_up[peak] - p.cls_bias, 0.0, 1.0))
         return TrackResult(self.last_box(), score)
