@@ -29,6 +29,23 @@ def _clip(v: float, lo: float, hi: float) -> float:
     return max(lo, min(v, hi))
 
 
+def decode_car(out: dict, official: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A CAR head's output (batch 1) as maps: foreground probability S x S, min-max normalised
+    centerness S x S, and ltrb 4 x S x S (crop px: l, t, r, b).
+
+    A flat centerness map carries no preference: it becomes ones (the official code divides by 0,
+    which ``official`` keeps).
+    """
+    cls = F.softmax(out["cls"].float(), dim=1)[0, 1].cpu().numpy()
+    cen = out["cen"].float()[0, 0].cpu().numpy()
+    spread = np.ptp(cen)
+    if spread > 0 or official:
+        cen = (cen - cen.min()) / spread
+    else:
+        cen = np.ones_like(cen)
+    return cls, cen, out["loc"].float()[0].cpu().numpy()
+
+
 def refine_peak(
     tracker: SiameseTracker,
     frame: np.ndarray,
@@ -132,14 +149,7 @@ class SiamCARTracker(SiameseTracker):
                 f"siamcar: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
                 f"score_size is {s}; set score_size = (instance - 127) // 8 + 9"
             )
-        cls = F.softmax(out["cls"].float(), dim=1)[0, 1].cpu().numpy()
-        cen = out["cen"].float()[0, 0].cpu().numpy()
-        spread = np.ptp(cen)
-        if spread > 0 or self.official:
-            cen = (cen - cen.min()) / spread
-        else:  # a flat centerness map carries no preference (the official code divides by 0)
-            cen = np.ones_like(cen)
-        lrtbs = out["loc"].float()[0].cpu().numpy()  # 4 x S x S: l, t, r, b
+        cls, cen, lrtbs = decode_car(out, self.official)
         self.last_response = cls * cen  # the foreground score, before the penalty and the window
 
         penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)

@@ -24,7 +24,6 @@ from typing import Any
 import cv2
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from nighttrack.crop import context_size
@@ -35,7 +34,7 @@ from .backbones import build_backbone
 from .base import SiameseTracker
 from .heads import CARHead, GraphAttentionUnion
 from .models import ModelConfig
-from .siamcar import refine_peak
+from .siamcar import decode_car, refine_peak
 from .siamrpn import DEGENERATE, change, padded_size
 
 
@@ -201,14 +200,8 @@ class SiamGATTracker(SiameseTracker):
                 f"siamgat: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
                 f"score_size is {s}; set score_size = (instance - 127) // 8 + 5"
             )
-        cls = F.softmax(out["cls"].float(), dim=1)[0, 1].cpu().numpy() + np.float32(p.cls_bias)
-        cen = out["cen"].float()[0, 0].cpu().numpy()
-        spread = np.ptp(cen)
-        if spread > 0 or self.official:
-            cen = (cen - cen.min()) / spread
-        else:  # a flat centerness map carries no preference (the official code divides by 0)
-            cen = np.ones_like(cen)
-        lrtbs = out["loc"].float()[0].cpu().numpy()  # 4 x S x S: l, t, r, b (crop px)
+        cls, cen, lrtbs = decode_car(out, self.official)
+        cls = cls + np.float32(p.cls_bias)
         self.last_response = cls * cen  # the foreground score, before the penalty and the window
 
         penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)

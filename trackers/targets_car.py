@@ -57,13 +57,21 @@ def iou_loss(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | No
 
 
 def car_losses(
-    cls: torch.Tensor, loc: torch.Tensor, cen: torch.Tensor, label: torch.Tensor, ltrb: torch.Tensor
+    cls: torch.Tensor,
+    loc: torch.Tensor,
+    cen: torch.Tensor,
+    label: torch.Tensor,
+    ltrb: torch.Tensor,
+    regress: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """cls, loc (IoU) and centerness losses.
 
     Args:
         cls: B x 2 x S x S logits; loc: B x 4 x S x S ltrb px; cen: B x 1 x S x S logits;
-        label: B x S x S (1 / 0); ltrb: B x 4 x S x S targets.
+        label: B x S x S (1 / 0, -1 ignored); ltrb: B x 4 x S x S targets.
+        regress: B x S x S bool, the locations the loc and centerness terms are taken on (default: the
+            positives, SiamCAR; SiamGAT regresses every location inside the box). Both terms are 0
+            without a positive.
     """
     logp = F.log_softmax(cls.float(), dim=1)
     pos, neg = label == 1, label == 0
@@ -73,9 +81,10 @@ def car_losses(
     loss_cls = 0.5 * loss_pos + 0.5 * loss_neg
     if not bool(pos.any()):
         return loss_cls, zero, zero
-    p = loc.float().permute(0, 2, 3, 1)[pos]
-    t = ltrb.float().permute(0, 2, 3, 1)[pos]
+    where = pos if regress is None else regress
+    p = loc.float().permute(0, 2, 3, 1)[where]
+    t = ltrb.float().permute(0, 2, 3, 1)[where]
     c = centerness_target(t)
     loss_loc = iou_loss(p, t, c)
-    loss_cen = F.binary_cross_entropy_with_logits(cen.float()[:, 0][pos], c)
+    loss_cen = F.binary_cross_entropy_with_logits(cen.float()[:, 0][where], c)
     return loss_cls, loss_loc, loss_cen

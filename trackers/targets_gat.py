@@ -21,9 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
-from .targets_car import centerness_target, iou_loss
+from .targets_car import car_losses
 
 #: Positive when each of l, r (t, b) exceeds this fraction of the target's width (height): 0.5 * (w / 2).
 POSITIVE = 0.25
@@ -74,23 +73,11 @@ def gat_losses(
     ltrb: torch.Tensor,
     in_box: torch.Tensor,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """cls, loc (IoU) and centerness losses.
+    """SiamCAR's cls, loc (IoU) and centerness losses with SiamGAT's regression set: every location
+    inside the box (``in_box``), not only the positives.
 
     Args:
         cls: B x 2 x S x S logits; loc: B x 4 x S x S ltrb px; cen: B x 1 x S x S logits;
         label: B x S x S (1 / 0 / -1); ltrb: B x 4 x S x S targets; in_box: B x S x S bool.
     """
-    logp = F.log_softmax(cls.float(), dim=1)
-    pos, neg = label == 1, label == 0
-    zero = logp.sum() * 0.0 + loc.float().sum() * 0.0 + cen.float().sum() * 0.0
-    loss_pos = -logp[:, 1][pos].mean() if bool(pos.any()) else zero
-    loss_neg = -logp[:, 0][neg].mean() if bool(neg.any()) else zero
-    loss_cls = 0.5 * loss_pos + 0.5 * loss_neg
-    if not bool(pos.any()):
-        return loss_cls, zero, zero
-    p = loc.float().permute(0, 2, 3, 1)[in_box]
-    t = ltrb.float().permute(0, 2, 3, 1)[in_box]
-    c = centerness_target(t)
-    loss_loc = iou_loss(p, t, c)
-    loss_cen = F.binary_cross_entropy_with_logits(cen.float()[:, 0][in_box], c)
-    return loss_cls, loss_loc, loss_cen
+    return car_losses(cls, loc, cen, label, ltrb, regress=in_box)
