@@ -46,6 +46,9 @@ CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
     ("heads1-ffn1", {"num_heads": 1, "ffn_expansion_factor": 1.0}, {}, "both"),
     ("dim3-heads1", {"dim": 3, "num_heads": 1}, {}, "dim 3 (condition 48 ch), one head"),
     ("dim3-heads1-ffn1", {"dim": 3, "num_heads": 1, "ffn_expansion_factor": 1.0}, {}, "all three"),
+    ("dim8", {"dim": 8}, {}, "twice the width (condition 128 ch)"),
+    ("dim8-eighth", {"dim": 8}, {"resolution": "eighth"}, "twice the width at an eighth"),
+    ("blocks2", {"ce_blocks": [2, 2], "decoder_blocks": [2, 2]}, {}, "two transformer blocks per stage"),
 ]
 #: Only with ``--compile`` (about a minute of compilation per input size on a 2-core machine).
 COMPILED = [("network", {}, {"compile": "network"}, "same network, whole graph compiled, frozen weights")]

@@ -4,6 +4,10 @@ Scores the noisy input and each denoiser asked for against the clean images of a
 (Restormer/SynthDark layout). ``--denoiser`` repeats; ``--weights`` and ``--option`` apply to the
 denoiser given just before them, e.g.
 ``--denoiser cgd --option latent=ensemble:4 --denoiser nlm --option h=15``.
+With ``--feature-tracker siamrpnpp`` each row also gets the fraction of the tracker-feature error
+left (the frozen backbone's maps of the output against those of the clean image, over the noisy
+input's): what a denoiser trained with the feature term optimises, and a closer proxy of tracking
+than PSNR.
 """
 
 from __future__ import annotations
@@ -44,6 +48,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--limit", type=int, default=0, help="first N pairs only (0: all)")
     parser.add_argument("--json", default=None, help="also write the rows as JSON here (atomic)")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument(
+        "--feature-tracker",
+        default=None,
+        metavar="TRACKER[/VARIANT]",
+        help="also report the fraction of this frozen tracker's backbone-feature error left",
+    )
+    parser.add_argument(
+        "--feature-tracker-weights", default=None, metavar="W", help="the feature tracker's weights"
+    )
     parser.set_defaults(specs=None)
 
 
@@ -62,12 +75,17 @@ def run(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(args.threads)
     images = load_split(args.data, args.split, args.limit)
-    rows = [score("noisy", None, images)]
+    features = None
+    if args.feature_tracker:
+        from nighttrack.commands.train_denoiser import tracker_features
+
+        features = tracker_features(args.feature_tracker, "cpu", args.feature_tracker_weights)
+    rows = [score("noisy", None, images, features)]
     for spec in args.specs:
         options = {k: _value(v) for k, v in spec["options"].items()}
         stage = build_denoiser(spec["name"], weights=spec["weights"], **options).eval()
         label = spec["name"] + "".join(f" {k}={v}" for k, v in spec["options"].items())
-        rows.append(score(label, stage, images))
+        rows.append(score(label, stage, images, features))
     print(table(rows))
     if args.json:
         atomic_write_json(

@@ -232,7 +232,7 @@ class _TrainStep(nn.Module):
         return self.net(noisy), torch.zeros((), device=noisy.device)
 
 
-def _feature_distance(features: Features, pred: torch.Tensor, clean: torch.Tensor) -> torch.Tensor:
+def feature_distance(features: Features, pred: torch.Tensor, clean: torch.Tensor) -> torch.Tensor:
     """Summed squared difference of the feature maps of ``pred`` and ``clean`` (the clean side detached)."""
     with torch.no_grad():
         target = features(clean)
@@ -370,7 +370,7 @@ def train(
         loss = recon + (hp.kl_weight * kl if hp.loss == "cgd" else 0.0)
         feature = torch.zeros(())
         if hp.feature_weight > 0:
-            feature = _feature_distance(features, pred, clean)
+            feature = feature_distance(features, pred, clean)
             loss = loss + hp.feature_weight * feature
         if not torch.isfinite(loss):
             raise FloatingPointError(f"step {step}: loss is {loss.item()} (lower lr or use fp32)")

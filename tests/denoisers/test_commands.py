@@ -34,3 +34,14 @@ def test_command_errors_are_one_line(tmp_path, capsys):
     assert "weights file not found" in capsys.readouterr().err
     code = main(["train", "denoiser", "cgd", "--data", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
     assert code == 2 and "pairs folder not found" in capsys.readouterr().err
+
+
+def test_denoise_eval_feature_error_left(tmp_path, capsys):
+    root = make_pairs(tmp_path / "p", n=1, size=96, val=2)  # the backbone needs 87 px
+    out = tmp_path / "scores.json"
+    argv = ["denoise-eval", "--data", str(root), "--denoiser", "bilateral", "--feature-tracker", "siamrpnpp"]
+    argv += ["--feature-tracker-weights", "random", "--json", str(out)]
+    assert main(argv) == 0
+    assert "feature error left" in capsys.readouterr().out
+    rows = json.loads(out.read_text())["rows"]
+    assert rows[0]["feature_left"] == 1.0 and 0.0 <= rows[1]["feature_left"] != 1.0

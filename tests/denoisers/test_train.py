@@ -156,7 +156,7 @@ def test_identity_init_starts_at_the_input():
 def test_half_resolution_training_matches_the_stage_and_feature_term_needs_a_network(tmp_path):
     """``resolution: half`` trains through the stage's own half path; the feature term is really used."""
     from nighttrack.denoisers.stage import CGDStage
-    from nighttrack.denoisers.train import _feature_distance
+    from nighttrack.denoisers.train import feature_distance
 
     root = make_pairs(tmp_path / "p", n=2, size=48)
     with pytest.raises(ConfigError, match="needs a feature network"):
@@ -188,7 +188,7 @@ def test_half_resolution_training_matches_the_stage_and_feature_term_needs_a_net
     with torch.no_grad():
         stage_out = CGDStage(net, resolution="half", precision="fp32", channels_last=False)(x)
     assert validate(net, val, torch.device("cpu"), resolution="half")[0] == pytest.approx(psnr(stage_out, y))
-    assert float(_feature_distance(features, x, x)) == 0.0
+    assert float(feature_distance(features, x, x)) == 0.0
 
 
 def test_tracker_features_are_frozen_and_pass_gradients_to_the_input():

@@ -16,6 +16,17 @@ small:
   pe_kernelize_width: 16
   pe_kernel_input: 64
   resolution: quarter
+small-wide:
+  # small at twice the width (dim 8): a candidate for more capacity per millisecond (issues 11, 13);
+  # resolution quarter like small (its eighth-resolution weights say so in their registration).
+  dim: 8
+  ce_blocks: [1, 1]
+  decoder_blocks: [1, 1]
+  num_heads: 2
+  pe_widths: [16, 16, 16, 32]
+  pe_kernelize_width: 16
+  pe_kernel_input: 64
+  resolution: quarter
 tiny:
   # For tests only: the smallest network with every module present.
   dim: 4
