@@ -13,6 +13,7 @@ than PSNR.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 HELP = "PSNR/SSIM and speed of denoisers on noisy/clean pairs"
 DESCRIPTION = __doc__
@@ -84,7 +85,8 @@ def run(args: argparse.Namespace) -> int:
     for spec in args.specs:
         options = {k: _value(v) for k, v in spec["options"].items()}
         stage = build_denoiser(spec["name"], weights=spec["weights"], **options).eval()
-        label = spec["name"] + "".join(f" {k}={v}" for k, v in spec["options"].items())
+        label = spec["name"] + (f" weights={Path(spec['weights']).name}" if spec["weights"] else "")
+        label += "".join(f" {k}={v}" for k, v in spec["options"].items())
         rows.append(score(label, stage, images, features))
     print(table(rows))
     if args.json:

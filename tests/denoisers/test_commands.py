@@ -15,9 +15,9 @@ def test_denoise_eval_table_and_json(tmp_path, capsys):
     argv += ["--denoiser", "cgd", "--weights", "random", "--option", "config=tiny", "--json", str(out)]
     assert main(argv) == 0
     text = capsys.readouterr().out
-    assert "noisy" in text and "bilateral diameter=5" in text and "cgd config=tiny" in text
+    assert "noisy" in text and "bilateral diameter=5" in text and "cgd weights=random config=tiny" in text
     rows = json.loads(out.read_text())["rows"]
-    assert [r["name"] for r in rows] == ["noisy", "bilateral diameter=5", "cgd config=tiny"]
+    assert [r["name"] for r in rows] == ["noisy", "bilateral diameter=5", "cgd weights=random config=tiny"]
     assert all(r["images"] == 2 for r in rows) and rows[1]["ms_per_image"] > 0
     assert rows[1]["psnr"] > rows[0]["psnr"]  # the bilateral filter removes some of the noise
 
