@@ -18,7 +18,7 @@ from torch import nn
 from nighttrack.chain import StageChain, patch_planes
 from nighttrack.checks import check_box
 from nighttrack.crop import context_size, get_subwindow, pad_colour
-from nighttrack.errors import InputContractError
+from nighttrack.errors import ConfigError, InputContractError
 from nighttrack.io import to_bgr_uint8
 from nighttrack.precision import PRECISIONS, autocast, check_precision, resolve_precision
 from nighttrack.types import Box, TrackResult
@@ -152,6 +152,17 @@ class SiameseTracker:
         z = self.crop(frame, self.center, p.exemplar_size, s_z, "template")
         self.template_features = self.net.template(z)  # per-sequence state lives here, not in the net
         self._last = (self.center.copy(), self.size.copy())
+
+    def _check_map(self, cls: torch.Tensor, hint: str | None = None) -> None:
+        """A one-line ConfigError when the network's S x S map is not the ``score_size`` the
+        post-processing expects (a preset built for another crop size); ``hint`` says what to set
+        (default: pysot's anchor and point trackers' rule)."""
+        if cls.shape[-1] != self.score_size:
+            side = cls.shape[-1]
+            hint = hint or (
+                f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
+            )
+            raise ConfigError(f"{self.name}: the network gives a {side}x{side} map but {hint}")
 
     def _search(self, frame: np.ndarray) -> tuple[dict, float]:
         """pysot's search step: keep the state, crop the search region, run the network once.

@@ -154,11 +154,7 @@ class SiamBANTracker(SiameseTracker):
 
     def _track(self, frame: np.ndarray) -> TrackResult:
         out, scale_z = self._search(frame)
-        if out["cls"].shape[-1] != self.score_size:
-            raise ConfigError(
-                f"{self.name}: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
-                f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
-            )
+        self._check_map(out["cls"])
         score = decode_scores(out["cls"])
         self.last_response = score.reshape(self.score_size, self.score_size)  # foreground, before penalty
         pred = decode_points(out["loc"], self.points)

@@ -14,12 +14,11 @@ import cv2
 import numpy as np
 import torch.nn.functional as F
 
-from nighttrack.errors import ConfigError
 from nighttrack.types import TrackResult
 
 from .base import SiameseTracker
 from .presets import CARParams
-from .siamrpn import DEGENERATE, change, padded_size
+from .siamrpn import DEGENERATE, size_penalty
 
 #: SiamCAR's score size is derived as (instance - exemplar) // stride + 1 + this (8 for ResNet-50).
 CAR_BASE_SIZE = 8
@@ -90,7 +89,7 @@ def refine_peak(
     ave_w = (ltrb[0] + ltrb[2]) / scale_z
     ave_h = (ltrb[1] + ltrb[3]) / scale_z
     # as the official code: the frame-px size against the crop-px previous size
-    penalty2 = float(tracker._penalty(ave_w, ave_h, scale_z))
+    penalty2 = float(size_penalty(tracker.size, ave_w, ave_h, scale_z, p.penalty_k))
     lr = penalty2 * float(cls_up[r_up, c_up]) * p.lr
     width = lr * ave_w + (1 - lr) * tracker.size[0]
     height = lr * ave_h + (1 - lr) * tracker.size[1]
@@ -135,24 +134,15 @@ class SiamCARTracker(SiameseTracker):
         self.window = np.outer(h, h)
         self.upsize = (self.score_size - 1) * params.stride + 1
 
-    def _penalty(self, w, h, scale_z: float) -> np.ndarray:
-        s_c = change(padded_size(w, h) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z))
-        r_c = change((self.size[0] / self.size[1]) / (w / h))
-        return np.exp(-(r_c * s_c - 1) * self.params.penalty_k)
-
     def _track(self, frame: np.ndarray) -> TrackResult:
         p = self.params
         out, scale_z = self._search(frame)
         s = self.score_size
-        if out["cls"].shape[-1] != s:
-            raise ConfigError(
-                f"siamcar: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
-                f"score_size is {s}; set score_size = (instance - 127) // 8 + 9"
-            )
+        self._check_map(out["cls"], f"score_size is {s}; set score_size = (instance - 127) // 8 + 9")
         cls, cen, lrtbs = decode_car(out, self.official)
         self.last_response = cls * cen  # the foreground score, before the penalty and the window
 
-        penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)
+        penalty = size_penalty(self.size, lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z, p.penalty_k)
         p_score = penalty * cls * cen
         if not np.isfinite(p_score).all():
             return DEGENERATE  # e.g. a flat centerness map in official mode (0 / 0)

@@ -35,7 +35,7 @@ from .base import SiameseTracker
 from .heads import CARHead, GraphAttentionUnion
 from .models import ModelConfig
 from .siamcar import decode_car, refine_peak
-from .siamrpn import DEGENERATE, change, padded_size
+from .siamrpn import DEGENERATE, size_penalty
 
 
 @dataclass(frozen=True)
@@ -182,11 +182,6 @@ class SiamGATTracker(SiameseTracker):
         self.template_features = self.net.template(z, roi)
         self._last = (self.center.copy(), self.size.copy())
 
-    def _penalty(self, w, h, scale_z: float) -> np.ndarray:
-        s_c = change(padded_size(w, h) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z))
-        r_c = change((self.size[0] / self.size[1]) / (w / h))
-        return np.exp(-(r_c * s_c - 1) * self.params.penalty_k)
-
     def response_origin(self, cells: int) -> float:
         """Map cell k sits at crop pixel ``offset + stride * k`` (SiamGAT's fixed grid, 45 at 287)."""
         return float(self.params.offset)
@@ -195,16 +190,12 @@ class SiamGATTracker(SiameseTracker):
         p = self.params
         out, scale_z = self._search(frame)
         s = self.score_size
-        if out["cls"].shape[-1] != s:
-            raise ConfigError(
-                f"siamgat: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
-                f"score_size is {s}; set score_size = (instance - 127) // 8 + 5"
-            )
+        self._check_map(out["cls"], f"score_size is {s}; set score_size = (instance - 127) // 8 + 5")
         cls, cen, lrtbs = decode_car(out, self.official)
         cls = cls + np.float32(p.cls_bias)
         self.last_response = cls * cen  # the foreground score, before the penalty and the window
 
-        penalty = self._penalty(lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z)
+        penalty = size_penalty(self.size, lrtbs[0] + lrtbs[2], lrtbs[1] + lrtbs[3], scale_z, p.penalty_k)
         p_score = penalty * cls * cen
         if not np.isfinite(p_score).all():
             return DEGENERATE

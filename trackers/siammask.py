@@ -45,7 +45,7 @@ from .heads.rpn import DepthwiseRPN
 from .models import ModelConfig
 from .neck import AdjustAllLayer
 from .presets import RPNParams
-from .siamrpn import DEGENERATE, MIN_SIDE, SiamRPNTracker, change, decode_boxes, decode_scores, padded_size
+from .siamrpn import DEGENERATE, MIN_SIDE, SiamRPNTracker, decode_boxes, decode_scores, size_penalty
 
 #: The reported-box choices of :class:`MaskParams`.
 BOX_MODES = ("rotated", "rpn")
@@ -257,19 +257,11 @@ class SiamMaskTracker(SiamRPNTracker):
             context_size(self.size[0], self.size[1], p.context_amount) * (p.instance_size / p.exemplar_size)
         )
         out, scale_z = self._search(frame)
-        if out["cls"].shape[-1] != self.score_size:
-            raise ConfigError(
-                f"{self.name}: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
-                f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
-            )
+        self._check_map(out["cls"])
         score = decode_scores(out["cls"])
         self.last_response = score.reshape(-1, self.score_size, self.score_size).max(axis=0)  # best anchor
         pred = decode_boxes(out["loc"], self.anchors)
-        s_c = change(
-            padded_size(pred[2], pred[3]) / padded_size(self.size[0] * scale_z, self.size[1] * scale_z)
-        )
-        r_c = change((self.size[0] / self.size[1]) / (pred[2] / pred[3]))
-        penalty = np.exp(-(r_c * s_c - 1) * p.penalty_k)
+        penalty = size_penalty(self.size, pred[2], pred[3], scale_z, p.penalty_k)
         pscore = penalty * score * (1 - p.window_influence) + self.window * p.window_influence
         best = int(np.argmax(pscore))
         if not np.isfinite(pscore[best]):

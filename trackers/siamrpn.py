@@ -13,7 +13,6 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from nighttrack.errors import ConfigError
 from nighttrack.types import TrackResult
 
 from .anchors import grid_anchors, hann_window
@@ -35,6 +34,23 @@ def padded_size(w: np.ndarray | float, h: np.ndarray | float) -> np.ndarray:
     """sqrt((w + p)(h + p)) with p = (w + h) / 2."""
     pad = (w + h) * 0.5
     return np.sqrt((w + pad) * (h + pad))
+
+
+def size_penalty(
+    size: np.ndarray, w: np.ndarray | float, h: np.ndarray | float, scale_z: float, penalty_k: float
+) -> np.ndarray:
+    """pysot's scale and ratio change penalty exp(-(r_c s_c - 1) k), in (0, 1].
+
+    Args:
+        size: the previous target (w, h) in frame px (scaled by ``scale_z`` to crop px here).
+        w, h: the candidates' sizes (crop px in every official tracker; SiamCAR's update step passes
+            frame px, as its official code does).
+        scale_z: crop px per frame px.
+        penalty_k: the preset's ``penalty_k``.
+    """
+    s_c = change(padded_size(w, h) / padded_size(size[0] * scale_z, size[1] * scale_z))
+    r_c = change((size[0] / size[1]) / (w / h))
+    return np.exp(-(r_c * s_c - 1) * penalty_k)
 
 
 def decode_scores(cls: torch.Tensor) -> np.ndarray:
@@ -72,11 +88,7 @@ def penalised_update(
         scale_z: crop px per frame px.
     """
     p = tracker.params
-    s_c = change(
-        padded_size(pred[2], pred[3]) / padded_size(tracker.size[0] * scale_z, tracker.size[1] * scale_z)
-    )
-    r_c = change((tracker.size[0] / tracker.size[1]) / (pred[2] / pred[3]))
-    penalty = np.exp(-(r_c * s_c - 1) * p.penalty_k)
+    penalty = size_penalty(tracker.size, pred[2], pred[3], scale_z, p.penalty_k)
     pscore = penalty * score
     pscore = pscore * (1 - p.window_influence) + tracker.window * p.window_influence
     best = int(np.argmax(pscore))
@@ -135,11 +147,7 @@ class SiamRPNTracker(SiameseTracker):
 
     def _track(self, frame: np.ndarray) -> TrackResult:
         out, scale_z = self._search(frame)
-        if out["cls"].shape[-1] != self.score_size:
-            raise ConfigError(
-                f"{self.name}: the network gives a {out['cls'].shape[-1]}x{out['cls'].shape[-1]} map but "
-                f"(instance - exemplar) // stride + 1 + base_size = {self.score_size}; check base_size"
-            )
+        self._check_map(out["cls"])
         score = decode_scores(out["cls"])
         self.last_response = score.reshape(self.anchor_num, self.score_size, self.score_size).max(axis=0)
         pred = decode_boxes(out["loc"], self.anchors)
