@@ -6,6 +6,7 @@ Public API::
     build_tracker(name, variant=None, weights=None, preprocess=None, device="cpu", precision="auto",
                   preset=None, **hyper) -> tracker   # .net, .init(frame, box), .track(frame)
     TRACKERS, list_trackers(), list_variants(name), list_presets(name, variant)
+    tracker_loss(sequences, name, ...) -> TrackerLoss   # the frozen tracker's loss, for a stage's training
 
 Frames are H x W x 3 uint8 BGR, boxes (x, y, w, h) px 0-based. ``hyper`` overrides any field of the
 variant's params (``penalty_k=0.2``, ``instance_size=255``) and takes ``official=True`` (reproduce the
@@ -80,3 +81,11 @@ __all__ = [
     "list_variants",
     "official_order",
 ]
+
+
+def tracker_loss(sequences: Any, name: str = "siamrpnpp", **options: Any) -> Any:
+    """The frozen tracker ``name``'s pysot loss on pairs from ``sequences``, as an objective for a stage
+    that runs before it (:class:`nighttrack.trackers.task.TrackerLoss`; ``options``: its arguments)."""
+    from .task import TrackerLoss
+
+    return TrackerLoss(sequences, name=name, **options)

@@ -57,6 +57,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--feature-weight", type=float, default=None, help="override the preset's feature_weight"
     )
+    parser.add_argument(
+        "--task-tracker",
+        default=None,
+        metavar="TRACKER[/VARIANT]",
+        help="frozen tracker whose own training loss on night pairs from --task-data is the preset's task "
+        "term (the crops go through --task-enhancer, then the network), e.g. siamrpnpp",
+    )
+    parser.add_argument(
+        "--task-tracker-weights", default=None, metavar="W", help="its weights (default: the bundled ones)"
+    )
+    parser.add_argument(
+        "--task-data",
+        action="append",
+        default=None,
+        metavar="BENCH",
+        help="annotated night sequences for the task term (a benchmark folder; repeatable)",
+    )
+    parser.add_argument("--task-enhancer", default="dce", help="the enhancer before the denoiser (task term)")
+    parser.add_argument(
+        "--task-enhancer-weights", default=None, metavar="W", help="its weights (default: bundled)"
+    )
+    parser.add_argument("--task-batch", type=int, default=8, help="template/search pairs per task step")
+    parser.add_argument("--task-weight", type=float, default=None, help="override the preset's task_weight")
+    parser.add_argument(
+        "--init-weights",
+        default=None,
+        metavar="W",
+        help="start from these inference weights (path or registered name, e.g. cgd/small): a fine-tune",
+    )
     parser.add_argument("--device", default="cpu", help="cpu or cuda")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument(
@@ -76,6 +105,16 @@ def run(args: argparse.Namespace) -> int:
     features = None
     if args.feature_tracker:
         features = tracker_features(args.feature_tracker, args.device, args.feature_tracker_weights)
+    task = None
+    if args.task_tracker:
+        if not args.task_data:
+            from nighttrack.errors import ConfigError
+
+            raise ConfigError("--task-tracker needs --task-data BENCH (annotated night sequences)")
+        from nighttrack.denoisers.train import get_train_preset
+
+        seed = args.seed if args.seed is not None else get_train_preset(args.preset).seed
+        task = tracker_task(args, seed=seed)
     result = train(
         args.name,
         args.data,
@@ -96,6 +135,9 @@ def run(args: argparse.Namespace) -> int:
         feature_weight=args.feature_weight,
         resolution=args.resolution,
         features=features,
+        task=task,
+        init_weights=args.init_weights,
+        task_weight=args.task_weight,
     )
     last = result.get("last") or {}
     print(f"trained {args.name}: {result['steps']} iterations; last {last}")
@@ -125,3 +167,39 @@ def tracker_features(spec: str, device: str = "cpu", weights: str | None = None)
 
     features.net = net  # type: ignore[attr-defined]  # the frozen network, for inspection
     return features
+
+
+def tracker_task(args: argparse.Namespace, seed: int | None = None):
+    """The task term of ``--task-tracker``: the frozen tracker's pysot loss on pairs of ``--task-data``,
+    their crops (BGR 0-255) run through the frozen ``--task-enhancer`` and then the network under
+    training, as the chain runs them (RGB [0, 1] between the stages)."""
+    import torch
+
+    from nighttrack.commands.train_tracker import load_training_sequences
+    from nighttrack.enhancers import build_enhancer
+    from nighttrack.trackers import tracker_loss
+
+    name, _, variant = args.task_tracker.partition("/")
+    loss = tracker_loss(
+        load_training_sequences(args.task_data, skip_bad=False),
+        name,
+        variant=variant or None,
+        weights=args.task_tracker_weights,
+        batch=args.task_batch,
+        seed=0 if seed is None else seed,
+        device=args.device,
+    )
+    enhancer = build_enhancer(args.task_enhancer, weights=args.task_enhancer_weights).to(args.device).eval()
+    for p in enhancer.parameters():
+        p.requires_grad_(False)
+
+    def task(denoise, step: int) -> torch.Tensor:
+        def chain(bgr: torch.Tensor) -> torch.Tensor:
+            with torch.no_grad():
+                enhanced = enhancer(bgr.flip(1) / 255.0).clamp(0, 1)
+            return denoise(enhanced).flip(1) * 255.0
+
+        return loss(chain, step)[0]
+
+    task.loss = loss  # type: ignore[attr-defined]  # the frozen tracker's objective, for inspection
+    return task

@@ -17,6 +17,7 @@ Outputs in ``out``: ``checkpoints/last.pt`` (atomic, every ``ckpt_every`` iterat
 from __future__ import annotations
 
 import dataclasses
+import functools
 import logging
 import math
 import sys
@@ -53,11 +54,14 @@ from .stage import add_upsampled_correction, reduce, run_reduced
 
 log = logging.getLogger(__name__)
 
-LOSSES = ("cgd", "mse_sum", "l1")
+LOSSES = ("cgd", "mse_sum", "mse", "l1")
 #: How the network sees a training patch (the stage's ``native`` and ``half`` resolutions).
 TRAIN_RESOLUTIONS = ("native", *REDUCTION)
 #: A frozen feature network for the feature term: N x 3 x H x W RGB [0, 1] -> a map or a list of maps.
 Features = Callable[[torch.Tensor], "torch.Tensor | list[torch.Tensor]"]
+#: A task term: (the network as trained, RGB [0, 1] N x 3 x H x W -> the same; step) -> a scalar loss
+#: (e.g. a frozen tracker's own loss on crops the network denoises; see ``train``'s ``task``).
+Task = Callable[[Callable[[torch.Tensor], torch.Tensor], int], torch.Tensor]
 LOG_FIELDS = [
     "step",
     "lr",
@@ -68,6 +72,7 @@ LOG_FIELDS = [
     "patch",
     "batch",
     "feature",
+    "task",
     "sec_per_iter",
     "val_psnr",
     "val_ssim",
@@ -85,7 +90,8 @@ class TrainPreset:
         grad_clip: max global gradient norm (0: off).
         flat_fraction: share of the run at ``lr`` before the cosine decay.
         kl_weight: weight of the summed KL (``cgd`` loss).
-        loss: ``cgd`` (summed squared error + kl_weight * KL), ``mse_sum`` or ``l1`` (mean).
+        loss: ``cgd`` (summed squared error + kl_weight * KL), ``mse_sum``, ``mse`` or ``l1`` (the last
+            two: means).
         stages: progressive schedule, (fraction of the run, patch, batch) each.
         val_every, ckpt_every, log_every: in iterations.
         precision: ``auto`` (see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA) autocast.
@@ -100,6 +106,8 @@ class TrainPreset:
         feature_weight: weight of the feature term (ours, 0: off): the summed squared difference between
             a frozen feature network's maps of the output and of the clean patch (e.g. the tracker's
             backbone, so the denoiser keeps what the tracker correlates; see :func:`train`'s ``features``).
+        task_weight: weight of the task term (ours, 0: off): a frozen tracker's own training loss on
+            night crops that the network denoises (see :func:`train`'s ``task``).
     """
 
     name: str
@@ -121,6 +129,7 @@ class TrainPreset:
     init: str = "default"
     resolution: str = "native"
     feature_weight: float = 0.0
+    task_weight: float = 0.0
 
     def stage_at(self, step: int) -> tuple[int, int]:
         """(patch, batch) at ``step``."""
@@ -242,6 +251,34 @@ def feature_distance(features: Features, pred: torch.Tensor, clean: torch.Tensor
     return sum(((a.float() - b.float()) ** 2).sum() for a, b in zip(out, target, strict=True))
 
 
+def run_as_stage(net: nn.Module, x: torch.Tensor, factor: int) -> torch.Tensor:
+    """``net`` on RGB [0, 1] N x 3 x H x W as the stage runs it at reduction ``factor`` (1: native),
+    prior-mean latents, clamped to [0, 1]; differentiable (the task term's view of the network)."""
+    h, w = x.shape[2:]
+    out = run_reduced(net, x, factor) if factor > 1 else net(pad_to_multiple(x, 4)[0])
+    return out[:, :, :h, :w].clamp(0, 1)
+
+
+def load_inference_weights(net: nn.Module, weights: str | Path) -> None:
+    """Load inference weights (no DPE, e.g. a bundled ``cgd/small``) into a trainable network: every key of
+    the file must match; only the DPE's (``pe.*``) may be missing, as they are not in inference files."""
+    from ..weights import read_state_dict, resolve_weights
+    from .family import WEIGHTS
+
+    path = resolve_weights(weights, WEIGHTS, "denoiser weights (--init-weights)")
+    state = read_state_dict(path)
+    own = net.state_dict()
+    wrong = [k for k, v in state.items() if k in own and tuple(v.shape) != tuple(own[k].shape)]
+    missing = [k for k in own if k not in state and not k.startswith("pe.")]
+    unexpected = [k for k in state if k not in own] + wrong
+    if missing or unexpected:
+        raise ConfigError(
+            f"{weights}: not weights of this network (missing {missing[:3]}, unexpected or of another "
+            f"shape {unexpected[:3]}); pass --config of the network they were trained as"
+        )
+    net.load_state_dict(state, strict=False)
+
+
 def _generator(seed: int, step: int, rank: int) -> torch.Generator:
     return torch.Generator().manual_seed((seed * 1_000_003 + step * 7_919 + rank * 104_729) % (2**63))
 
@@ -287,6 +324,8 @@ def train(
     command: str | None = None,
     stop_after: int | None = None,
     features: Features | None = None,
+    task: Task | None = None,
+    init_weights: str | Path | None = None,
     **overrides: Any,
 ) -> dict[str, Any]:
     """Train ``model`` on the pairs under ``data``; returns a summary (steps, last metrics, paths).
@@ -294,6 +333,10 @@ def train(
     ``overrides`` replace preset fields (``iters``, ``precision``, ``seed``, ``ckpt_every``, ...).
     ``features``: the frozen feature network of the preset's feature term (required when its
     ``feature_weight`` > 0; the CLI builds it from a tracker with ``--feature-tracker``).
+    ``task``: the task term (required when ``task_weight`` > 0): called with the network as the stage
+    runs it at the preset's resolution (RGB [0, 1] in and out, clamped) and the step; the CLI builds it
+    from a frozen tracker's loss on annotated night sequences with ``--task-tracker``.
+    ``init_weights``: start from these inference weights (a fine-tune; ignored when resuming).
     A checkpoint in ``out/checkpoints/last.pt`` is resumed unless ``resume=False``. ``stop_after``
     ends the run early at that step (checkpointed) without changing its schedule, as a kill would.
     """
@@ -302,6 +345,11 @@ def train(
         raise ConfigError(
             f"training preset '{hp.name}': feature_weight {hp.feature_weight} needs a feature network "
             "(--feature-tracker NAME)"
+        )
+    if hp.task_weight > 0 and task is None:
+        raise ConfigError(
+            f"training preset '{hp.name}': task_weight {hp.task_weight} needs a task term "
+            "(--task-tracker NAME)"
         )
     dist = init_distributed(device)
     dev = torch.device(f"cuda:{dist.local_rank}" if device.startswith("cuda") else device)
@@ -313,6 +361,8 @@ def train(
     net = make_net(model, config, variant).to(dev)
     if hp.init == "identity":
         identity_init(net)
+    if init_weights is not None:
+        load_inference_weights(net, init_weights)
     opt = torch.optim.AdamW(net.parameters(), lr=hp.lr, betas=hp.betas, weight_decay=hp.weight_decay)
     start = 0
     if resume and ckpt.is_file():
@@ -365,6 +415,8 @@ def train(
             pred = add_upsampled_correction(noisy, noisy_in, pred, factor)
         if hp.loss == "l1":
             recon = (pred - clean).abs().mean()
+        elif hp.loss == "mse":
+            recon = ((pred - clean) ** 2).mean()
         else:
             recon = ((pred - clean) ** 2).sum()
         loss = recon + (hp.kl_weight * kl if hp.loss == "cgd" else 0.0)
@@ -372,6 +424,10 @@ def train(
         if hp.feature_weight > 0:
             feature = feature_distance(features, pred, clean)
             loss = loss + hp.feature_weight * feature
+        task_loss = torch.zeros(())
+        if hp.task_weight > 0:
+            task_loss = task(functools.partial(run_as_stage, net, factor=factor), step)
+            loss = loss + hp.task_weight * task_loss
         if not torch.isfinite(loss):
             raise FloatingPointError(f"step {step}: loss is {loss.item()} (lower lr or use fp32)")
         opt.zero_grad(set_to_none=True)
@@ -387,7 +443,7 @@ def train(
             now = time.perf_counter()
             last = dict(
                 step=done, lr=lr, loss=loss.item(), recon=recon.item(), kl=kl.item(),
-                feature=feature.item(), grad_norm=grad_norm,
+                feature=feature.item(), task=task_loss.item(), grad_norm=grad_norm,
                 patch=patch, batch=batch, sec_per_iter=(now - tick) / hp.log_every,
                 val_psnr=val_psnr, val_ssim=val_ssim,
             )  # fmt: skip

@@ -45,3 +45,32 @@ def test_denoise_eval_feature_error_left(tmp_path, capsys):
     assert "feature error left" in capsys.readouterr().out
     rows = json.loads(out.read_text())["rows"]
     assert rows[0]["feature_left"] == 1.0 and 0.0 <= rows[1]["feature_left"] != 1.0
+
+
+def test_train_denoiser_with_a_tracker_task_term(tmp_path, capsys):
+    """--task-tracker: the frozen tracker's loss on annotated sequences joins the pixel loss."""
+    import csv
+
+    import cv2
+
+    from tests.trackers.helpers import synthetic_sequence
+
+    got = tmp_path / "night" / "train"
+    frames, boxes = synthetic_sequence(4, size=(200, 150), start=(50, 40))
+    d = got / "GOT-10k_Train_000001"
+    d.mkdir(parents=True)
+    for i, f in enumerate(frames):
+        cv2.imwrite(str(d / f"{i + 1:08d}.jpg"), f)
+    (d / "groundtruth.txt").write_text("\n".join(",".join(f"{v:.1f}" for v in b) for b in boxes) + "\n")
+    pairs = make_pairs(tmp_path / "p", n=2, size=48)
+    argv = ["-q", "train", "denoiser", "cgd", "--data", str(pairs), "--preset", "smoke", "--config", "tiny"]
+    argv += ["--task-tracker", "siamrpnpp", "--task-tracker-weights", "random", "--task-enhancer", "gamma"]
+    assert main([*argv, "--out", str(tmp_path / "x"), "--task-weight", "0.5"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--task-data" in err[0]
+    argv += ["--task-data", str(got), "--task-batch", "1", "--task-weight", "0.5", "--iters", "2"]
+    assert main([*argv, "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    with open(tmp_path / "o" / "log.csv") as f:
+        rows = list(csv.DictReader(f))
+    task = float(rows[-1]["task"])
+    assert task > 0 and float(rows[-1]["loss"]) > 0.5 * task

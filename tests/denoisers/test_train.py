@@ -202,3 +202,41 @@ def test_tracker_features_are_frozen_and_pass_gradients_to_the_input():
     assert maps.ndim == 4 and maps.shape[0] == 2
     assert x.grad is not None and float(x.grad.abs().sum()) > 0
     assert not any(p.requires_grad for p in features.net.parameters()) and not features.net.training
+
+
+def test_task_term_sees_the_network_as_the_stage_runs_it(tmp_path):
+    """``task_weight``: the task term gets the network at the preset's resolution; ``init_weights`` loads."""
+    from nighttrack.denoisers.stage import CGDStage
+    from nighttrack.denoisers.train import make_net
+    from nighttrack.weights import save_state_dict
+
+    root = make_pairs(tmp_path / "p", n=2, size=48)
+    with pytest.raises(ConfigError, match="needs a task term"):
+        train("cgd", root, tmp_path / "x", preset="smoke", config="tiny", task_weight=1.0, progress=False)
+    start = make_net("cgd", "tiny")
+    init = save_state_dict({k: v for k, v in start.state_dict().items() if not k.startswith("pe.")},
+                           tmp_path / "init.safetensors", half=False)  # fmt: skip
+    calls: list[tuple[int, float]] = []
+    probe = torch.rand(1, 3, 64, 64, generator=torch.Generator().manual_seed(0))
+
+    def task(denoise, step: int) -> torch.Tensor:
+        out = denoise(probe)
+        assert out.shape == probe.shape and out.requires_grad
+        if not calls:  # before the first update the network is the init weights, run as the stage runs it
+            with torch.no_grad():
+                stage = CGDStage(start.eval(), resolution="quarter", precision="fp32", channels_last=False)
+                want = stage(probe)
+            torch.testing.assert_close(out.detach(), want, atol=1e-5, rtol=0)
+        calls.append((step, float(out.detach().mean())))
+        return out.mean()
+
+    result = train(
+        "cgd", root, tmp_path / "t", preset="smoke", config="tiny", resolution="quarter", loss="mse",
+        task_weight=3.0, task=task, init_weights=init, iters=2, progress=False,
+    )  # fmt: skip
+    last = result["last"]
+    assert [s for s, _ in calls] == [0, 1]
+    assert last["task"] == pytest.approx(calls[-1][1], rel=1e-5)
+    assert last["loss"] == pytest.approx(last["recon"] + 3.0 * last["task"], rel=1e-4)
+    with pytest.raises(ConfigError, match="not weights of this network"):
+        train("cgd", root, tmp_path / "b", preset="smoke", config="small", init_weights=init, progress=False)

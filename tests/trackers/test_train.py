@@ -179,3 +179,29 @@ def test_car_targets_and_losses():
     pred = torch.from_numpy(ltrb)[None].clone()
     lc, ll, le = car_losses(cls, pred, cen, torch.from_numpy(label)[None], torch.from_numpy(ltrb)[None])
     assert float(ll) == pytest.approx(0.0, abs=1e-5) and float(le) > 0 and float(lc) > 0
+
+
+def test_tracker_loss_is_frozen_seeded_by_step_and_reaches_the_stage():
+    """trackers.tracker_loss: pysot's loss of a frozen tracker; the gradient reaches only the stage."""
+    from nighttrack.trackers import tracker_loss
+
+    seqs = [_memory_sequence(8, seed=s) for s in range(2)]
+    loss = tracker_loss(seqs, "siamrpnpp", variant="alex-narrow", weights="random", batch=2, seed=3)
+    assert loss.cfg.search_color == 0 and loss.cfg.search_blur == 0 and loss.cfg.search_shift > 0
+    z1, x1, t1 = loss.pairs(5)
+    z2, x2, t2 = loss.pairs(5)
+    assert torch.equal(z1, z2) and torch.equal(x1, x2) and all(torch.equal(a, b) for a, b in zip(t1, t2))
+    assert not torch.equal(loss.pairs(6)[1], x1)
+    assert z1.shape == (2, 3, 127, 127) and x1.shape == (2, 3, 255, 255)
+    gain = torch.ones((), requires_grad=True)
+    total, cls, loc = loss(lambda bgr: bgr * gain, 5)
+    parts = float(cls.detach()) + loss.cfg.loc_weight * float(loc.detach())
+    assert float(total.detach()) == pytest.approx(parts)
+    total.backward()
+    assert gain.grad is not None and float(gain.grad.abs()) > 0
+    assert all(p.grad is None for p in loss.net.parameters())
+    with torch.no_grad():
+        again, _, _ = loss(lambda bgr: bgr, 5)
+    assert float(again) == pytest.approx(float(total.detach()), rel=1e-5)  # same step, same pairs and labels
+    with pytest.raises(ConfigError, match="anchor head"):
+        tracker_loss(seqs, "siamcar", weights="random")

@@ -11,6 +11,16 @@ configs:
     neg: 0.1
     frame_range: 30
     pairs_per_epoch: 3200
+  siamrpnpp-task:            # the frozen tracker's loss as a stage's objective (trackers/task.py): siamrpnpp-cpu's
+    end_lr: 0.001            # pairs with the colour and blur augmentations off, so that the stage sees the
+    warmup_epochs: 2         # camera's crops as the chain hands them over
+    warmup_start_lr: 0.002
+    neg: 0.1
+    frame_range: 30
+    pairs_per_epoch: 3200
+    template_color: 0.0
+    search_color: 0.0
+    search_blur: 0.0
   siamcar:                   # SiamCAR's config.yaml (TRAIN / DATASET), search 255, 25 x 25 map
     output_size: 25
     batch_size: 80

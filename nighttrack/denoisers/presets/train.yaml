@@ -123,3 +123,28 @@ smoke:
   precision: fp32
   seed: 0
   init: identity
+cpu-chain-tracker:
+  # A fine-tune of cgd/small for the tracker itself (issue 11; --init-weights cgd/small): the loss is the
+  # frozen daylight tracker's own pysot loss (cls + 1.2 loc) on night template/search pairs that went
+  # through dce/night and the network (--task-tracker siamrpnpp --task-data NIGHT_SEQUENCES), plus the
+  # mean squared error on the enhanced pairs (weight 100 against the task term: here 1 against 0.01),
+  # which keeps it a denoiser rather than a colour transform (weights/README.md). 600 iterations at a
+  # low flat-free cosine rate from the bundled weights.
+  iters: 600
+  lr: 2.0e-4
+  min_lr: 1.0e-6
+  betas: [0.9, 0.999]
+  weight_decay: 0.0
+  grad_clip: 0.1
+  flat_fraction: 0.0
+  kl_weight: 0.0
+  loss: mse
+  stages: [[1.0, 128, 4]]
+  val_every: 100
+  ckpt_every: 25
+  log_every: 10
+  precision: auto
+  seed: 100
+  init: default
+  resolution: quarter
+  task_weight: 0.01
