@@ -36,6 +36,8 @@ from .stage import Stage
 Kind = Literal["template", "search"]
 #: The stage orders :func:`build_chain` knows (see the module docstring).
 STAGE_ORDERS = ("paper", "cgdenoiser-siamrpn", "cgdenoiser-other")
+#: Which crops the denoiser runs on (:func:`build_chain`'s ``denoise_crops``).
+DENOISE_CROPS = ("both", "search", "template")
 
 
 def patch_planes(patch: np.ndarray, rgb: bool = False, device: torch.device | str = "cpu") -> torch.Tensor:
@@ -207,6 +209,7 @@ def build_chain(
     stage_order: str = "paper",
     channel_order: Literal["rgb", "bgr"] = "rgb",
     precision: Precision = "auto",
+    denoise_crops: str = "both",
 ) -> StageChain:
     """A :class:`StageChain` for the template and search crops from an enhancer and/or a denoiser.
 
@@ -215,12 +218,17 @@ def build_chain(
         stage_order: one of :data:`STAGE_ORDERS`.
         channel_order: ``rgb`` (default) or ``bgr`` (the official quirk).
         precision: one of :data:`nighttrack.precision.PRECISIONS` (``auto`` resolved when the chain runs).
+        denoise_crops: ``both`` (default, the paper's chain), ``search`` (the denoiser on the search
+            crops only; the template is only enhanced) or ``template`` (on the template only); the
+            enhancer runs on both crops in every case.
 
     Raises:
-        UnknownNameError: an unknown ``stage_order`` (the message lists the valid ones).
+        UnknownNameError: an unknown ``stage_order`` or ``denoise_crops`` (the message lists the valid ones).
     """
     if stage_order not in STAGE_ORDERS:
         raise UnknownNameError("stage order", stage_order, STAGE_ORDERS)
+    if denoise_crops not in DENOISE_CROPS:
+        raise UnknownNameError("denoise crops", denoise_crops, DENOISE_CROPS)
     e = [enhancer] if enhancer is not None else []
     d = [denoiser] if denoiser is not None else []
     if stage_order == "paper":
@@ -229,4 +237,8 @@ def build_chain(
         template, search = d + e, e + d
     else:
         template, search = d + e, d + e
+    if denoise_crops == "search":
+        template = e
+    elif denoise_crops == "template":
+        search = e
     return StageChain(template, search, channel_order=channel_order, precision=precision)

@@ -63,6 +63,8 @@ class RunSpec:
         preset: tracker hyperparameter preset name (e.g. a paper's values); ``None``: the default.
         order: ``paper`` or ``official`` (see the module docstring).
         channel_order: ``rgb`` (default) or ``bgr`` (official quirk: BGR crops fed to RGB networks).
+        denoise_crops: ``both`` (default), ``search`` or ``template``: which crops the denoiser runs on
+            (:func:`nighttrack.chain.build_chain`).
         device: ``cpu`` or ``cuda``.
         precision: ``auto`` (default: bf16 where it is native, AMX / AVX-512 BF16 CPUs and CUDA, else
             fp32; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (tracker and stages).
@@ -87,6 +89,7 @@ class RunSpec:
     preset: str | None = None
     order: Order = "paper"
     channel_order: Literal["rgb", "bgr"] = "rgb"
+    denoise_crops: str = "both"
     device: str = "cpu"
     precision: str = "auto"
     backend: str = "torch"
@@ -97,6 +100,12 @@ class RunSpec:
             raise InputContractError(f"order: expected 'paper' or 'official', got {self.order!r}")
         if self.channel_order not in ("rgb", "bgr"):
             raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {self.channel_order!r}")
+        from .chain import DENOISE_CROPS
+
+        if self.denoise_crops not in DENOISE_CROPS:
+            raise InputContractError(
+                f"denoise_crops: expected one of {', '.join(DENOISE_CROPS)}, got {self.denoise_crops!r}"
+            )
         check_precision(self.precision)
         if self.backend != "torch":
             from .onnx_backend import check_backend
@@ -124,8 +133,8 @@ class RunSpec:
 
         With ``variant=None`` the name has no variant part; :meth:`resolved` fills in the default first.
 
-        E.g. ``siamrpnpp-alex+dce+cgd``; ``_official-order``, ``_bgr`` and ``_bf16`` are appended when
-        those modes are on, so runs that give different numbers never share a folder.
+        E.g. ``siamrpnpp-alex+dce+cgd``; ``_official-order``, ``_bgr``, ``_denoise-search`` and ``_bf16`` are
+        appended when those modes are on, so runs that give different numbers never share a folder.
         """
         name = self.tracker + (f"-{self.variant}" if self.variant else "")
         for stage in (self.enhancer, self.denoiser):
@@ -135,6 +144,8 @@ class RunSpec:
             name += "_official-order"
         if self.channel_order == "bgr" and self.has_stages:
             name += "_bgr"
+        if self.denoise_crops != "both" and not _is_none(self.denoiser):
+            name += f"_denoise-{self.denoise_crops}"
         precision = self.resolved_precision  # auto names the run by what it runs: fp32 on AVX2, bf16 on AMX
         if precision != "fp32":
             name += f"_{precision}"
@@ -216,6 +227,7 @@ class RunSpec:
             stage_order=stage_order,
             channel_order=self.channel_order,
             precision=self.precision,
+            denoise_crops=self.denoise_crops,
         )
 
     def build_tracker(self, chain: Any = None):

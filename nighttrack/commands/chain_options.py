@@ -62,6 +62,13 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
         default="rgb",
         help="rgb (default) or bgr (official quirk: BGR crops fed to networks trained on RGB)",
     )
+    g.add_argument(
+        "--denoise-crops",
+        choices=("both", "search", "template"),
+        default="both",
+        help="which crops the denoiser runs on: both (default, the paper's chain), search (the template is "
+        "only enhanced) or template",
+    )
     g.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     g.add_argument(
         "--precision",
@@ -103,6 +110,7 @@ def run_spec(args: argparse.Namespace, **changes: Any):
         preset=args.preset,
         order=args.order,
         channel_order=args.channel_order,
+        denoise_crops=getattr(args, "denoise_crops", "both"),
         device=args.device,
         precision=args.precision,
         backend=getattr(args, "backend", "torch"),

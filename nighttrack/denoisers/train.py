@@ -108,6 +108,10 @@ class TrainPreset:
             backbone, so the denoiser keeps what the tracker correlates; see :func:`train`'s ``features``).
         task_weight: weight of the task term (ours, 0: off): a frozen tracker's own training loss on
             night crops that the network denoises (see :func:`train`'s ``task``).
+        latents: ``posterior`` (the official training: CGD's latents come from the DPE, which sees the
+            clean patch, and the KL ties them to the prior) or ``mean`` (ours: the prior-mean latents
+            the stage runs with, no DPE; the pixel loss then constrains exactly the inference output,
+            as the task term does).
     """
 
     name: str
@@ -130,6 +134,7 @@ class TrainPreset:
     resolution: str = "native"
     feature_weight: float = 0.0
     task_weight: float = 0.0
+    latents: str = "posterior"
 
     def stage_at(self, step: int) -> tuple[int, int]:
         """(patch, batch) at ``step``."""
@@ -165,6 +170,8 @@ def get_train_preset(name: str, **overrides: Any) -> TrainPreset:
         raise ConfigError(f"{source}: init must be default or identity")
     if hp.loss not in LOSSES:
         raise ConfigError(f"{source}: loss must be one of {LOSSES}")
+    if hp.latents not in ("posterior", "mean"):
+        raise ConfigError(f"{source}: latents must be posterior or mean")
     if hp.resolution not in TRAIN_RESOLUTIONS:
         raise ConfigError(f"{source}: resolution must be one of {TRAIN_RESOLUTIONS}")
     if abs(sum(s[0] for s in hp.stages) - 1.0) > 1e-3:
@@ -229,14 +236,15 @@ def identity_init(net: nn.Module) -> None:
 
 
 class _TrainStep(nn.Module):
-    """What DDP wraps: one training forward returning (output, kl)."""
+    """What DDP wraps: one training forward returning (output, kl); ``posterior``: the DPE's latents."""
 
-    def __init__(self, net: nn.Module):
+    def __init__(self, net: nn.Module, posterior: bool = True):
         super().__init__()
         self.net = net
+        self.posterior = posterior
 
     def forward(self, clean: torch.Tensor, noisy: torch.Tensor, generator: torch.Generator | None):
-        if hasattr(self.net, "forward_train"):
+        if self.posterior and hasattr(self.net, "forward_train"):
             return self.net.forward_train(clean, noisy, generator)
         return self.net(noisy), torch.zeros((), device=noisy.device)
 
@@ -368,7 +376,7 @@ def train(
     if resume and ckpt.is_file():
         start = load_training_state(ckpt, net, opt)["step"]
         log.info("resumed %s at step %d", ckpt, start)
-    step_module: nn.Module = _TrainStep(net)
+    step_module: nn.Module = _TrainStep(net, posterior=hp.latents == "posterior")
     if dist.enabled:
         from torch.nn.parallel import DistributedDataParallel
 

@@ -93,6 +93,29 @@ def test_stage_orders(tracker, order, template, search):
     assert float(chain(_crop(), "search").mean()) / 255 == pytest.approx(expect[search[0]], abs=1e-5)
 
 
+@pytest.mark.parametrize(
+    ("crops", "order", "template", "search"),
+    [
+        ("search", "paper", ["double"], ["double", "square"]),
+        ("template", "paper", ["double", "square"], ["double"]),
+        ("search", "official", ["double"], ["double", "square"]),  # the order of what is left is kept
+        ("template", "official", ["square", "double"], ["double"]),
+    ],
+)
+def test_denoise_crops_choose_where_the_denoiser_runs(crops, order, template, search):
+    spec = RunSpec(tracker="siamrpnpp", variant="x", enhancer="double", denoiser="square", order=order,
+                   denoise_crops=crops)  # fmt: skip
+    chain = spec.build_chain(stages=(Double(), Square()))
+    assert chain.names("template") == template and chain.names("search") == search
+    assert (
+        spec.run_name.endswith(f"_denoise-{crops}")
+        and "_denoise" not in spec.replace(denoise_crops="both").run_name
+    )
+    assert "_denoise" not in spec.replace(denoiser="none").run_name  # no denoiser: the mode changes nothing
+    with pytest.raises(InputContractError, match="denoise_crops: expected one of both, search, template"):
+        RunSpec(denoise_crops="neither")
+
+
 def test_chain_with_one_stage_and_none():
     spec = RunSpec(tracker="siamrpnpp", variant="x", enhancer="double")
     chain = spec.build_chain(stages=(Double(), None))

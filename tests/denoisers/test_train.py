@@ -232,11 +232,15 @@ def test_task_term_sees_the_network_as_the_stage_runs_it(tmp_path):
 
     result = train(
         "cgd", root, tmp_path / "t", preset="smoke", config="tiny", resolution="quarter", loss="mse",
-        task_weight=3.0, task=task, init_weights=init, iters=2, progress=False,
+        task_weight=3.0, task=task, init_weights=init, iters=2, progress=False, latents="mean",
     )  # fmt: skip
     last = result["last"]
     assert [s for s, _ in calls] == [0, 1]
     assert last["task"] == pytest.approx(calls[-1][1], rel=1e-5)
     assert last["loss"] == pytest.approx(last["recon"] + 3.0 * last["task"], rel=1e-4)
+    assert last["kl"] == 0.0  # latents: mean, the stage's prior-mean path, no DPE
+    assert get_train_preset("cpu-chain-tracker").latents == "mean"
+    with pytest.raises(ConfigError, match="latents must be"):
+        get_train_preset("smoke", latents="dpe")
     with pytest.raises(ConfigError, match="not weights of this network"):
         train("cgd", root, tmp_path / "b", preset="smoke", config="small", init_weights=init, progress=False)

@@ -148,3 +148,4 @@ cpu-chain-tracker:
   init: default
   resolution: quarter
   task_weight: 0.01
+  latents: mean
