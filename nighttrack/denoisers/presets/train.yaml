@@ -128,8 +128,9 @@ cpu-chain-tracker:
   # frozen daylight tracker's own pysot loss (cls + 1.2 loc) on night template/search pairs that went
   # through dce/night and the network (--task-tracker siamrpnpp --task-data NIGHT_SEQUENCES), plus the
   # mean squared error on the enhanced pairs (weight 100 against the task term: here 1 against 0.01),
-  # which keeps it a denoiser rather than a colour transform (weights/README.md). 600 iterations at a
-  # low flat-free cosine rate from the bundled weights.
+  # both through the stage's own prior-mean path. 600 iterations at a low cosine rate from the bundled
+  # weights. Measured, not bundled: it shifts colours (PSNR below the noisy input) and tracks no better
+  # than cgd/small on the tuning split (weights/README.md).
   iters: 600
   lr: 2.0e-4
   min_lr: 1.0e-6
