@@ -305,13 +305,7 @@ def validate(
     for noisy_path, clean_path in pairs[: limit or None]:
         a, b = load_pair(noisy_path, clean_path)
         x, y = bgr_to_tensor(a).to(device), bgr_to_tensor(b).to(device)
-        h, w = x.shape[2:]
-        factor = REDUCTION.get(resolution, 1)
-        if factor > 1:
-            out = run_reduced(net, x, factor)
-        else:
-            out = net(pad_to_multiple(x, 4)[0])
-        out = out[:, :, :h, :w].clamp(0, 1)
+        out = run_as_stage(net, x, REDUCTION.get(resolution, 1))
         ps.append(psnr(out, y))
         ss.append(ssim(out, y))
     net.train(was_training)
