@@ -26,6 +26,12 @@ import torch
 from nighttrack.errors import ConfigError
 from nighttrack.types import TrackSequence
 
+from .family import TRACKERS
+from .presets import default_variant, load_variant
+from .targets import rpn_losses, training_anchors
+from .train import _targets, _train_yaml, load_train_config
+from .train_data import PairSampler
+
 #: A stage under training: N x 3 x H x W **BGR 0-255** float crops -> the same, differentiable.
 Preprocess = Callable[[torch.Tensor], torch.Tensor]
 
@@ -58,15 +64,9 @@ class TrackerLoss:
         config: str = "siamrpnpp-task",
         device: str = "cpu",
     ):
-        from .family import TRACKERS
-        from .presets import default_variant, load_variant
-        from .targets import training_anchors
-        from .train import _train_yaml, load_train_config
-        from .train_data import PairSampler
-
         variant = variant or default_variant(name)
         spec = load_variant(name, variant)
-        if name != "siamrpnpp" or spec.model.head == "car":
+        if name != "siamrpnpp":
             raise ConfigError(
                 f"--task-tracker {name}/{variant}: the tracker-loss term needs an anchor head (siamrpnpp)"
             )
@@ -86,18 +86,13 @@ class TrackerLoss:
     def pairs(self, step: int) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, ...]]:
         """The pairs of ``step``: templates B x 3 x 127 x 127, searches B x 3 x 255 x 255 (BGR 0-255
         float) and the anchor labels (cls B x A x S x S, delta B x 4 x A x S x S, weight B x A x S x S)."""
-        from .targets import anchor_target
-
         rng = np.random.default_rng([self.seed, int(step)])
         self.sampler.rng = rng
         z, x, boxes, negative = self.sampler.batch(self.batch)
-        labels = zip(*(anchor_target(self.anchors, b, n, self.cfg, rng) for b, n in zip(boxes, negative)))
-        targets = tuple(torch.from_numpy(np.stack(t)).to(self.device) for t in labels)
+        targets = tuple(t.to(self.device) for t in _targets(boxes, negative, self.anchors, self.cfg, rng))
         return torch.from_numpy(z).to(self.device), torch.from_numpy(x).to(self.device), targets
 
     def __call__(self, preprocess: Preprocess, step: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        from .targets import rpn_losses
-
         z, x, (cls, delta, weight) = self.pairs(step)
         outs = self.net(preprocess(z), preprocess(x))
         loss_cls, loss_loc = rpn_losses(outs["cls"], outs["loc"], cls, delta, weight)

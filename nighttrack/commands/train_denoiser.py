@@ -169,7 +169,7 @@ def tracker_features(spec: str, device: str = "cpu", weights: str | None = None)
     return features
 
 
-def tracker_task(args: argparse.Namespace, seed: int | None = None):
+def tracker_task(args: argparse.Namespace, seed: int):
     """The task term of ``--task-tracker``: the frozen tracker's pysot loss on pairs of ``--task-data``,
     their crops (BGR 0-255) run through the frozen ``--task-enhancer`` and then the network under
     training, as the chain runs them (RGB [0, 1] between the stages)."""
@@ -186,12 +186,10 @@ def tracker_task(args: argparse.Namespace, seed: int | None = None):
         variant=variant or None,
         weights=args.task_tracker_weights,
         batch=args.task_batch,
-        seed=0 if seed is None else seed,
+        seed=seed,
         device=args.device,
     )
     enhancer = build_enhancer(args.task_enhancer, weights=args.task_enhancer_weights).to(args.device).eval()
-    for p in enhancer.parameters():
-        p.requires_grad_(False)
 
     def task(denoise, step: int) -> torch.Tensor:
         def chain(bgr: torch.Tensor) -> torch.Tensor:

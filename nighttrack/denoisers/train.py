@@ -270,15 +270,14 @@ def run_as_stage(net: nn.Module, x: torch.Tensor, factor: int) -> torch.Tensor:
 def load_inference_weights(net: nn.Module, weights: str | Path) -> None:
     """Load inference weights (no DPE, e.g. a bundled ``cgd/small``) into a trainable network: every key of
     the file must match; only the DPE's (``pe.*``) may be missing, as they are not in inference files."""
-    from ..weights import read_state_dict, resolve_weights
+    from ..weights import compare_state_dict, read_state_dict, resolve_weights
     from .family import WEIGHTS
 
     path = resolve_weights(weights, WEIGHTS, "denoiser weights (--init-weights)")
     state = read_state_dict(path)
-    own = net.state_dict()
-    wrong = [k for k, v in state.items() if k in own and tuple(v.shape) != tuple(own[k].shape)]
-    missing = [k for k in own if k not in state and not k.startswith("pe.")]
-    unexpected = [k for k in state if k not in own] + wrong
+    missing, unexpected, misshaped = compare_state_dict(net, state)
+    missing = [k for k in missing if not k.startswith("pe.")]
+    unexpected += misshaped
     if missing or unexpected:
         raise ConfigError(
             f"{weights}: not weights of this network (missing {missing[:3]}, unexpected or of another "
