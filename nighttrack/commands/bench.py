@@ -313,7 +313,9 @@ def measure(
     loaded = [short.frame(i) for i in range(n)]
     box = short.init_box
     with_chain = step_ms(tracker, loaded, box, warmup)
-    bare = spec.replace(enhancer="none", denoiser="none").build_tracker() if chain is not None else tracker
+    # an export folder holds one chain: the tracker alone under ONNX Runtime comes from the cache
+    bare_spec = spec.replace(enhancer="none", denoiser="none", onnx_dir=None)
+    bare = bare_spec.build_tracker() if chain is not None else tracker
     without = step_ms(bare, loaded, box, warmup) if chain is not None else with_chain
     result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
     if chain is not None:
