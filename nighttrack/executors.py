@@ -26,6 +26,10 @@ _WORKER: dict[str, Any] = {}
 def _set_threads(threads: int) -> None:
     import torch
 
+    from .allocator import keep_freed_memory
+
+    keep_freed_memory()  # a spawned or dask worker does not inherit the parent's allocator setting
+
     if threads > 0 and torch.get_num_threads() != threads:
         torch.set_num_threads(threads)
 
