@@ -24,8 +24,8 @@ def keep_freed_memory() -> bool:
     (``scripts/bench_allocator.py`` measures what that costs against an untouched process). With this
     setting the process holds on to its peak heap instead (a few hundred MB for the chain), which is what
     an inference or training worker wants. Every command calls it once (``nighttrack.cli``), and so do
-    the runner's workers; ``NIGHTTRACK_KEEP_FREED_MEMORY=0`` leaves the allocator alone. Numerics are
-    unchanged.
+    the runner's worker processes (not a library caller's own process); ``NIGHTTRACK_KEEP_FREED_MEMORY=0``
+    leaves the allocator alone. Numerics are unchanged.
 
     Returns:
         Whether the allocator was changed (``False`` where the C library is not glibc, e.g. macOS, or

@@ -11,6 +11,7 @@ import signal
 from collections.abc import Callable
 from typing import Any, Literal
 
+from .allocator import keep_freed_memory
 from .errors import InputContractError, NightTrackError
 from .loop import SequenceOutcome, one_line, run_guarded
 from .types import Tracker, TrackSequence
@@ -26,16 +27,13 @@ _WORKER: dict[str, Any] = {}
 def _set_threads(threads: int) -> None:
     import torch
 
-    from .allocator import keep_freed_memory
-
-    keep_freed_memory()  # a spawned or dask worker does not inherit the parent's allocator setting
-
     if threads > 0 and torch.get_num_threads() != threads:
         torch.set_num_threads(threads)
 
 
 def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
+    keep_freed_memory()  # a spawned worker does not inherit the parent's allocator setting
     _set_threads(threads)
     _WORKER.clear()
     _WORKER.update(factory=factory, tracker=None, queue=queue)
@@ -54,6 +52,7 @@ def _worker_task(sequence: TrackSequence, seed: int) -> SequenceOutcome:
 
 def _dask_task(factory: TrackerFactory, key: str, threads: int, sequence: TrackSequence, seed: int):
     """Run on a dask worker; the tracker is cached per worker process under ``key``."""
+    keep_freed_memory()
     _set_threads(threads)
     cache = _WORKER.setdefault("dask", {})
     if key not in cache:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 
@@ -59,3 +60,17 @@ def test_glibc_accepts_the_values():
     code = "from nighttrack.allocator import keep_freed_memory; print(keep_freed_memory())"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "True"
+
+
+def test_a_pool_worker_sets_it_and_a_library_caller_keeps_its_own(fake):
+    from nighttrack import executors
+
+    executors._set_threads(1)  # the serial executor runs in the caller's process: left alone
+    assert fake.calls == []
+    handler = signal.getsignal(signal.SIGINT)
+    try:
+        executors._worker_init(lambda: None, 1, None)  # a pool worker's initializer
+    finally:
+        signal.signal(signal.SIGINT, handler)
+        executors._WORKER.clear()
+    assert len(fake.calls) == 3
