@@ -22,22 +22,18 @@ import resource
 import statistics
 import subprocess
 import sys
-import time
 
 SETTINGS = ("default", "kept")
 
 
-def per_frame(tracker, frames, box) -> tuple[float, float]:
-    """Median CPU ms per ``track`` call and minor page faults per call over one pass."""
-    tracker.init(frames[0], box)
-    times = []
+def part_ms(tracker, frames, box) -> tuple[float, float]:
+    """Median CPU ms per ``track`` call (``nighttrack bench``'s timing) and minor page faults per frame."""
+    from nighttrack.commands.bench import per_frame
+
     faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    for frame in frames[1:]:
-        tic = time.process_time()
-        tracker.track(frame)
-        times.append(time.process_time() - tic)
+    cpu = per_frame({"part": tracker}, frames, box, passes=1, warmup=0)["parts"]["part"]["frame_cpu_ms"]
     faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults
-    return statistics.median(times) * 1e3, faults / (len(frames) - 1)
+    return cpu, faults / (len(frames) - 1)
 
 
 def child(args: argparse.Namespace) -> None:
@@ -60,9 +56,9 @@ def child(args: argparse.Namespace) -> None:
     out = {"frames": len(frames) - 1, "sequence": seq.name}
     with torch.inference_mode():
         for tracker in parts.values():
-            per_frame(tracker, frames[:6], seq.init_box)  # warm-up
+            part_ms(tracker, frames[:6], seq.init_box)  # warm-up
         for name, tracker in parts.items():
-            out[name] = per_frame(tracker, frames, seq.init_box)
+            out[name] = part_ms(tracker, frames, seq.init_box)
     print(json.dumps(out))
 
 
