@@ -272,9 +272,11 @@ class CameraModel:
             noisy = jpeg_roundtrip(noisy, self.params.jpeg_quality)
         return noisy, (self.finish(self.process(raw), noisy=False) if clean else None)
 
-    def finish(self, image_bgr: np.ndarray, noisy: bool = True) -> np.ndarray:
+    def finish(
+        self, image_bgr: np.ndarray, noisy: bool = True, noise_from: np.ndarray | None = None
+    ) -> np.ndarray:
         """The camera's processing after the sensor (:func:`camera_pipeline`) with this camera's settings."""
-        return camera_pipeline(image_bgr, self.params, noisy)
+        return camera_pipeline(image_bgr, self.params, noisy, noise_from)
 
 
 def jpeg_roundtrip(image_bgr: np.ndarray, quality: int) -> np.ndarray:
@@ -313,7 +315,9 @@ def noise_level(plane: np.ndarray) -> float:
 _MAD_TO_SIGMA = 0.6745
 
 
-def camera_pipeline(image_bgr: np.ndarray, params: CameraParams, noisy: bool = True) -> np.ndarray:
+def camera_pipeline(
+    image_bgr: np.ndarray, params: CameraParams, noisy: bool = True, noise_from: np.ndarray | None = None
+) -> np.ndarray:
     """The camera's processing after the sensor: noise reduction, sharpening, 4:2:0 video block coding.
 
     On YCrCb of the processed 8-bit frame (what a camera's ISP and encoder work on):
@@ -328,15 +332,25 @@ def camera_pipeline(image_bgr: np.ndarray, params: CameraParams, noisy: bool = T
 
     ``noisy=False`` is the same camera on a noise-free exposure (the clean target): the same filters,
     which adapt to the (near zero) noise they measure, and no block coding (its artefacts are not part
-    of the clean target). Input and output H x W x 3 uint8 BGR.
+    of the clean target).
+
+    ``noise_from`` (the processed *noisy* render of the same exposure, same shape) is the ``camera``
+    clean target instead: the filters take their strength from that frame's noise, as the camera did
+    for the stored frame, and the block coding is applied. The output is what the camera would have
+    written had the sensor added no noise: the stored frame's smoothing and coding kept, only the noise
+    gone (what a denoiser can remove; :func:`camera_pipeline` with ``noisy=False`` also asks it to undo
+    the camera's noise reduction and coding). Input and output H x W x 3 uint8 BGR.
     """
     p = params
     if not (p.nr_luma or p.nr_chroma or p.sharpen or p.video_quality):
         return image_bgr
     ycc = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2YCrCb)
+    if noise_from is not None and noise_from.shape != image_bgr.shape:
+        raise InputContractError(f"noise_from: expected the shape {image_bgr.shape}, got {noise_from.shape}")
+    ref = ycc if noise_from is None else cv2.cvtColor(noise_from, cv2.COLOR_BGR2YCrCb)
     y = ycc[..., 0]
     if p.nr_luma > 0:
-        sigma = max(noise_level(y), 0.5)
+        sigma = max(noise_level(ref[..., 0]), 0.5)
         y = cv2.bilateralFilter(y, _NR_DIAMETER, p.nr_luma * sigma, _NR_SPACE_SIGMA)
     if p.sharpen > 0:
         blur = cv2.GaussianBlur(y, (0, 0), 1.0)
@@ -346,14 +360,17 @@ def camera_pipeline(image_bgr: np.ndarray, params: CameraParams, noisy: bool = T
     if p.nr_chroma > 0:
         half = cv2.resize(chroma, (w // 2, h // 2), interpolation=cv2.INTER_AREA)
         # stronger where the colour noise is stronger (a camera's chroma filter follows its gain)
-        noise = max(noise_level(half[..., 0]), noise_level(half[..., 1]))
+        half_ref = half
+        if noise_from is not None:
+            half_ref = cv2.resize(ref[..., 1:], (w // 2, h // 2), interpolation=cv2.INTER_AREA)
+        noise = max(noise_level(half_ref[..., 0]), noise_level(half_ref[..., 1]))
         half = cv2.GaussianBlur(half, (0, 0), p.nr_chroma * (1.0 + noise / _CHROMA_NOISE_UNIT))
         chroma = cv2.resize(half, (w, h), interpolation=cv2.INTER_LINEAR)
         # shadows lose their colour (chroma suppression near black): dark noise turns grey, not magenta
         keep = np.minimum(ycc[..., 0].astype(np.float32) / _CHROMA_KNEE, 1.0)[:, :, None]
         chroma = (_CHROMA_ZERO + (chroma.astype(np.float32) - _CHROMA_ZERO) * keep + 0.5).astype(np.uint8)
     out = cv2.cvtColor(np.dstack([y, chroma]), cv2.COLOR_YCrCb2BGR)
-    if noisy and p.video_quality:
+    if (noisy or noise_from is not None) and p.video_quality:
         out = jpeg_roundtrip(out, p.video_quality)
     return out
 

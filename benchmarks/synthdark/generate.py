@@ -225,46 +225,63 @@ def generate_benchmark(
     return out
 
 
-#: Folder of the noise-free copy written by :func:`write_clean_copy`, and its JPEG quality (near lossless:
-#: the copy stands for a perfect denoiser's output, which the night frames' coding would blur again).
-CLEAN_DIR, CLEAN_QUALITY = "clean", 98
+#: Folder of the noise-free copy written by :func:`write_clean_copy` per target, and the ``exposure``
+#: copy's JPEG quality (near lossless: the copy stands for a perfect denoiser's output, which the night
+#: frames' coding would blur again; the ``camera`` copy is stored as the night frames are).
+CLEAN_DIRS = {"exposure": "clean", "camera": "clean-camera"}
+CLEAN_QUALITY = 98
 
 
-def _write_clean_sequence(job: tuple[Path, int, int, Preset, int, float | None, str]) -> str:
+def _write_clean_sequence(job: tuple[Path, int, int, Preset, int, float | None, str, str]) -> str:
     import torch
 
     torch.set_num_threads(1)
-    root, seed, k, preset, frames, light, name = job
+    root, seed, k, preset, frames, light, name, target = job
     plan, params, renderer = render_sequence(seed, k, preset, frames, light)
     if f"{plan.cls}{k + 1}" != name:
         raise DataFormatError(f"sequence {k + 1} is {name} in the manifest; this generator plans another")
     camera = CameraModel(params)
+    # the night frames' own noise stream (as in _write_sequence), so that the camera target's filters
+    # see the very noise the stored frame had
+    noise_rng = np.random.default_rng([int(seed), int(k), 1])
     out = root / "data_seq" / name
     out.mkdir(parents=True)
     for t in range(plan.frames):
         frame = renderer.render(t)
         raw = camera.expose(camera.unprocess(frame.day), frame.light)
-        clean = camera.finish(camera.process(raw), noisy=False)
-        (out / f"{t + 1:05d}.jpg").write_bytes(_encode(clean, CLEAN_QUALITY))
+        if target == "camera":
+            noisy = camera.process(add_noise(raw, params, noise_rng))
+            clean = camera.finish(camera.process(raw), noise_from=noisy)
+            quality = preset.jpeg_quality
+        else:
+            clean, quality = camera.finish(camera.process(raw), noisy=False), CLEAN_QUALITY
+        (out / f"{t + 1:05d}.jpg").write_bytes(_encode(clean, quality))
     return name
 
 
-def write_clean_copy(root: str | os.PathLike, workers: int = 1) -> Path:
-    """Add the noise-free night copy ``<root>/clean/`` to a SynthDark benchmark (an oracle experiment).
+def write_clean_copy(root: str | os.PathLike, workers: int = 1, target: str = "exposure") -> Path:
+    """Add a noise-free night copy to a SynthDark benchmark (an oracle experiment).
 
-    Each frame is the same night exposure as in ``<root>/data_seq`` through the same camera processing,
-    without the sensor noise (what the CGD training pairs use as the clean side), stored at JPEG quality
-    98; the annotations and attribute files are copied. Running the chain on it bounds what any denoiser
-    trained towards that target can give. Re-renders every frame from the manifest (seed, preset, per
-    sequence its length and light), about the benchmark's generation time.
+    ``target="exposure"`` writes ``<root>/clean/``: each frame is the same night exposure as in
+    ``<root>/data_seq`` without the sensor noise, sharpened by the camera but without its noise
+    reduction or block coding (what the default CGD training pairs use as the clean side), stored at JPEG
+    quality 98. ``target="camera"`` writes ``<root>/clean-camera/``: the same exposure through the camera
+    exactly as the stored frame went (noise reduction as strong as that frame's own noise asked for,
+    the same block coding, stored at the benchmark's JPEG quality): only the noise is gone, the part a
+    denoiser can remove. The annotations and attribute files are copied. Running the chain on a copy
+    bounds what a denoiser trained towards that target can give. Re-renders every frame from the
+    manifest (seed, preset, per sequence its length and light), about the benchmark's generation time.
 
     Args:
         root: a SynthDark benchmark folder (with ``synthdark.json``).
         workers: processes (one sequence at a time each).
+        target: ``exposure`` or ``camera`` (keys of :data:`CLEAN_DIRS`).
 
     Returns:
-        ``<root>/clean`` (written beside, then renamed: complete or absent).
+        the copy's folder (written beside, then renamed: complete or absent).
     """
+    if target not in CLEAN_DIRS:
+        raise UnknownNameError("clean target", target, tuple(CLEAN_DIRS))
     import json
 
     root = Path(root)
@@ -276,11 +293,12 @@ def write_clean_copy(root: str | os.PathLike, workers: int = 1) -> Path:
         jobs_of = [(int(manifest["seed"]), r["index"], r["frames"], r["name"]) for r in manifest["sequences"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise DataFormatError(f"{root / MANIFEST}: not a SynthDark manifest ({exc})") from None
-    out = root / CLEAN_DIR
+    out = root / CLEAN_DIRS[target]
     if out.exists():
         raise InputContractError(f"{out}: exists already")
     with atomic_dir(out) as tmp:
-        jobs = [(tmp, seed, k, cfg, frames, manifest.get("light"), name) for seed, k, frames, name in jobs_of]
+        light = manifest.get("light")
+        jobs = [(tmp, seed, k, cfg, frames, light, name, target) for seed, k, frames, name in jobs_of]
         if workers > 1 and len(jobs) > 1:
             import multiprocessing as mp
 

@@ -14,6 +14,12 @@ denoiser meets after an enhancer) and ``scene`` (the tracker's search region aro
 rendered SynthDark night scene, as the benchmark stores it (camera pipeline, JPEG), and the same crop of
 the noise-free exposure: apply an enhancer to both to get the pairs the chain's denoiser sees). Pair
 ``i`` depends only on ``(seed, i)``, so any number of workers gives byte-identical files.
+
+Clean targets (``clean_target``, scene mode): ``exposure`` (the default) is the noise-free exposure
+through the camera's sharpening only, so a denoiser trained on it must also undo the camera's noise
+reduction and block coding; ``camera`` is the same exposure through the camera exactly as the noisy
+frame went (noise reduction as strong as that frame's noise asked for, the same block coding and
+storage JPEG): only the noise differs, which is all a denoiser can remove.
 """
 
 from __future__ import annotations
@@ -47,6 +53,8 @@ from .scenes import random_crop
 log = logging.getLogger(__name__)
 
 MODES = ("sidd", "enhanced", "scene")
+#: What the clean side of a pair is (see the module docstring); ``camera`` exists in scene mode only.
+CLEAN_TARGETS = ("exposure", "camera")
 MANIFEST = "pairs.json"
 INPUT_DIR, TARGET_DIR = "input_crops", "target_crops"
 
@@ -167,7 +175,7 @@ def search_crop(image: np.ndarray, centre: tuple[float, float], side: float, siz
     return cv2.warpAffine(image, m, (size, size), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
-def _scene_pair(index: int, size: int, seed: int, cfg: ScenePairsConfig):
+def _scene_pair(index: int, size: int, seed: int, cfg: ScenePairsConfig, clean_target: str = "exposure"):
     rng = np.random.default_rng([int(seed), int(index)])
     k = index // cfg.crops_per_sequence
     plan, params, renderer = _scene(int(seed), k, cfg.preset, cfg.frames)
@@ -175,9 +183,12 @@ def _scene_pair(index: int, size: int, seed: int, cfg: ScenePairsConfig):
     frame = renderer.render(t)
     cam = CameraModel(params)
     raw = cam.expose(cam.unprocess(frame.day), frame.light)
-    noisy = cam.finish(cam.process(add_noise(raw, params, np.random.default_rng([int(seed), int(index), 1]))))
-    noisy = jpeg_roundtrip(noisy, cfg.jpeg_quality)
-    clean = cam.finish(cam.process(raw), noisy=False)
+    processed = cam.process(add_noise(raw, params, np.random.default_rng([int(seed), int(index), 1])))
+    noisy = jpeg_roundtrip(cam.finish(processed), cfg.jpeg_quality)
+    if clean_target == "camera":  # the stored frame's smoothing and coding, without the noise
+        clean = jpeg_roundtrip(cam.finish(cam.process(raw), noise_from=processed), cfg.jpeg_quality)
+    else:
+        clean = cam.finish(cam.process(raw), noisy=False)
     w, h = plan.size
     if frame.target.box is not None:
         x, y, bw, bh = frame.target.box
@@ -191,11 +202,17 @@ def _scene_pair(index: int, size: int, seed: int, cfg: ScenePairsConfig):
     return crops[0], crops[1], info
 
 
-def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Pair ``index``: (noisy BGR uint8, clean BGR uint8, its parameters), from ``(seed, index)`` only."""
+def make_pair(
+    index: int, size: int, mode: str, seed: int, clean_target: str = "exposure"
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Pair ``index``: (noisy BGR uint8, clean BGR uint8, its parameters), from ``(seed, index)`` only.
+
+    ``clean_target``: one of :data:`CLEAN_TARGETS` (``camera`` in ``scene`` mode only).
+    """
+    _check_clean_target(mode, clean_target)
     cfg = pair_presets()[mode]
     if isinstance(cfg, ScenePairsConfig):
-        return _scene_pair(index, size, seed, cfg)
+        return _scene_pair(index, size, seed, cfg, clean_target)
     rng = np.random.default_rng([int(seed), int(index)])
     day = random_crop(rng, size)
     if isinstance(cfg, SiddPairsConfig):
@@ -227,11 +244,18 @@ def make_pair(index: int, size: int, mode: str, seed: int) -> tuple[np.ndarray, 
     return noisy, clean, info
 
 
-def _write_range(args: tuple[Path, int, int, int, str, int, int]) -> list[dict[str, Any]]:
-    root, start, stop, size, mode, seed, n_val = args
+def _check_clean_target(mode: str, clean_target: str) -> None:
+    if clean_target not in CLEAN_TARGETS:
+        raise UnknownNameError("clean target", clean_target, CLEAN_TARGETS)
+    if clean_target == "camera" and mode != "scene":
+        raise InputContractError(f"--clean-target camera: only with --mode scene, got --mode {mode}")
+
+
+def _write_range(args: tuple[Path, int, int, int, str, int, int, str]) -> list[dict[str, Any]]:
+    root, start, stop, size, mode, seed, n_val, clean_target = args
     out = []
     for i in range(start, stop):
-        noisy, clean, info = make_pair(i, size, mode, seed)
+        noisy, clean, info = make_pair(i, size, mode, seed, clean_target)
         split = "val" if i < n_val else "train"
         name = f"{i + 1:06d}.png"
         for sub, img in ((INPUT_DIR, noisy), (TARGET_DIR, clean)):
@@ -250,8 +274,11 @@ def generate_pairs(
     val_fraction: float = 0.1,
     workers: int = 1,
     overwrite: bool = False,
+    clean_target: str = "exposure",
 ) -> Path:
     """Write ``count`` noisy/clean pairs of ``size`` x ``size`` pixels (PNG, BGR) in Restormer's layout.
+
+    ``clean_target``: what the clean side is (:data:`CLEAN_TARGETS`; ``camera`` in ``scene`` mode only).
 
     The folder appears complete or not at all: files are written into a temporary folder beside ``out``
     that is renamed at the end. Returns ``out``. Raises :class:`InputContractError` on bad arguments or
@@ -260,6 +287,7 @@ def generate_pairs(
     out = Path(out)
     if mode not in MODES:
         raise UnknownNameError("pair mode", mode, MODES)
+    _check_clean_target(mode, clean_target)
     if count < 1 or size < 16 or size % 2:
         raise InputContractError(
             f"count >= 1 and an even size >= 16 expected, got count={count}, size={size}"
@@ -275,7 +303,8 @@ def generate_pairs(
             for sub in (INPUT_DIR, TARGET_DIR):
                 (tmp / split / sub).mkdir(parents=True)
         chunk = max(1, math.ceil(count / max(1, workers) / 4))
-        jobs = [(tmp, s, min(s + chunk, count), size, mode, seed, n_val) for s in range(0, count, chunk)]
+        starts = range(0, count, chunk)
+        jobs = [(tmp, s, min(s + chunk, count), size, mode, seed, n_val, clean_target) for s in starts]
         if workers > 1:
             import multiprocessing as mp
 
@@ -286,6 +315,7 @@ def generate_pairs(
         manifest = {
             "generator": "nighttrack.benchmarks.synthdark.generate_pairs",
             "mode": mode,
+            "clean_target": clean_target,
             "count": count,
             "size": size,
             "seed": seed,

@@ -43,10 +43,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "synth-clean-copy",
         help="a benchmark's noise-free night copy in <benchmark>/clean (a perfect denoiser's oracle)",
         description="Re-render a SynthDark benchmark's night frames without sensor noise into "
-        "<benchmark>/clean (the same exposures and camera processing; JPEG quality 98; annotations copied). "
-        "Evaluate a chain on it to bound what any denoiser can give.",
+        "<benchmark>/clean (the same exposures, sharpened, no noise reduction or coding; JPEG quality 98) "
+        "or, with --target camera, into <benchmark>/clean-camera (the stored frames' own noise reduction, "
+        "coding and JPEG quality, only the noise gone); annotations copied. Evaluate a chain on it to bound "
+        "what any denoiser can give.",
     )
     c.add_argument("benchmark", help="a SynthDark benchmark folder (with synthdark.json)")
+    c.add_argument(
+        "--target",
+        default="exposure",
+        choices=["exposure", "camera"],
+        help="exposure (default, into clean/) or camera (into clean-camera/): see the description",
+    )
     c.add_argument("--workers", type=int, default=1, help="parallel processes (one sequence each)")
     c.set_defaults(_data_run=_run_clean_copy)
     p = sub.add_parser(
@@ -63,6 +71,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=["sidd", "enhanced", "scene"],
         help="sidd: normally exposed noisy/clean; enhanced: dark frames brightened by a known curve; "
         "scene: search regions of rendered night scenes (as stored) and their noise-free exposure",
+    )
+    p.add_argument(
+        "--clean-target",
+        default="exposure",
+        choices=["exposure", "camera"],
+        help="scene mode: the clean side; exposure (default): the noise-free exposure, sharpened only; "
+        "camera: the same exposure through the camera's noise reduction and coding as the noisy frame got",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--val-fraction", type=float, default=0.1, help="fraction of pairs in val/ (default 0.1)")
@@ -143,7 +158,7 @@ def _run_clean_copy(args: argparse.Namespace) -> int:
     from nighttrack.benchmarks.synthdark.generate import write_clean_copy
 
     start = time.perf_counter()
-    out = write_clean_copy(args.benchmark, workers=args.workers)
+    out = write_clean_copy(args.benchmark, workers=args.workers, target=args.target)
     print(f"noise-free copy written to {out} in {time.perf_counter() - start:.1f} s")
     return 0
 
@@ -164,6 +179,7 @@ def _run_pairs(args: argparse.Namespace) -> int:
         val_fraction=args.val_fraction,
         workers=args.workers,
         overwrite=args.force,
+        clean_target=args.clean_target,
     )
     print(f"{args.count} {args.mode} pairs written to {out} in {time.perf_counter() - start:.1f} s")
     return 0

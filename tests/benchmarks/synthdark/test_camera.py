@@ -202,3 +202,33 @@ def test_tukey_option_is_drawn_only_when_configured():
     b = sample_camera_params(np.random.default_rng(0), 0.02, config=on)
     assert a.read_lambda is None and -0.1 <= b.read_lambda <= 0.1
     assert dataclasses.replace(b, read_lambda=None) == a  # every other parameter is unchanged
+
+
+def test_camera_target_is_the_noisy_frames_processing_without_the_noise():
+    from nighttrack.benchmarks.synthdark.camera import camera_pipeline
+
+    params = dataclasses.replace(
+        sample_camera_params(np.random.default_rng(3), 1 / 60),
+        nr_luma=2.5,
+        nr_chroma=1.5,
+        sharpen=0.5,
+        video_quality=60,
+    )
+    cam = CameraModel(params)
+    raw = cam.expose(cam.unprocess(_photo()))
+    noisy = cam.process(add_noise(raw, params, np.random.default_rng(0)))
+    clean = cam.process(raw)
+    # measuring the noise on the frame itself is the noisy pipeline: the two are one function
+    assert np.array_equal(camera_pipeline(noisy, params, noise_from=noisy), camera_pipeline(noisy, params))
+    target = camera_pipeline(clean, params, noise_from=noisy)
+    exposure = camera_pipeline(clean, params, noisy=False)
+    stored = camera_pipeline(noisy, params)
+    # the camera target keeps the stored frame's smoothing and coding: nearer to it than the exposure target
+    err = lambda a, b: np.abs(a.astype(np.float64) - b).mean()  # noqa: E731
+    assert err(target, stored) < err(exposure, stored)
+    assert not np.array_equal(target, exposure)
+    # its filters were as strong as the noisy frame's: smoother than the exposure target's
+    hp = lambda im: np.abs(im.astype(np.float64) - cv2.blur(im, (3, 3))).mean()  # noqa: E731
+    assert hp(target) < hp(exposure)
+    with pytest.raises(InputContractError, match="noise_from"):
+        camera_pipeline(clean, params, noise_from=noisy[:-2])

@@ -45,6 +45,11 @@ def test_synth_benchmark_command(tmp_path, capsys):
     capsys.readouterr()
     assert main(["data", "synth-clean-copy", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
+    assert main(["data", "synth-clean-copy", str(out), "--target", "camera"]) == 0
+    assert len(list((out / "clean-camera" / "data_seq").rglob("*.jpg"))) == 3
+    argv = ["data", "synth-pairs", "--out", str(tmp_path / "p"), "--count", "2", "--size", "16"]
+    assert main([*argv, "--clean-target", "camera"]) == 2  # sidd mode has no camera target
+    assert "--mode scene" in capsys.readouterr().err
     assert main(["data", "synth-benchmark", "--out", str(tmp_path / "x"), "--size", "96by64"]) == 2
     assert "--size" in capsys.readouterr().err
     assert main(["data", "synth-benchmark", "--out", str(tmp_path / "x"), "--preset", "huge"]) == 2

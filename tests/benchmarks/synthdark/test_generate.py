@@ -308,6 +308,14 @@ def test_clean_copy_is_the_same_exposure_without_sensor_noise(tmp_path):
     assert hp(noise_free) < hp(night)
     with pytest.raises(InputContractError, match="exists"):
         gen.write_clean_copy(root)
+    # the camera target: the stored frames' own processing and coding, only the noise gone
+    camera = gen.write_clean_copy(root, target="camera")
+    assert camera == root / "clean-camera" and (camera / "anno" / f"{seq}.txt").is_file()
+    target = cv2.imread(str(camera / "data_seq" / seq / "00002.jpg")).astype(np.float64)
+    assert np.abs(night - target).mean() < np.abs(night - noise_free).mean()
+    assert hp(target) < hp(night)
+    with pytest.raises(UnknownNameError, match="clean target"):
+        gen.write_clean_copy(root, target="day")
     (tmp_path / "bad").mkdir()
     with pytest.raises(DataFormatError, match="synthdark.json"):
         gen.write_clean_copy(tmp_path / "bad")

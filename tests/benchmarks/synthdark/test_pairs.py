@@ -79,3 +79,17 @@ def test_bad_arguments_and_broken_layouts(tmp_path):
         read_pairs(out)
     with pytest.raises(MissingDataError, match="crop layout"):
         read_pairs(tmp_path / "nothing")
+
+
+def test_scene_pairs_camera_target(tmp_path):
+    noisy, clean, _ = make_pair(0, 48, "scene", seed=5)
+    noisy_c, clean_c, _ = make_pair(0, 48, "scene", seed=5, clean_target="camera")
+    assert np.array_equal(noisy, noisy_c)  # the same noisy side; only the target differs
+    err = lambda a, b: np.abs(a.astype(np.float64) - b).mean()  # noqa: E731
+    assert 0 < err(clean_c, noisy) < err(clean, noisy)
+    out = generate_pairs(tmp_path / "p", count=2, size=32, mode="scene", seed=5, clean_target="camera")
+    assert json.loads((out / "pairs.json").read_text())["clean_target"] == "camera"
+    with pytest.raises(InputContractError, match="--mode scene"):
+        make_pair(0, 32, "sidd", seed=0, clean_target="camera")
+    with pytest.raises(UnknownNameError, match="clean target"):
+        generate_pairs(tmp_path / "q", count=2, size=32, mode="scene", clean_target="day")
