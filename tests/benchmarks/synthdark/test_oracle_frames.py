@@ -1,0 +1,55 @@
+"""scripts/oracle_frames.py: the oracle frames between night frames and their noise-free copy."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from nighttrack.benchmarks import load_benchmark
+from nighttrack.benchmarks.synthdark import generate as gen
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+@pytest.fixture(scope="module")
+def oracle():
+    spec = importlib.util.spec_from_file_location("oracle_frames", REPO / "scripts" / "oracle_frames.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_swap_planes_takes_one_part_from_each(oracle):
+    rng = np.random.default_rng(0)
+    night, clean = (rng.integers(90, 160, (16, 24, 3), dtype=np.uint8) for _ in range(2))  # no clipping
+    ycc = lambda im: cv2.cvtColor(im, cv2.COLOR_BGR2YCrCb).astype(int)  # noqa: E731
+    for keep, clean_planes in (("luma", [0]), ("chroma", [1, 2])):
+        mixed = ycc(oracle.swap_planes(night, clean, keep))
+        night_planes = [c for c in range(3) if c not in clean_planes]
+        # YCrCb -> BGR -> YCrCb rounds each plane by a few levels at most
+        assert np.abs(mixed[..., clean_planes] - ycc(clean)[..., clean_planes]).max() <= 4
+        assert np.abs(mixed[..., night_planes] - ycc(night)[..., night_planes]).max() <= 4
+    with pytest.raises(ValueError, match="shapes"):
+        oracle.swap_planes(night, clean[:8], "luma")
+
+
+def test_variants_are_benchmarks_between_night_and_clean(tmp_path, oracle):
+    bench = gen.generate_benchmark(tmp_path / "b", preset="mini", sequences=1, frames=3, seed=0, size=(96, 64))
+    with pytest.raises(SystemExit, match="synth-clean-copy"):
+        oracle.write_variant(bench, "luma", tmp_path / "none")
+    gen.write_clean_copy(bench)
+    seq = next((bench / "data_seq").iterdir()).name
+    read = lambda root: cv2.imread(str(root / "data_seq" / seq / "00002.jpg")).astype(np.float64)  # noqa: E731
+    night, clean = read(bench), read(bench / "clean")
+    err = lambda a, b: np.abs(a - b).mean()  # noqa: E731
+    for variant in oracle.VARIANTS:
+        out = tmp_path / variant
+        assert oracle.main([str(bench), "--variant", variant, "--out", str(out)]) == 0
+        frame = read(out)
+        assert err(frame, clean) < err(night, clean)  # part of the way to the clean copy
+        assert len(load_benchmark(out).sequences) == 1  # an evaluable benchmark folder
+    with pytest.raises(SystemExit, match="exists"):
+        oracle.main([str(bench), "--variant", "coded", "--out", str(tmp_path / "coded")])
