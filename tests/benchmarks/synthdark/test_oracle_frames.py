@@ -37,7 +37,7 @@ def test_swap_planes_takes_one_part_from_each(oracle):
 
 
 def test_variants_are_benchmarks_between_night_and_clean(tmp_path, oracle):
-    bench = gen.generate_benchmark(tmp_path / "b", preset="mini", sequences=1, frames=3, seed=0, size=(96, 64))
+    bench = gen.generate_benchmark(tmp_path / "b", sequences=1, frames=3, seed=0, size=(96, 64))
     with pytest.raises(SystemExit, match="synth-clean-copy"):
         oracle.write_variant(bench, "luma", tmp_path / "none")
     gen.write_clean_copy(bench)
