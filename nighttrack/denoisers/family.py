@@ -104,6 +104,13 @@ DENOISERS.add(
     options="nighttrack.denoisers.reference:BilateralOptions",
     kwargs={"stage": "nighttrack.denoisers.reference:BilateralStage"},
 )
+DENOISERS.add(
+    "unsharp",
+    "nighttrack.denoisers.reference:build_opencv",
+    help="unsharp mask of luma (a texture-restoring reference, not a denoiser)",
+    options="nighttrack.denoisers.reference:UnsharpOptions",
+    kwargs={"stage": "nighttrack.denoisers.reference:UnsharpStage"},
+)
 DENOISERS.add("dncnn", "nighttrack.denoisers.dncnn:build_dncnn", help="DnCNN (17 layers, residual)")
 DENOISERS.add(
     "restormer", "nighttrack.denoisers.restormer:build_restormer", help="Restormer, real-denoising size"

@@ -1,8 +1,12 @@
-"""Classical reference denoisers as stages: ``nlm`` (OpenCV colour non-local means) and ``bilateral``.
+"""Classical reference stages for the denoiser slot: ``nlm``, ``bilateral`` and ``unsharp``.
 
-Each converts the RGB [0, 1] tensor to an H x W x 3 uint8 BGR image per batch item (rounding), runs
-OpenCV, and converts back; the parameters are the fields of :class:`NLMOptions` /
-:class:`BilateralOptions` (defaults there), options override them.
+``nlm`` (OpenCV colour non-local means) and ``bilateral`` convert the RGB [0, 1] tensor to an H x W x 3
+uint8 BGR image per batch item (rounding), run OpenCV, and convert back; the parameters are the fields of
+:class:`NLMOptions` / :class:`BilateralOptions` (defaults there), options override them.
+
+``unsharp`` is not a denoiser: an unsharp mask of luma (:func:`unsharp_luma`, in torch, on the float
+tensor), the reference for *restoring* the texture a camera's noise reduction took, which is most of what
+a perfect denoiser gives the tracker on calibrated SynthDark (docs/denoisers.md).
 """
 
 from __future__ import annotations
@@ -49,6 +53,61 @@ class BilateralOptions:
     sigma_space: float = 5.0
 
 
+@dataclass(frozen=True)
+class UnsharpOptions:
+    """Unsharp mask of luma (:func:`unsharp_luma`).
+
+    Attributes:
+        amount: gain of the detail added back (0 = identity; the SynthDark cameras use 0.3-0.7).
+        sigma: Gaussian sigma of the blur that defines the detail, in pixels (> 0).
+    """
+
+    amount: float = 0.5
+    sigma: float = 1.0
+
+
+#: Rec. 601 luma weights of R, G, B (what OpenCV's YCrCb uses).
+_LUMA = (0.299, 0.587, 0.114)
+
+
+def unsharp_luma(x: torch.Tensor, amount: float, sigma: float) -> torch.Tensor:
+    """Sharpen the luma of ``x`` (N x 3 x H x W, RGB in [0, 1]): ``x + amount (Y - G_sigma * Y)``, clamped.
+
+    The same detail is added to R, G and B, so the chroma (Cr, Cb) is unchanged and only luma is
+    sharpened. The separable Gaussian has radius ``round(3 sigma)`` and replicates the border.
+    Returns the same shape and dtype.
+    """
+    if sigma <= 0:
+        raise InputContractError(f"denoiser unsharp: sigma: expected > 0 pixels, got {sigma}")
+    import torch.nn.functional as F
+
+    r = int(3 * sigma + 0.5)
+    taps = torch.arange(-r, r + 1, dtype=x.dtype, device=x.device)
+    g = torch.exp(-(taps**2) / (2 * sigma**2))
+    g = (g / g.sum()).view(1, 1, 1, -1)
+    y = _LUMA[0] * x[:, 0:1] + _LUMA[1] * x[:, 1:2] + _LUMA[2] * x[:, 2:3]
+    blur = F.conv2d(F.pad(y, (r, r, 0, 0), mode="replicate"), g)
+    blur = F.conv2d(F.pad(blur, (0, 0, r, r), mode="replicate"), g.transpose(2, 3))
+    return (x + amount * (y - blur)).clamp(0, 1)
+
+
+class UnsharpStage(Stage):
+    """:func:`unsharp_luma` as a stage (no weights; float in, float out, no uint8 rounding)."""
+
+    def __init__(self, name: str, params: dict[str, Any], check_inputs: bool = True):
+        super().__init__(check_inputs=check_inputs)
+        self.name = name
+        self.params = params
+        if float(params["sigma"]) <= 0:
+            raise InputContractError(f"denoiser {name}: sigma: expected > 0 pixels, got {params['sigma']}")
+
+    def process(self, x: torch.Tensor) -> torch.Tensor:
+        return unsharp_luma(x, float(self.params["amount"]), float(self.params["sigma"]))
+
+    def extra_repr(self) -> str:
+        return f"name={self.name!r}, " + ", ".join(f"{k}={v}" for k, v in self.params.items())
+
+
 class OpenCVStage(Stage):
     """Applies an OpenCV function (uint8 BGR -> uint8 BGR) to each image of the batch."""
 
@@ -90,8 +149,8 @@ class BilateralStage(OpenCVStage):
         return cv2.bilateralFilter(bgr, int(p["diameter"]), float(p["sigma_color"]), float(p["sigma_space"]))
 
 
-def build_opencv(entry: Entry, weights: object = None, *, stage: str, **options: Any) -> OpenCVStage:
-    """The builder of the ``nlm`` and ``bilateral`` rows: the row's options dataclass, its stage class."""
+def build_opencv(entry: Entry, weights: object = None, *, stage: str, **options: Any) -> Stage:
+    """The builder of the ``nlm``, ``bilateral`` and ``unsharp`` rows: the row's options, its stage class."""
     if weights is not None:
         raise InputContractError(f"denoiser {entry.name} takes no weights, got {weights!r}")
     check = bool(options.pop("check_inputs", True))

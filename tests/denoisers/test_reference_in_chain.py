@@ -5,7 +5,7 @@ from nighttrack.chain import StageChain
 from nighttrack.denoisers import build_denoiser
 
 
-@pytest.mark.parametrize("name", ["nlm", "bilateral"])
+@pytest.mark.parametrize("name", ["nlm", "bilateral", "unsharp"])
 def test_reference_denoisers_move_and_run_in_a_chain(name):
     # nn.Module.to() goes through Module._apply: a stage must not shadow it.
     stage = build_denoiser(name).to("cpu", torch.float32)

@@ -20,9 +20,8 @@ def _tiny_stage(**kw) -> CGDStage:
 
 
 def test_registry_names():
-    assert {"none", "cgd", "cgd-mkcr", "cgd-nrtc", "nlm", "bilateral", "dncnn", "restormer"} <= set(
-        list_denoisers()
-    )
+    names = {"none", "cgd", "cgd-mkcr", "cgd-nrtc", "nlm", "bilateral", "unsharp", "dncnn", "restormer"}
+    assert names <= set(list_denoisers())
     assert DENOISERS.canonical("cgd-full") == "cgd"
 
 
@@ -192,6 +191,28 @@ def test_classical_denoisers_reduce_noise(name):
     out = build_denoiser(name)(noisy)
     assert out.shape == noisy.shape and out.dtype == noisy.dtype
     assert ((out - clean) ** 2).mean() < 0.5 * ((noisy - clean) ** 2).mean()
+
+
+def test_unsharp_sharpens_luma_only():
+    from nighttrack.denoisers.reference import unsharp_luma
+
+    # a soft vertical edge between two colours, inside (0, 1) so nothing clamps
+    ramp = torch.sigmoid(torch.linspace(-12, 12, 32)).view(1, 1, 1, 32)
+    a, b = torch.tensor([0.3, 0.35, 0.4]).view(1, 3, 1, 1), torch.tensor([0.55, 0.6, 0.5]).view(1, 3, 1, 1)
+    x = (a + (b - a) * ramp).expand(1, 3, 16, 32).contiguous()
+    stage = build_denoiser("unsharp", amount=0.6, sigma=1.5)
+    out = stage(x)
+    assert torch.equal(out, unsharp_luma(x, 0.6, 1.5)) and out.shape == x.shape
+    luma = lambda t: 0.299 * t[:, 0] + 0.587 * t[:, 1] + 0.114 * t[:, 2]  # noqa: E731
+    d_in, d_out = luma(x).diff(dim=-1), luma(out).diff(dim=-1)
+    assert d_out.abs().max() > 1.05 * d_in.abs().max()  # the edge is steeper
+    # the same detail on R, G and B: colour differences (chroma) untouched
+    assert torch.allclose(out[:, 0] - out[:, 1], x[:, 0] - x[:, 1], atol=1e-6)
+    assert torch.allclose(out[:, 2] - out[:, 1], x[:, 2] - x[:, 1], atol=1e-6)
+    flat = torch.full((1, 3, 9, 9), 0.4)
+    assert torch.allclose(stage(flat), flat) and torch.equal(build_denoiser("unsharp", amount=0.0)(x), x)
+    with pytest.raises(InputContractError, match="sigma"):
+        build_denoiser("unsharp", sigma=0)
 
 
 @pytest.mark.parametrize("name,opts", [("dncnn", {"depth": 4, "features": 8}), ("restormer", {"dim": 8})])
