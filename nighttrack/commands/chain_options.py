@@ -40,7 +40,9 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
     g.add_argument(
         "--enhancer", default="none", help="enhancer name: none, dce, sct, darklighter, gamma, clahe"
     )
-    g.add_argument("--denoiser", default="none", help="denoiser name: none, cgd, nlm, bilateral, unsharp, dncnn, ...")
+    g.add_argument(
+        "--denoiser", default="none", help="denoiser name: none, cgd, nlm, bilateral, unsharp, dncnn, ..."
+    )
     g.add_argument("--tracker-weights", default=None, metavar="W", help="path or registered name")
     g.add_argument("--enhancer-weights", default=None, metavar="W", help="path or registered name")
     g.add_argument("--denoiser-weights", default=None, metavar="W", help="path or registered name")

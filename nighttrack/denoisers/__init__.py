@@ -8,7 +8,8 @@ Public API::
     stage = build_denoiser("cgd-mkcr")                # ablation: MKCR only (nrtc=False)
 
 Names: ``none``, ``cgd`` (= ``cgd-full``), ``cgd-mkcr``, ``cgd-nrtc``, ``nlm``, ``bilateral``,
-``unsharp`` (a luma unsharp mask: a texture reference, not a denoiser), ``dncnn``, ``restormer``. Listing names imports nothing heavy; building imports the family.
+``unsharp`` (a luma unsharp mask: a texture reference, not a denoiser), ``dncnn``, ``restormer``.
+Listing names imports nothing heavy; building imports the family.
 """
 
 from __future__ import annotations
