@@ -315,6 +315,11 @@ def noise_level(plane: np.ndarray) -> float:
 _MAD_TO_SIGMA = 0.6745
 
 
+#: The clean targets a noise-free exposure can be finished to (:func:`camera_pipeline`): ``exposure``
+#: (``noisy=False``: sharpened only) and ``camera`` (``noise_from``: the noisy frame's own processing).
+CLEAN_TARGETS = ("exposure", "camera")
+
+
 def camera_pipeline(
     image_bgr: np.ndarray, params: CameraParams, noisy: bool = True, noise_from: np.ndarray | None = None
 ) -> np.ndarray:

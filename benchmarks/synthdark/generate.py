@@ -32,7 +32,7 @@ from nighttrack.logs import PERSON
 
 from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
 from .cache import GENERATOR_VERSION, MANIFEST, remove_leftovers, summarise, verify_benchmark_cache
-from .camera import CameraModel, add_noise, encode_jpeg
+from .camera import CLEAN_TARGETS, CameraModel, add_noise, encode_jpeg
 from .noise_params import sample_camera_params
 from .plan import SequencePlan, plan_sequence
 from .presets import Preset, attribute_rules, brightness_range, load_preset, preset_names
@@ -228,7 +228,7 @@ def generate_benchmark(
 #: Folder of the noise-free copy written by :func:`write_clean_copy` per target, and the ``exposure``
 #: copy's JPEG quality (near lossless: the copy stands for a perfect denoiser's output, which the night
 #: frames' coding would blur again; the ``camera`` copy is stored as the night frames are).
-CLEAN_DIRS = {"exposure": "clean", "camera": "clean-camera"}
+CLEAN_DIRS = dict(zip(CLEAN_TARGETS, ("clean", "clean-camera"), strict=True))
 CLEAN_QUALITY = 98
 
 
@@ -275,13 +275,13 @@ def write_clean_copy(root: str | os.PathLike, workers: int = 1, target: str = "e
     Args:
         root: a SynthDark benchmark folder (with ``synthdark.json``).
         workers: processes (one sequence at a time each).
-        target: ``exposure`` or ``camera`` (keys of :data:`CLEAN_DIRS`).
+        target: one of :data:`~.camera.CLEAN_TARGETS` (``exposure`` or ``camera``).
 
     Returns:
         the copy's folder (written beside, then renamed: complete or absent).
     """
     if target not in CLEAN_DIRS:
-        raise UnknownNameError("clean target", target, tuple(CLEAN_DIRS))
+        raise UnknownNameError("clean target", target, CLEAN_TARGETS)
     import json
 
     root = Path(root)

@@ -46,15 +46,13 @@ from nighttrack.errors import (
 )
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_dir, atomic_write_json
 
-from .camera import CameraModel, add_noise, jpeg_roundtrip
+from .camera import CLEAN_TARGETS, CameraModel, add_noise, jpeg_roundtrip
 from .noise_params import default_camera_config, sample_camera_params
 from .scenes import random_crop
 
 log = logging.getLogger(__name__)
 
 MODES = ("sidd", "enhanced", "scene")
-#: What the clean side of a pair is (see the module docstring); ``camera`` exists in scene mode only.
-CLEAN_TARGETS = ("exposure", "camera")
 MANIFEST = "pairs.json"
 INPUT_DIR, TARGET_DIR = "input_crops", "target_crops"
 
@@ -207,7 +205,7 @@ def make_pair(
 ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Pair ``index``: (noisy BGR uint8, clean BGR uint8, its parameters), from ``(seed, index)`` only.
 
-    ``clean_target``: one of :data:`CLEAN_TARGETS` (``camera`` in ``scene`` mode only).
+    ``clean_target``: one of :data:`~.camera.CLEAN_TARGETS` (``camera`` in ``scene`` mode only).
     """
     _check_clean_target(mode, clean_target)
     cfg = pair_presets()[mode]
@@ -278,7 +276,7 @@ def generate_pairs(
 ) -> Path:
     """Write ``count`` noisy/clean pairs of ``size`` x ``size`` pixels (PNG, BGR) in Restormer's layout.
 
-    ``clean_target``: what the clean side is (:data:`CLEAN_TARGETS`; ``camera`` in ``scene`` mode only).
+    ``clean_target``: the clean side (:data:`~.camera.CLEAN_TARGETS`; ``camera`` in ``scene`` mode only).
 
     The folder appears complete or not at all: files are written into a temporary folder beside ``out``
     that is renamed at the end. Returns ``out``. Raises :class:`InputContractError` on bad arguments or

@@ -70,51 +70,53 @@ class UnsharpOptions:
 _LUMA = (0.299, 0.587, 0.114)
 
 
+def _blur_radius(sigma: float) -> int:
+    """The Gaussian's radius in pixels, ``round(3 sigma)``; a one-line error unless ``sigma > 0``."""
+    if not sigma > 0:
+        raise InputContractError(f"denoiser unsharp: sigma: expected > 0 pixels, got {sigma}")
+    return int(3 * sigma + 0.5)
+
+
 def unsharp_luma(x: torch.Tensor, amount: float, sigma: float) -> torch.Tensor:
     """Sharpen the luma of ``x`` (N x 3 x H x W, RGB in [0, 1]): ``x + amount (Y - G_sigma * Y)``, clamped.
 
     The same detail is added to R, G and B, so the chroma (Cr, Cb) is unchanged and only luma is
-    sharpened. The separable Gaussian has radius ``round(3 sigma)`` and replicates the border.
+    sharpened. The Gaussian (kornia's) has radius ``round(3 sigma)`` and replicates the border.
     Returns the same shape and dtype.
     """
-    if sigma <= 0:
-        raise InputContractError(f"denoiser unsharp: sigma: expected > 0 pixels, got {sigma}")
-    import torch.nn.functional as F
+    import kornia
 
-    r = int(3 * sigma + 0.5)
-    taps = torch.arange(-r, r + 1, dtype=x.dtype, device=x.device)
-    g = torch.exp(-(taps**2) / (2 * sigma**2))
-    g = (g / g.sum()).view(1, 1, 1, -1)
+    side = 2 * _blur_radius(sigma) + 1
     y = _LUMA[0] * x[:, 0:1] + _LUMA[1] * x[:, 1:2] + _LUMA[2] * x[:, 2:3]
-    blur = F.conv2d(F.pad(y, (r, r, 0, 0), mode="replicate"), g)
-    blur = F.conv2d(F.pad(blur, (0, 0, r, r), mode="replicate"), g.transpose(2, 3))
+    blur = kornia.filters.gaussian_blur2d(y, (side, side), (sigma, sigma), border_type="replicate")
     return (x + amount * (y - blur)).clamp(0, 1)
 
 
-class UnsharpStage(Stage):
-    """:func:`unsharp_luma` as a stage (no weights; float in, float out, no uint8 rounding)."""
+class ParamStage(Stage):
+    """A stage without weights, set by a row's options (``params``: the options dataclass as a dict)."""
 
     def __init__(self, name: str, params: dict[str, Any], check_inputs: bool = True):
         super().__init__(check_inputs=check_inputs)
         self.name = name
         self.params = params
-        if float(params["sigma"]) <= 0:
-            raise InputContractError(f"denoiser {name}: sigma: expected > 0 pixels, got {params['sigma']}")
-
-    def process(self, x: torch.Tensor) -> torch.Tensor:
-        return unsharp_luma(x, float(self.params["amount"]), float(self.params["sigma"]))
 
     def extra_repr(self) -> str:
         return f"name={self.name!r}, " + ", ".join(f"{k}={v}" for k, v in self.params.items())
 
 
-class OpenCVStage(Stage):
-    """Applies an OpenCV function (uint8 BGR -> uint8 BGR) to each image of the batch."""
+class UnsharpStage(ParamStage):
+    """:func:`unsharp_luma` as a stage (float in, float out, no uint8 rounding)."""
 
     def __init__(self, name: str, params: dict[str, Any], check_inputs: bool = True):
-        super().__init__(check_inputs=check_inputs)
-        self.name = name
-        self.params = params
+        super().__init__(name, params, check_inputs=check_inputs)
+        _blur_radius(float(params["sigma"]))  # a bad sigma fails when the stage is built
+
+    def process(self, x: torch.Tensor) -> torch.Tensor:
+        return unsharp_luma(x, float(self.params["amount"]), float(self.params["sigma"]))
+
+
+class OpenCVStage(ParamStage):
+    """Applies an OpenCV function (uint8 BGR -> uint8 BGR) to each image of the batch."""
 
     def _denoise_bgr(self, bgr):  # pragma: no cover - overridden
         raise NotImplementedError
@@ -122,9 +124,6 @@ class OpenCVStage(Stage):
     def process(self, x: torch.Tensor) -> torch.Tensor:
         out = [bgr_to_tensor(self._denoise_bgr(tensor_to_bgr(img[None])))[0] for img in x]
         return torch.stack(out).to(device=x.device, dtype=x.dtype)
-
-    def extra_repr(self) -> str:
-        return f"name={self.name!r}, " + ", ".join(f"{k}={v}" for k, v in self.params.items())
 
 
 class NLMStage(OpenCVStage):
