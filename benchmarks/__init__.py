@@ -25,7 +25,7 @@ from .audit import AuditReport, audit_benchmark
 from .benchmark import LAYOUTS, Benchmark, detect_layout, load_benchmark
 from .catalog import BENCHMARKS, kind_of, known_kinds
 from .compare import Comparison, compare
-from .evaluation import TrackerEval, evaluate_tracker, match_length
+from .evaluation import TrackerEval, evaluate_tracker, match_length, pool_evals
 from .ope import (
     NORM_PRECISION_THRESHOLDS,
     PRECISION_THRESHOLDS,
@@ -67,6 +67,7 @@ __all__ = [
     "load_benchmark",
     "match_length",
     "parse_boxes",
+    "pool_evals",
     "read_box_file",
     "read_results",
     "read_times",

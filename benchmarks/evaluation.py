@@ -9,11 +9,19 @@ from pathlib import Path
 
 import numpy as np
 
-from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
+from nighttrack.errors import DataFormatError, InputContractError, MissingDataError, NightTrackError
 from nighttrack.results import list_result_sequences, read_results, read_times, tracker_dir
 
 from .benchmark import Benchmark
-from .ope import PRECISION_INDEX, Curves, rule_violation, score_sequences
+from .ope import (
+    NORM_PRECISION_THRESHOLDS,
+    PRECISION_INDEX,
+    PRECISION_THRESHOLDS,
+    SUCCESS_THRESHOLDS,
+    Curves,
+    rule_violation,
+    score_sequences,
+)
 from .rules import Rule, get_rule
 
 log = logging.getLogger(__name__)
@@ -145,6 +153,69 @@ class TrackerEval:
     def attribute(self, name: str) -> TrackerEval:
         """Scores over the sequences whose flag ``name`` is set."""
         return self.subset([s for s in self.sequences if self.attributes.get(s, {}).get(name, False)])
+
+
+#: Separator between a benchmark's name and a sequence's in pooled scores (``sd-heldout-s2028/car1``).
+POOL_SEPARATOR = "/"
+
+
+def pool_evals(
+    evals: list[TrackerEval], name: str | None = None, prefixes: list[str] | None = None
+) -> TrackerEval:
+    """One tracker's scores on several benchmarks as one set of sequences, each weighted equally.
+
+    The pooled success AUC and P@20 are the means over all the benchmarks' sequences together (a
+    benchmark of 160 sequences weighs four times one of 40), which is what a paired bootstrap over the
+    pooled sequences resamples. Sequence names become ``<benchmark>/<sequence>`` so that two splits may
+    hold sequences of the same name; attributes and warnings follow them.
+
+    Args:
+        evals: the same tracker's :class:`TrackerEval` on each benchmark, one rule set, distinct
+            benchmark names.
+        name: the pooled benchmark's name (default: the names joined by ``+``).
+        prefixes: the sequence-name prefix of each eval (default its benchmark's name); a daylight copy
+            ``<name>-day`` is given its night benchmark's, so that its sequences pair with the night ones.
+    Raises:
+        InputContractError: no evals, rule sets that differ, a prefix given twice, or as many prefixes
+            as evals not given.
+    """
+    if not evals:
+        raise InputContractError("pool_evals: no evaluations to pool")
+    rules = sorted({ev.rule for ev in evals})
+    if len(rules) > 1:
+        raise InputContractError(f"pool_evals: the evaluations use different rule sets ({', '.join(rules)})")
+    benches = [ev.benchmark for ev in evals]
+    prefixes = list(benches if prefixes is None else prefixes)
+    if len(prefixes) != len(evals):
+        raise InputContractError(f"pool_evals: {len(prefixes)} prefixes for {len(evals)} evaluations")
+    twice = sorted({b for b in prefixes if prefixes.count(b) > 1})
+    if twice:
+        raise InputContractError(f"pool_evals: benchmark {twice[0]} given twice (pool distinct benchmarks)")
+    prefixed = [[f"{p}{POOL_SEPARATOR}{s}" for s in ev.sequences] for p, ev in zip(prefixes, evals)]
+
+    def stack(part: str, width: int) -> np.ndarray:  # an empty benchmark's curves may be 1-d
+        return np.concatenate([np.asarray(getattr(ev.curves, part)).reshape(-1, width) for ev in evals])
+
+    curves = Curves(
+        stack("success", len(SUCCESS_THRESHOLDS)),
+        stack("precision", len(PRECISION_THRESHOLDS)),
+        stack("norm_precision", len(NORM_PRECISION_THRESHOLDS)),
+        stack("frames", 1)[:, 0],
+    )
+    attributes = {
+        p: ev.attributes.get(s, {}) for ev, names in zip(evals, prefixed) for s, p in zip(ev.sequences, names)
+    }
+    return TrackerEval(
+        evals[0].tracker,
+        name or "+".join(prefixes),
+        rules[0],
+        [p for names in prefixed for p in names],
+        curves,
+        float(sum(ev.time_s for ev in evals)),
+        int(sum(ev.timed_frames for ev in evals)),
+        attributes,
+        [w for ev in evals for w in ev.warnings],
+    )
 
 
 def _guard(skip_bad: bool, warnings: list[str], exc: NightTrackError) -> None:

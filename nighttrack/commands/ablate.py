@@ -105,7 +105,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--bootstrap-seed", type=int, default=0, help="seed of the bootstrap resamples (default 0)"
     )
     parser.add_argument(
-        "--out", type=Path, default=None, help="table/plots folder (default <results>/ablation/...)"
+        "--pool",
+        nargs="+",
+        default=None,
+        metavar="PATH|NAME",
+        help="more benchmarks (e.g. further held-out splits): run the rows on each, write each one's table, "
+        "and one pooled over all their sequences (equal weight per sequence, names <benchmark>/<seq>)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="table/plots folder (default <results>/ablation/<benchmark>/<baseline>; with --pool the pooled "
+        "table's, default <results>/ablation/pooled-<n>/<baseline>)",
     )
     add_run_arguments(parser)
 
@@ -281,61 +293,27 @@ def format_latex(rows: list[dict], caption: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(args: argparse.Namespace) -> int:
-    import torch
-
-    from nighttrack.benchmarks import compare, evaluate_tracker
-    from nighttrack.errors import InputContractError
+def _write_tables(
+    rows: list[AblationRow], evals: dict, args: argparse.Namespace, out: Path, record: dict[str, Any]
+) -> list[Path]:
+    """Compare, tabulate and write one ablation (one benchmark, or several pooled); print the table."""
+    from nighttrack.benchmarks import compare
     from nighttrack.io import atomic_write_json, atomic_write_text
 
-    if args.bootstrap < 0:
-        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
-    torch.set_num_threads(max(1, args.threads))
-    base = run_spec(args, denoiser="none")
-    benchmark = load_benchmark_arg(args)
-    if args.sequences:
-        from .run_options import select_sequences
-
-        benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
-    day = day_benchmark(benchmark, args.day)
-    weights = parse_options(args.variant_weights, "--variant-weights")
-    weights = {k: str(v) for k, v in weights.items()}
-    first = base.build_tracker()
-    base = base.resolved()
-    rows = ablation_specs(base, weights, args.tag, day=day is not None)
-    failed = 0
-    for row in rows:
-        tracker = first if row.key == BASELINE else row.spec.build_tracker()
-        summary = run_on_benchmark(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
-        print(summary.text())
-        failed += len(summary.failed)
-    if failed:
-        print(f"{failed} sequences failed; fix them and rerun (finished sequences are kept)")
-        return 1
     base_row = next(r for r in rows if r.key == BASELINE)
-    out = args.out or args.results / "ablation" / benchmark.name / base_row.run_name
-    skip = bool(args.skip_bad or args.sequences)
-    evals = {}
-    for row in rows:
-        ev = evaluate_tracker(
-            day if row.day else benchmark, args.results, row.run_name, args.rule, False, skip
-        )
-        evals[row.ident] = replace(ev, tracker=row.ident)
     labels = {r.ident: r.label for r in rows}
     stages = [r.ident for r in rows if r.key != BASELINE]
     comp = compare(evals, base_row.ident, stages, labels=labels, out=out, plots=not args.no_plots)
     table_rows = ablation_rows(rows, evals, args.bootstrap, args.bootstrap_seed)
     title = (
-        f"Ablation on {benchmark.name} ({len(benchmark)} seq., rule {args.rule}), "
+        f"Ablation on {record['benchmark']} ({record['sequences']} seq., rule {args.rule}), "
         f"baseline {base_row.run_name}"
         + (f"; 95% paired bootstrap CI over sequences, {args.bootstrap} resamples" if args.bootstrap else "")
     )
     text = format_table(table_rows, title)
     record = {
-        "benchmark": benchmark.name,
-        "day_benchmark": day.name if day is not None else None,
+        **record,
         "rule": args.rule,
-        "sequences": len(benchmark),
         "baseline": base_row.run_name,
         "bootstrap": {"resamples": args.bootstrap, "seed": args.bootstrap_seed, "level": 0.95},
         "delta": "percent over the baseline; 'dp'/'ds' from 3-decimal values (the paper's), "
@@ -350,6 +328,88 @@ def run(args: argparse.Namespace) -> int:
     ]
     print()
     print(text)
-    for path in files + list(comp.files):
+    return files + list(comp.files)
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from nighttrack.benchmarks import evaluate_tracker, load_benchmark, pool_evals
+    from nighttrack.errors import InputContractError
+
+    if args.bootstrap < 0:
+        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
+    if args.pool and args.sequences:
+        raise InputContractError(
+            "--sequences and --pool: choose sequences of one benchmark, or pool whole benchmarks"
+        )
+    torch.set_num_threads(max(1, args.threads))
+    base = run_spec(args, denoiser="none")
+    benchmarks = [load_benchmark_arg(args)]
+    benchmarks += [load_benchmark(source, skip_bad=args.skip_bad) for source in args.pool or []]
+    names = [b.name for b in benchmarks]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputContractError(f"--pool: benchmark {twice[0]} given twice (pool distinct benchmarks)")
+    if args.sequences:
+        from .run_options import select_sequences
+
+        benchmarks[0] = replace(benchmarks[0], sequences=select_sequences(benchmarks[0], args.sequences))
+    days = [day_benchmark(b, args.day) for b in benchmarks]
+    with_day = all(d is not None for d in days)
+    if not with_day and any(d is not None for d in days):
+        log.info("no day-copy row: not every pooled benchmark has a day/ folder")
+    weights = parse_options(args.variant_weights, "--variant-weights")
+    weights = {k: str(v) for k, v in weights.items()}
+    first = base.build_tracker()
+    base = base.resolved()
+    rows = ablation_specs(base, weights, args.tag, day=with_day)
+    failed = 0
+    for benchmark, day in zip(benchmarks, days):
+        for row in rows:
+            tracker = first if row.key == BASELINE else row.spec.build_tracker()
+            summary = run_on_benchmark(row.spec, day if row.day else benchmark, args, row.run_name, tracker)
+            print(summary.text())
+            failed += len(summary.failed)
+    if failed:
+        print(f"{failed} sequences failed; fix them and rerun (finished sequences are kept)")
+        return 1
+    base_row = next(r for r in rows if r.key == BASELINE)
+    skip = bool(args.skip_bad or args.sequences)
+    per_benchmark: list[dict] = []
+    files: list[Path] = []
+    for benchmark, day in zip(benchmarks, days):
+        evals = {}
+        for row in rows:
+            ev = evaluate_tracker(
+                day if row.day else benchmark, args.results, row.run_name, args.rule, False, skip
+            )
+            evals[row.ident] = replace(ev, tracker=row.ident)
+        per_benchmark.append(evals)
+        default_out = args.results / "ablation" / benchmark.name / base_row.run_name
+        out = default_out if args.pool or args.out is None else args.out
+        record = {
+            "benchmark": benchmark.name,
+            "day_benchmark": day.name if row_has_day(rows) else None,
+            "sequences": len(benchmark),
+        }
+        files += _write_tables(rows, evals, args, out, record)
+    if args.pool:
+        name = "+".join(names)
+        pooled = {r.ident: pool_evals([ev[r.ident] for ev in per_benchmark], name, names) for r in rows}
+        out = args.out or args.results / "ablation" / f"pooled-{len(benchmarks)}" / base_row.run_name
+        record = {
+            "benchmark": name,
+            "pooled": [{"benchmark": b.name, "sequences": len(b)} for b in benchmarks],
+            "day_benchmark": "+".join(d.name for d in days) if row_has_day(rows) else None,
+            "sequences": sum(len(b) for b in benchmarks),
+        }
+        files += _write_tables(rows, pooled, args, out, record)
+    for path in files:
         print(f"wrote {path}")
     return 0
+
+
+def row_has_day(rows: list[AblationRow]) -> bool:
+    """Whether the rows include the day-copy upper bound."""
+    return any(r.day for r in rows)

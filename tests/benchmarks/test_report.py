@@ -13,6 +13,7 @@ from nighttrack.benchmarks import (
     list_rules,
     load_benchmark,
     match_length,
+    pool_evals,
     report,
     write_results,
 )
@@ -20,7 +21,7 @@ from nighttrack.benchmarks.compare import gain_percent
 from nighttrack.benchmarks.ope_reference import reference_curves
 from nighttrack.benchmarks.plots import legend_labels
 
-from nighttrack.errors import DataFormatError, MissingDataError, UnknownNameError
+from nighttrack.errors import DataFormatError, InputContractError, MissingDataError, UnknownNameError
 
 from .helpers import make_data_seq
 
@@ -52,6 +53,30 @@ def test_evaluate_tracker_matches_reference_mean(tmp_path, bench):
     assert ev.attribute("IV").sequences == ["a", "b"]
     # results_root may also be the benchmark's own results folder
     assert evaluate_tracker(bench, res / bench.name, "trk").success_auc == ev.success_auc
+
+
+def test_pool_evals_weights_every_sequence_equally(tmp_path, bench):
+    res = tmp_path / "results"
+    _write_tracker(res, bench, "trk", [1.0, -2.0, 0.5, 3.0], times=True)
+    one = evaluate_tracker(bench, res, "trk")
+    sub = one.subset(["a"])
+    other = type(one)(**{**sub.__dict__, "benchmark": "split2", "sequences": ["a"]})
+    pooled = pool_evals([one, other])
+    assert pooled.benchmark == "UAVDark135+split2" and pooled.sequences[-1] == "split2/a"
+    assert pooled.sequences[:3] == ["UAVDark135/a", "UAVDark135/b", "UAVDark135/c"]
+    scores = list(one.sequence_scores().values()) + list(sub.sequence_scores().values())
+    assert pooled.success_auc == pytest.approx(np.mean([s["success_auc"] for s in scores]))
+    assert pooled.frames == one.frames + sub.frames and pooled.attributes["UAVDark135/a"]["IV"]
+    assert pool_evals([one], "x", prefixes=["night"]).sequences == ["night/a", "night/b", "night/c"]
+    for bad, message in (
+        ([one, one], "given twice"),
+        ([one, type(one)(**{**other.__dict__, "rule": "got10k-otb"})], "different rule sets"),
+        ([], "no evaluations"),
+    ):
+        with pytest.raises(InputContractError, match=message):
+            pool_evals(bad)
+    with pytest.raises(InputContractError, match="1 prefixes for 2"):
+        pool_evals([one, other], prefixes=["p"])
 
 
 def test_length_policy(tmp_path, bench, caplog):

@@ -139,3 +139,71 @@ def test_ablate_day_row_and_bootstrap_intervals(tmp_path, capsys):
     record = json.loads((out / "ablation.json").read_text())
     assert [r["key"] for r in record["rows"]][0] == "raw" and record["rows"][-1]["ds_ci"] is None
     assert "[95% CI]" not in capsys.readouterr().out
+
+
+def test_ablate_pools_several_benchmarks(tmp_path, capsys):
+    """--pool: each benchmark's table, and one over all their sequences (names prefixed, day rows paired)."""
+    pytest.importorskip("nighttrack.denoisers")
+    import numpy as np
+    from nighttrack.benchmarks import evaluate_tracker, load_benchmark
+    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+
+    benches = []
+    for name, n in (("splita", 2), ("splitb", 3)):  # both hold seq0 and seq1: the prefixes keep them apart
+        bench = make_benchmark(tmp_path, name=name, sequences=n, frames=4)
+        make_benchmark(bench, name="day", sequences=n, frames=4)
+        benches.append(bench)
+    res = tmp_path / "res"
+    argv = ["ablate", "--tracker", "siamrpnpp", "--variant", "alex-narrow", "--enhancer", "gamma",
+            "--benchmark", str(benches[0]), "--pool", str(benches[1]), "--results", str(res),
+            "--workers", "1", "--executor", "serial", "--denoiser-option", "config=tiny",
+            "--variant-weights", "mkcr=random", "nrtc=random", "full=random", "--bootstrap", "400",
+            "--no-plots"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    text = capsys.readouterr().out
+    assert "Ablation on splita+splitb (5 seq." in text and "Ablation on splitb (3 seq." in text
+    base = "siamrpnpp-alex-narrow+gamma"
+    for name in ("splita", "splitb"):
+        assert (res / "ablation" / name / base / "ablation.json").is_file()
+    record = json.loads((res / "ablation" / "pooled-2" / base / "ablation.json").read_text())
+    assert record["sequences"] == 5 and [p["sequences"] for p in record["pooled"]] == [2, 3]
+    assert record["day_benchmark"] == "splita-day+splitb-day"
+    rows = {r["key"]: r for r in record["rows"]}
+    assert list(rows) == ["day", "raw", "base", "mkcr", "nrtc", "full"]
+    names = {f"{b}/seq{i}" for b, n in (("splita", 2), ("splitb", 3)) for i in range(n)}
+    assert set(rows["day"]["sequences"]) == names  # the day copies' sequences pair with the night ones
+    for key in ("day", "full", "base"):
+        scores = {}
+        for bench in benches:
+            night = load_benchmark(bench)
+            bm = load_benchmark(bench / "day") if key == "day" else night
+            root = res / f"{night.name}-day" if key == "day" else res
+            for seq, s in evaluate_tracker(bm, root, rows[key]["run"]).sequence_scores().items():
+                scores[f"{night.name}/{seq}"] = s
+        assert rows[key]["succ"] == pytest.approx(np.mean([s["success_auc"] for s in scores.values()]))
+        assert rows[key]["prec"] == pytest.approx(np.mean([s["precision_20"] for s in scores.values()]))
+        if key == "base":
+            base_scores = scores
+    direct = paired_bootstrap(
+        {n: s["success_auc"] for n, s in base_scores.items()},
+        {n: rows["full"]["sequences"][n]["success_auc"] for n in base_scores}, 400, 0,
+    )  # fmt: skip
+    assert rows["full"]["ds_ci"] == pytest.approx(direct.to_dict(), nan_ok=True)
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--pool", "SELF"], "given twice"),
+        (["--pool", "OTHER", "--sequences", "seq0"], "--sequences and --pool"),
+    ],
+)
+def test_ablate_pool_errors_are_one_line(tmp_path, capsys, extra, message):
+    bench = make_benchmark(tmp_path, sequences=1, frames=3)
+    other = make_benchmark(tmp_path, name="other", sequences=1, frames=3)
+    extra = [{"SELF": str(bench), "OTHER": str(other)}.get(a, a) for a in extra]
+    argv = ["ablate", "--tracker", "siamrpnpp", "--variant", "alex-narrow", "--enhancer", "gamma",
+            "--benchmark", str(bench), "--results", str(tmp_path / "res"), *extra]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
