@@ -92,6 +92,19 @@ MANIFEST_NAME = "manifest.json"
 #: Chain-record keys that describe the machine, not the chain (not compared by :func:`write_manifest`):
 #: ``precision_record`` (requested / resolved precision and CPU capability, see nighttrack.precision).
 MACHINE_KEYS = ("precision_record",)
+#: Chain-record keys added after the first manifests, with the value every earlier run had: a manifest
+#: without the key and one holding this value describe the same chain.
+ADDED_KEYS: dict[str, Any] = {"backend": "torch", "onnx_dir": None, "denoise_crops": "both"}
+
+
+def comparable_chain(chain: dict[str, Any]) -> dict[str, Any]:
+    """The chain record as the manifest guard compares it: no machine keys, added keys at their default
+    value left out (so results written before a key existed still match a chain that keeps its default)."""
+    return {
+        k: v
+        for k, v in chain.items()
+        if k not in MACHINE_KEYS and not (k in ADDED_KEYS and v == ADDED_KEYS[k])
+    }
 
 
 def software_versions() -> dict[str, str]:
@@ -133,8 +146,8 @@ def write_manifest(results_dir: str | os.PathLike, chain: dict[str, Any], overwr
         except (OSError, ValueError, AttributeError):
             old = None
         # precision_record names this machine's CPU: the same chain run on another CPU is the same chain
-        new = {k: v for k, v in json.loads(json.dumps(chain)).items() if k not in MACHINE_KEYS}
-        old = None if old is None else {k: v for k, v in old.items() if k not in MACHINE_KEYS}
+        new = comparable_chain(json.loads(json.dumps(chain)))
+        old = None if old is None else comparable_chain(old)
         if old is not None and old != new:
             diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
             raise InputContractError(

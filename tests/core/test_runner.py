@@ -184,6 +184,17 @@ def test_manifest_guards_against_mixing_chains(tmp_path):
     write_manifest(tmp_path / "toy" / "t", {**chain, "weights": "x.pth"}, overwrite=True)
 
 
+def test_manifest_of_a_run_before_a_key_existed_still_matches(tmp_path):
+    """A key added later (denoise_crops, backend) at its default equals its absence; other values do not."""
+    folder = tmp_path / "toy" / "t"
+    old = {"tracker": "centroid", "weights": None}  # written before denoise_crops existed
+    write_manifest(folder, old)
+    write_manifest(folder, {**old, "denoise_crops": "both", "backend": "torch", "onnx_dir": None})
+    write_manifest(folder, old)  # and back: a newer manifest holding the default matches an old chain
+    with pytest.raises(InputContractError, match="another chain.*denoise_crops"):
+        write_manifest(folder, {**old, "denoise_crops": "search"})
+
+
 def test_dask_local_cluster_equals_serial(tmp_path):
     pytest.importorskip("distributed")
     seqs = _sequences(3)
