@@ -11,7 +11,12 @@ warm-up (the calls of all pipelines interleaved, round by round), one 1 x 3 x S 
   (``+kernels`` rows: LayerNorm and the attention map compiled) / ``compile="network"`` (``+network``
   rows: the whole network compiled with frozen weights); compilation happens in the warm-up;
 
-and prints ms per frame and the ratio reference / ours. It also checks the outputs: max |ours fp32 -
+and prints ms per frame and the ratio reference / ours. The header names the CPU (model, capability,
+threads) and the machine's measured GEMM rate (``torch.mm`` of two 1024 x 1024 matrices, median of 7, in
+fp32 and, on CPUs with native bf16, bf16); at 256 x 256 each official-configuration row also gives the
+GFLOP/s it reaches (the network's FLOPs counted by ``torch.utils.flop_counter`` on the reference, 60.6
+GFLOP) and that as a fraction of the GEMM rate of its precision: the limit no mode of a network that is
+mostly matrix products can pass. It also checks the outputs: max |ours fp32 -
 reference| and the PSNR of the bf16 output against the fp32 output (dB). With ``--data`` (a pairs folder)
 it reports the PSNR against the clean images of fp32 and bf16 for the bundled small weights, whose
 difference is the bf16 quality cost (and, with ``--compile``, of bf16 with compiled kernels).
@@ -43,6 +48,21 @@ def _median_ms(fns: dict, x: torch.Tensor, runs: int) -> dict[str, float]:
             fn(x)
             times[name].append(time.perf_counter() - t)
     return {name: 1000.0 * statistics.median(ts) for name, ts in times.items()}
+
+
+def gemm_gflops(dtype: torch.dtype = torch.float32, n: int = 1024, runs: int = 7) -> float:
+    """The machine's matrix-product rate: ``2 n^3`` flop of ``torch.mm`` on two n x n matrices of ``dtype``,
+    per second, median of ``runs`` after a warm-up (GFLOP/s, at the current torch thread count)."""
+    a = torch.rand(n, n).to(dtype)
+    b = torch.rand(n, n).to(dtype)
+    for _ in range(2):
+        torch.mm(a, b)
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        torch.mm(a, b)
+        times.append(time.perf_counter() - t)
+    return 2 * n**3 / statistics.median(times) / 1e9
 
 
 def _psnr(a: torch.Tensor, b: torch.Tensor) -> float:
@@ -77,7 +97,7 @@ def main() -> int:
 
     from nighttrack.denoisers import build_denoiser
     from nighttrack.denoisers.eager import reference_forward
-    from nighttrack.denoisers.stage import official_pad_size, resize
+    from nighttrack.denoisers.stage import OFFICIAL_SIZE, official_pad_size, resize
     from nighttrack.stage import pad_to_multiple
 
     torch.manual_seed(args.seed)
@@ -132,6 +152,32 @@ def main() -> int:
                 name = f"{config}/{resolution}/{precision}+{mode}"
                 stages[name] = make(config, resolution, precision, mode)
 
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from nighttrack.precision import cpu_info
+
+    info = cpu_info()
+    peaks = {"fp32": gemm_gflops(torch.float32)}
+    if info.native_bf16:
+        peaks["bf16"] = gemm_gflops(torch.bfloat16)
+    print(
+        f"CPU: {info.model} ({info.label}), {args.threads} torch thread(s); GEMM "
+        + ", ".join(f"{p} {g:.1f} GFLOP/s" for p, g in peaks.items())
+        + " (torch.mm 1024 x 1024, median of 7)"
+    )
+    with torch.inference_mode(), FlopCounterMode(display=False) as counter:
+        reference(torch.rand(1, 3, OFFICIAL_SIZE, OFFICIAL_SIZE))
+    gflop = counter.get_total_flops() / 1e9
+    print(f"official network at {OFFICIAL_SIZE} x {OFFICIAL_SIZE}: {gflop:.1f} GFLOP per frame")
+
+    def rate(name: str, ms: float, size: int) -> str:
+        """GFLOP/s and the fraction of the GEMM rate of the row's precision (official rows at 256)."""
+        precision = name.split("/")[-1].split("+")[0]
+        if size != OFFICIAL_SIZE or not name.startswith("official") or precision not in peaks:
+            return ""
+        achieved = gflop / (ms / 1000.0)
+        return f"  {achieved:.1f} GFLOP/s = {achieved / peaks[precision]:.0%} of the {precision} GEMM rate"
+
     header = f"{'size':>5}  {'stage':<32} {'ms/frame':>10} {'x ref':>7}  check"
     print(header)
     print("-" * len(header))
@@ -141,7 +187,10 @@ def main() -> int:
             ms_all = _median_ms({"reference": reference, **stages}, x, args.runs)
             ref_ms = ms_all["reference"]
             ref_out = reference(x)
-            print(f"{size:>5}  {'reference (eager fp32, official)':<32} {ref_ms:10.3f} {1.0:7.3f}")
+            print(
+                f"{size:>5}  {'reference (eager fp32, official)':<32} {ref_ms:10.3f} {1.0:7.3f}"
+                + rate("official/fp32", ref_ms, size)
+            )
             fp32_out = {}
             for name, stage in stages.items():
                 ms = ms_all[name]
@@ -155,7 +204,7 @@ def main() -> int:
                         check = f"max|d| vs ref {float((out - ref_out).abs().max()):.2e}"
                 elif key in fp32_out:
                     check = f"PSNR vs fp32 {_psnr(out, fp32_out[key]):.2f} dB"
-                print(f"{size:>5}  {name:<32} {ms:10.3f} {ref_ms / ms:7.3f}  {check}")
+                print(f"{size:>5}  {name:<32} {ms:10.3f} {ref_ms / ms:7.3f}  {check}{rate(name, ms, size)}")
     if args.data:
         from nighttrack.denoisers.evaluate import load_split, score
 
