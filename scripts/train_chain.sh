@@ -14,15 +14,30 @@
 #   DEVICE=cuda bash scripts/train_chain.sh     # GPU: longer training, bigger batches (about 12 min on
 #                                               # one recent GPU; not measured here: no GPU was lent)
 #   SMOKE=1 bash scripts/train_chain.sh         # a few steps of everything (checks the script: ~3 min)
+#
+# Other settings: STAGES (default "tracker dce cgd": a subset trains only those; a stage left out is
+# replaced by the bundled weights, e.g. STAGES=cgd trains the denoisers for the bundled tracker and
+# DCE++), VARIANTS (default "full mkcr nrtc fast"), WORKERS (data-generation processes, default 2),
+# and PY / NT (the Python and the nighttrack command; given, the venv is not set up: on a machine
+# where the package was installed otherwise, e.g. scripts/gpu_session.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh >/dev/null
-NT=.venv/bin/nighttrack
-PY=.venv/bin/python
+if [ -z "${PY:-}" ]; then
+  bash scripts/setup.sh >/dev/null
+  PY=.venv/bin/python
+  NT=${NT:-.venv/bin/nighttrack}
+fi
+NT=${NT:-$PY -m nighttrack}
 DEVICE=${DEVICE:-cpu}
 RUNS=${RUNS:-runs/chain}
 SMOKE=${SMOKE:-0}
+STAGES=${STAGES:-tracker dce cgd}
+VARIANTS=${VARIANTS:-full mkcr nrtc fast}
+WORKERS=${WORKERS:-2}
 mkdir -p "$RUNS"
+has() { [[ " $1 " == *" $2 "* ]]; }
+TRACKER_W=trackers/weights/siamrpnpp_alex_narrow_day.safetensors
+DCE_W=enhancers/weights/dce_night.safetensors
 
 if [ "$SMOKE" = 1 ]; then
   SEQ=2; FRAMES=12; PAIRS=40; VALSEQ=2; VALFRAMES=10
@@ -40,42 +55,53 @@ fi
 
 data() {  # out, sequences, frames, seed
   [ -f "$1/synthdark.json" ] || $NT data synth-benchmark --out "$1" --preset mini --sequences "$2" \
-    --frames "$3" --seed "$4" --workers 2
+    --frames "$3" --seed "$4" --workers "$WORKERS"
 }
-data "$RUNS/sd-train-s101" "$SEQ" "$FRAMES" 101
-data "$RUNS/sd-val-s303" "$VALSEQ" "$VALFRAMES" 303
-[ -f "$RUNS/pairs-scene-s202/pairs.json" ] || $NT data synth-pairs --out "$RUNS/pairs-scene-s202" \
-  --count "$PAIRS" --size 256 --mode scene --seed 202 --val-fraction 0.05 --workers 2
+if has "$STAGES" tracker || has "$STAGES" dce; then
+  data "$RUNS/sd-train-s101" "$SEQ" "$FRAMES" 101
+  data "$RUNS/sd-val-s303" "$VALSEQ" "$VALFRAMES" 303
+fi
+if has "$STAGES" cgd; then
+  [ -f "$RUNS/pairs-scene-s202/pairs.json" ] || $NT data synth-pairs --out "$RUNS/pairs-scene-s202" \
+    --count "$PAIRS" --size 256 --mode scene --seed 202 --val-fraction 0.05 --workers "$WORKERS"
+fi
 
 # the daylight tracker
-$NT train tracker siamrpnpp --variant alex-narrow --data "$RUNS/sd-train-s101/day" --out "$RUNS/tracker-day" \
-  --config siamrpnpp-cpu --precision fp32 --seed 0 --device "$DEVICE" "${TRACK_SET[@]}" \
-  --checkpoint-every 25 --log-every 5
+if has "$STAGES" tracker; then
+  $NT train tracker siamrpnpp --variant alex-narrow --data "$RUNS/sd-train-s101/day" --out "$RUNS/tracker-day" \
+    --config siamrpnpp-cpu --precision fp32 --seed 0 --device "$DEVICE" "${TRACK_SET[@]}" \
+    --checkpoint-every 25 --log-every 5
+  TRACKER_W="$RUNS/tracker-day/model.safetensors"
+fi
 
 # DCE++ on the night frames
-[ -d "$RUNS/dce-images" ] || $PY scripts/chain_data.py enhancer-images --benchmark "$RUNS/sd-train-s101" \
-  --stride 8 --out "$RUNS/dce-images"
-$NT train enhancer dce --images "$RUNS/dce-images" --out "$RUNS/dce-night" --preset dce-night --seed 0 \
-  --no-progress "${DCE_SET[@]}"
-[ -d "$RUNS/enh-val-s303" ] || $PY scripts/chain_data.py enhancer-pairs --benchmark "$RUNS/sd-val-s303" \
-  --stride 10 --size 320 --out "$RUNS/enh-val-s303"
-$PY scripts/eval_enhancers.py --pairs "$RUNS/enh-val-s303" --ours "$RUNS/dce-night/final.safetensors" \
-  --out "$RUNS/dce-night/eval_synthdark_v9.json"
+if has "$STAGES" dce; then
+  [ -d "$RUNS/dce-images" ] || $PY scripts/chain_data.py enhancer-images --benchmark "$RUNS/sd-train-s101" \
+    --stride 8 --out "$RUNS/dce-images"
+  $NT train enhancer dce --images "$RUNS/dce-images" --out "$RUNS/dce-night" --preset dce-night --seed 0 \
+    --no-progress "${DCE_SET[@]}"
+  [ -d "$RUNS/enh-val-s303" ] || $PY scripts/chain_data.py enhancer-pairs --benchmark "$RUNS/sd-val-s303" \
+    --stride 10 --size 320 --out "$RUNS/enh-val-s303"
+  $PY scripts/eval_enhancers.py --pairs "$RUNS/enh-val-s303" --ours "$RUNS/dce-night/final.safetensors" \
+    --out "$RUNS/dce-night/eval_synthdark_v9.json"
+  DCE_W="$RUNS/dce-night/final.safetensors"
+fi
 
 # CGD on what the chain's denoiser sees: this DCE++'s output on the scene pairs, at full size; the
 # network runs at a quarter of it (the stage's quarter resolution) and a feature term keeps what this
 # tracker correlates
-[ -d "$RUNS/cgd-pairs-dce-full" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
-  --enhancer dce --enhancer-weights "$RUNS/dce-night/final.safetensors" --out "$RUNS/cgd-pairs-dce-full"
-for variant in full mkcr nrtc; do
-  $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$RUNS/cgd-task-$variant" --config small \
-    --variant "$variant" --preset cpu-chain-task --resolution quarter --feature-weight 1 \
-    --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$RUNS/tracker-day/model.safetensors" \
-    --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
-done
-# the faster option, cgd/small-eighth (issue 13): the same recipe through resolution eighth
-$NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$RUNS/cgd-fast-full" --config small \
-  --variant full --preset cpu-chain-fast --feature-weight 1 \
-  --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$RUNS/tracker-day/model.safetensors" \
-  --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
-echo "done: $RUNS/tracker-day/model.safetensors $RUNS/dce-night/final.safetensors $RUNS/cgd-task-*/model.safetensors $RUNS/cgd-fast-full/model.safetensors"
+if has "$STAGES" cgd; then
+  [ -d "$RUNS/cgd-pairs-dce-full" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
+    --enhancer dce --enhancer-weights "$DCE_W" --out "$RUNS/cgd-pairs-dce-full"
+  for variant in $VARIANTS; do
+    if [ "$variant" = fast ]; then  # the faster option, cgd/small-eighth (issue 13): resolution eighth
+      out="$RUNS/cgd-fast-full"; recipe=(--variant full --preset cpu-chain-fast)
+    else
+      out="$RUNS/cgd-task-$variant"; recipe=(--variant "$variant" --preset cpu-chain-task --resolution quarter)
+    fi
+    $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$out" --config small "${recipe[@]}" \
+      --feature-weight 1 --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$TRACKER_W" \
+      --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
+  done
+fi
+echo "done ($STAGES): tracker $TRACKER_W, DCE++ $DCE_W, denoisers $RUNS/cgd-*/model.safetensors"

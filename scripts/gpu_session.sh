@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# The one prepared device call of a session that is lent a GPU (issues 11 and 13), in under 10 minutes:
+#   1. install this package offline into /tmp/site (the device image holds torch, OpenCV, scikit-image,
+#      PyYAML and safetensors; kornia and PyWavelets, which it lacks, neither step imports);
+#   2. issue 13 section 4: scripts/bench_gpu.py (CGD official at 256 x 256, the tracker step and the chain;
+#      fp32 / fp16 / bf16; eager, torch.compile, CUDA graphs) -> $OUT/bench_gpu.json and bench_gpu.txt;
+#   3. issue 11 section 3: the bundled CGD recipe trained on the GPU for 4x the CPU iterations
+#      (scripts/train_chain.sh with STAGES=cgd VARIANTS=full: the bundled tracker and DCE++ stay), its data
+#      made with 16 workers -> $OUT/cgd-gpu-full.safetensors, train.json and log.csv, and train_chain.txt.
+# Each step has its own time limit, so a slow step cannot take the other's results with it; whatever is in
+# $OUT comes back even when the call is cut short. Back on the CPU, evaluate the weights on a tuning split
+# first and, only if they are chosen, once on the held-out splits (docs/denoisers.md says how).
+#
+#   device tool:  bash scripts/gpu_session.sh             (QUICK=1: bench_gpu --quick, SMOKE training)
+#   here, a check of the script itself (a few minutes):
+#                 OUT=/tmp/gpu-session PY=.venv/bin/python DEVICE=cpu QUICK=1 bash scripts/gpu_session.sh
+set -uo pipefail
+cd "$(dirname "$0")/.."
+OUT=${OUT:-runs/gpu-session}
+DEVICE=${DEVICE:-cuda}
+QUICK=${QUICK:-0}
+BENCH_S=${BENCH_S:-150}  # seconds for step 2
+TRAIN_S=${TRAIN_S:-380}  # seconds for step 3
+mkdir -p "$OUT"
+export PYTHONUNBUFFERED=1
+
+if [ -z "${PY:-}" ]; then  # the device machine: its python3 holds torch; install the package beside it
+  PY=python3
+  "$PY" -m pip install -q --no-deps --no-build-isolation --no-index --target /tmp/site . || {
+    echo "gpu_session: installing the package into /tmp/site failed"
+    exit 2
+  }
+  export PYTHONPATH=/tmp/site${PYTHONPATH:+:$PYTHONPATH}
+fi
+"$PY" -c "import torch, nighttrack; print('torch', torch.__version__, 'cuda', torch.cuda.is_available())" \
+  | tee "$OUT/env.txt"
+[ "$DEVICE" != cuda ] || nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv >>"$OUT/env.txt" 2>&1
+
+quick=()
+[ "$QUICK" = 1 ] && quick=(--quick --no-compile)
+timeout "$BENCH_S" "$PY" scripts/bench_gpu.py --device "$DEVICE" --json "$OUT/bench_gpu.json" "${quick[@]}" \
+  >"$OUT/bench_gpu.txt" 2>&1
+echo "bench_gpu: exit $? (output in $OUT/bench_gpu.txt)"
+
+RUNS=/tmp/chain-gpu
+smoke=0
+[ "$QUICK" = 1 ] && smoke=1
+PY="$PY" NT="$PY -m nighttrack" DEVICE="$DEVICE" RUNS="$RUNS" STAGES=cgd VARIANTS=full WORKERS=16 SMOKE=$smoke \
+  timeout "$TRAIN_S" bash scripts/train_chain.sh >"$OUT/train_chain.txt" 2>&1
+echo "train_chain: exit $? (output in $OUT/train_chain.txt)"
+# the finished model, else the newest checkpoint (a cut-short run is resumed by running again)
+model="$RUNS/cgd-task-full/model.safetensors"
+[ -f "$model" ] || model=$(ls -t "$RUNS"/cgd-task-full/checkpoints/* 2>/dev/null | head -n 1)
+[ -n "$model" ] && [ -f "$model" ] && cp "$model" "$OUT/cgd-gpu-full.${model##*.}"
+for f in train.json log.csv; do
+  [ -f "$RUNS/cgd-task-full/$f" ] && cp "$RUNS/cgd-task-full/$f" "$OUT/$f"
+done
+ls -la "$OUT"
