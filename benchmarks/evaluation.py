@@ -170,14 +170,13 @@ def pool_evals(
     hold sequences of the same name; attributes and warnings follow them.
 
     Args:
-        evals: the same tracker's :class:`TrackerEval` on each benchmark, one rule set, distinct
-            benchmark names.
+        evals: the same tracker's :class:`TrackerEval` on each benchmark, under one rule set.
         name: the pooled benchmark's name (default: the names joined by ``+``).
         prefixes: the sequence-name prefix of each eval (default its benchmark's name); a daylight copy
             ``<name>-day`` is given its night benchmark's, so that its sequences pair with the night ones.
     Raises:
-        InputContractError: no evals, rule sets that differ, a prefix given twice, or as many prefixes
-            as evals not given.
+        InputContractError: no evals, rule sets that differ, a prefix given twice, or a number of
+            prefixes other than that of the evals.
     """
     if not evals:
         raise InputContractError("pool_evals: no evaluations to pool")

@@ -7,6 +7,8 @@ model (``cgd``). Results that already exist are reused (the runner skips complet
 gives Prec. (P@20), its gain Δp % over the baseline, Succ. (success AUC) and Δs %, each Δ with its 95 %
 paired bootstrap interval over sequences, as text, CSV, JSON (full precision, per-sequence scores) and
 LaTeX, plus the success and precision plots (baseline dashed) of ``nighttrack.benchmarks.compare``.
+With ``--pool`` the rows also run on further benchmarks (e.g. more held-out splits), each gets its own
+table, and one more table pools all their sequences (``nighttrack.benchmarks.pool_evals``).
 """
 
 from __future__ import annotations
@@ -390,7 +392,7 @@ def run(args: argparse.Namespace) -> int:
         out = default_out if args.pool or args.out is None else args.out
         record = {
             "benchmark": benchmark.name,
-            "day_benchmark": day.name if row_has_day(rows) else None,
+            "day_benchmark": day.name if with_day else None,
             "sequences": len(benchmark),
         }
         files += _write_tables(rows, evals, args, out, record)
@@ -401,15 +403,10 @@ def run(args: argparse.Namespace) -> int:
         record = {
             "benchmark": name,
             "pooled": [{"benchmark": b.name, "sequences": len(b)} for b in benchmarks],
-            "day_benchmark": "+".join(d.name for d in days) if row_has_day(rows) else None,
+            "day_benchmark": "+".join(d.name for d in days) if with_day else None,
             "sequences": sum(len(b) for b in benchmarks),
         }
         files += _write_tables(rows, pooled, args, out, record)
     for path in files:
         print(f"wrote {path}")
     return 0
-
-
-def row_has_day(rows: list[AblationRow]) -> bool:
-    """Whether the rows include the day-copy upper bound."""
-    return any(r.day for r in rows)
