@@ -1,7 +1,8 @@
 """The with/without-a-stage view (CGDenoiser Table I): scores and relative gains Δ%.
 
 Δ% = (stage - base) / base * 100, computed from the 3-decimal rounded values, as the papers do
-(shared/specs/benchmarks.md §3.5).
+(shared/specs/benchmarks.md §3.5). With ``resamples`` > 0 each gain also gets its 95 % paired bootstrap
+interval over sequences, from the full-precision per-sequence scores (``nighttrack.benchmarks.bootstrap``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
 
 from .benchmark import Benchmark, load_benchmark
+from .bootstrap import paired_bootstrap
 from .evaluation import TrackerEval
 from .report import Report, evaluate_all
 from .rules import Rule, get_rule
@@ -39,6 +41,9 @@ class Comparison:
         stages: the variants' names, in the order given.
         evals: name -> scores for ``base`` and each stage variant.
         labels: name -> display label.
+        intervals: stage name -> score key -> :meth:`PairedBootstrap.to_dict` of its gain over the base
+            (empty: no intervals).
+        bootstrap: ``{"resamples": B, "seed": s}`` of the intervals (empty without).
         files: files written by :meth:`write`.
     """
 
@@ -46,13 +51,16 @@ class Comparison:
     stages: list[str]
     evals: dict[str, TrackerEval]
     labels: dict[str, str] = field(default_factory=dict)
+    intervals: dict[str, dict[str, dict]] = field(default_factory=dict)
+    bootstrap: dict[str, int] = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
 
     def label(self, name: str) -> str:
         return self.labels.get(name, name)
 
     def rows(self) -> list[dict]:
-        """Per tracker (base first): scores and ``d_<score>`` gains in percent (``None`` for the base)."""
+        """Per tracker (base first): scores, ``d_<score>`` gains in percent (``None`` for the base) and,
+        with intervals, ``ci_<score>`` (the bootstrap record; ``None`` for the base)."""
         base = self.evals[self.base]
         out = []
         for name in [self.base, *self.stages]:
@@ -63,11 +71,13 @@ class Comparison:
                 row[f"d_{key}"] = (
                     None if name == self.base else gain_percent(getattr(base, key), getattr(ev, key))
                 )
+                if self.intervals:
+                    row[f"ci_{key}"] = self.intervals.get(name, {}).get(key)
             out.append(row)
         return out
 
     def table(self) -> str:
-        """Text table in the paper's style: ``0.459 (+8.77%)``."""
+        """Text table in the paper's style: ``0.459 (+8.77%)``, or ``0.459 (+8.77% [+3.1, +14.2])``."""
         headers = ["Tracker", *SCORES.values()]
         body = []
         for row in self.rows():
@@ -75,16 +85,27 @@ class Comparison:
             for key in SCORES:
                 cell = f"{row[key]:.{DECIMALS}f}"
                 if row[f"d_{key}"] is not None:
-                    cell += f" ({row[f'd_{key}']:+.2f}%)"
+                    ci = row.get(f"ci_{key}")
+                    defined = ci and ci["low"] is not None and ci["high"] is not None
+                    bounds = f" [{ci['low']:+.1f}, {ci['high']:+.1f}]" if defined else ""
+                    cell += f" ({row[f'd_{key}']:+.2f}%{bounds})"
                 cells.append(cell)
             body.append(cells)
         ev = self.evals[self.base]
-        return text_table(headers, body, title=f"{self.label(self.base)} with and without a stage on "
-                                               f"{ev.benchmark} (rule {ev.rule})")  # fmt: skip
+        title = f"{self.label(self.base)} with and without a stage on {ev.benchmark} (rule {ev.rule})"
+        if self.bootstrap:
+            title += (
+                f"; {len(ev.sequences)} sequences, 95% paired bootstrap CI over them, "
+                f"{self.bootstrap['resamples']} resamples"
+            )
+        return text_table(headers, body, title=title)
 
     def to_dict(self) -> dict:
-        """JSON-ready: ``base``, ``stages``, ``rows`` (see :meth:`rows`)."""
-        return {"base": self.base, "stages": list(self.stages), "rows": self.rows()}
+        """JSON-ready: ``base``, ``stages``, ``rows`` (see :meth:`rows`), with intervals ``bootstrap``."""
+        out = {"base": self.base, "stages": list(self.stages), "rows": self.rows()}
+        if self.bootstrap:
+            out["bootstrap"] = {**self.bootstrap, "level": 0.95}
+        return out
 
     def write(self, out: str | os.PathLike, plots: bool = True) -> list[Path]:
         """Write ``compare.txt``, ``compare.json`` and (with ``plots``) the dashed/solid plots."""
@@ -110,6 +131,8 @@ def compare(
     pad: bool = False,
     skip_bad: bool = False,
     plots: bool = True,
+    resamples: int = 0,
+    seed: int = 0,
 ) -> Comparison:
     """Compare ``base_tracker`` with ``stage_tracker`` (one name or several) and the gains in percent.
 
@@ -120,6 +143,8 @@ def compare(
         stage_tracker: the same tracker with the stage(s) (solid).
         labels: display names for the table and legends.
         out: write ``compare.txt``, ``compare.json`` and plots there.
+        resamples: paired bootstrap resamples over sequences for each gain's 95 % interval (0: none).
+        seed: seed of the resamples.
 
     Raises:
         UnknownNameError: a tracker that the report or results do not hold.
@@ -142,6 +167,18 @@ def compare(
         if name not in evals:
             raise UnknownNameError("tracker", name, evals)
     comp = Comparison(base_tracker, stages, {n: evals[n] for n in wanted}, dict(labels or {}))
+    if resamples > 0:
+        base_seq = evals[base_tracker].sequence_scores()
+        for name in stages:
+            seq = evals[name].sequence_scores()
+            comp.intervals[name] = {
+                key: paired_bootstrap(
+                    {n: v[key] for n, v in base_seq.items()}, {n: v[key] for n, v in seq.items()},
+                    resamples, seed, what=f"{key} of {name} against {base_tracker}",
+                ).to_dict()
+                for key in SCORES
+            }  # fmt: skip
+        comp.bootstrap = {"resamples": resamples, "seed": seed}
     if out is not None:
         comp.write(out, plots=plots)
     return comp

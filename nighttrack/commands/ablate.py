@@ -25,6 +25,7 @@ from .chain_options import (
     add_benchmark_argument,
     add_chain_arguments,
     load_benchmark_arg,
+    load_pooled,
     parse_options,
     run_spec,
 )
@@ -336,7 +337,7 @@ def _write_tables(
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from nighttrack.benchmarks import evaluate_tracker, load_benchmark, pool_evals
+    from nighttrack.benchmarks import evaluate_tracker, pool_evals
     from nighttrack.errors import InputContractError
 
     if args.bootstrap < 0:
@@ -347,12 +348,8 @@ def run(args: argparse.Namespace) -> int:
         )
     torch.set_num_threads(max(1, args.threads))
     base = run_spec(args, denoiser="none")
-    benchmarks = [load_benchmark_arg(args)]
-    benchmarks += [load_benchmark(source, skip_bad=args.skip_bad) for source in args.pool or []]
+    benchmarks = load_pooled(load_benchmark_arg(args), args.pool or [], args.skip_bad)
     names = [b.name for b in benchmarks]
-    twice = sorted({n for n in names if names.count(n) > 1})
-    if twice:
-        raise InputContractError(f"--pool: benchmark {twice[0]} given twice (pool distinct benchmarks)")
     if args.sequences:
         from .run_options import select_sequences
 

@@ -135,6 +135,23 @@ def add_benchmark_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--skip-bad", action="store_true", help="skip malformed sequences with a warning")
 
 
+def load_pooled(first, sources: list[str], skip_bad: bool = False) -> list:
+    """``first`` and the benchmarks ``--pool`` names, loaded: the benchmarks a pooled table covers.
+
+    Raises:
+        InputContractError: a benchmark given twice (by name).
+    """
+    from nighttrack.benchmarks import load_benchmark
+    from nighttrack.errors import InputContractError
+
+    benchmarks = [first] + [load_benchmark(source, skip_bad=skip_bad) for source in sources]
+    names = [b.name for b in benchmarks]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputContractError(f"--pool: benchmark {twice[0]} given twice (pool distinct benchmarks)")
+    return benchmarks
+
+
 def load_benchmark_arg(args: argparse.Namespace):
     """The benchmark that ``--benchmark`` names, or SynthDark mini (generated into the cache once)."""
     from nighttrack.benchmarks import load_benchmark

@@ -11,7 +11,8 @@ DESCRIPTION = (
     "OPE rule set, print the ranked table (3 decimals) and write report.json, the chosen formats and "
     "the success / precision / normalised precision plots (PNG and PDF) to --out, and (with the plots, or "
     "--html) one self-contained report.html. With --base and --stage, also print and write the "
-    "with/without-stage comparison with relative gains."
+    "with/without-stage comparison with relative gains and their 95% paired bootstrap intervals over "
+    "sequences; with --pool, that comparison once more over the sequences of several benchmarks together."
 )
 
 #: Report formats (see nighttrack.benchmarks.report.FORMATS).
@@ -57,6 +58,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--base", default=None, help="comparison: the tracker without the stage")
     parser.add_argument("--stage", nargs="+", default=None, metavar="NAME", help="comparison: with the stage")
     parser.add_argument(
+        "--bootstrap",
+        type=int,
+        default=10_000,
+        metavar="N",
+        help="comparison: paired bootstrap resamples over sequences for the gains' intervals (0 = none)",
+    )
+    parser.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap resamples")
+    parser.add_argument(
+        "--pool",
+        nargs="+",
+        default=None,
+        metavar="PATH|NAME",
+        help="comparison: more benchmarks whose results are under RESULTS too; the comparison is also "
+        "written pooled over all their sequences (<out>/pooled, or RESULTS/_reports/pooled-<n>/<rule>)",
+    )
+    parser.add_argument(
         "--html",
         action=argparse.BooleanOptionalAction,
         default=None,
@@ -75,6 +92,10 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.base is None) != (args.stage is None):
         raise InputContractError("report: --base and --stage go together")
+    if args.pool and args.base is None:
+        raise InputContractError("report: --pool pools the comparison; give --base and --stage with it")
+    if args.bootstrap < 0:
+        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
     out = args.out or args.results / "_reports" / benchmark.name / args.rule
     rep = report(
@@ -96,14 +117,47 @@ def run(args: argparse.Namespace) -> int:
         print(rep.sequence_table())
     comparisons = []
     if args.base is not None:
-        comp = compare(rep, args.base, args.stage, out=out, plots=not args.no_plots)
+        comp = compare(
+            rep, args.base, args.stage, out=out, plots=not args.no_plots,
+            resamples=args.bootstrap, seed=args.bootstrap_seed,
+        )  # fmt: skip
         comparisons.append(comp)
         print()
         print(comp.table())
+    if args.pool:
+        pooled = pooled_comparison(args, benchmark)
+        print()
+        print(pooled.table())
+        print(f"wrote the pooled comparison to {pooled.files[0].parent}")
     if args.html if args.html is not None else not args.no_plots:
         write_html_report(rep, benchmark, args, out, comparisons)
     print(f"\nwrote {len(rep.files)} files to {out}")
     return 0
+
+
+def pooled_comparison(args: argparse.Namespace, benchmark):
+    """``--base`` against ``--stage`` over the sequences of ``--benchmark`` and every ``--pool`` benchmark
+    together (``nighttrack.benchmarks.pool_evals``: equal weight per sequence), written to
+    ``<out>/pooled`` or ``RESULTS/_reports/pooled-<n>/<rule>``."""
+    from nighttrack.benchmarks import compare, evaluate_tracker, pool_evals
+
+    from .chain_options import load_pooled
+
+    benchmarks = load_pooled(benchmark, args.pool, args.skip_bad)
+    evals = {}
+    for tracker in [args.base, *args.stage]:
+        scored = [
+            evaluate_tracker(b, args.results, tracker, args.rule, args.pad, args.skip_bad) for b in benchmarks
+        ]
+        evals[tracker] = pool_evals(scored)
+    if args.out:
+        out = args.out / "pooled"
+    else:
+        out = args.results / "_reports" / f"pooled-{len(benchmarks)}" / args.rule
+    return compare(
+        evals, args.base, args.stage, out=out, plots=not args.no_plots,
+        resamples=args.bootstrap, seed=args.bootstrap_seed,
+    )  # fmt: skip
 
 
 def write_html_report(rep, benchmark, args: argparse.Namespace, out: Path, comparisons: list) -> Path:

@@ -72,13 +72,45 @@ def test_report_command(tmp_path, dirty, capsys):
     assert (
         "Per-sequence OPE on DarkTrack2021" in printed and "| car_2" in printed and "trk+cgd P@20" in printed
     )
-    assert "OPE on DarkTrack2021" in printed and "| trk+cgd" in printed and "%)" in printed
+    assert "OPE on DarkTrack2021" in printed and "| trk+cgd" in printed and "% [" in printed  # gain, interval
     data = json.loads((out / "report.json").read_text())
     assert set(data) == {"trk", "trk+cgd"} and (out / "plots" / "success_ALL.pdf").is_file()
     assert (out / "compare.txt").is_file()
     # default output folder, no --out
     assert main(["report", "--results", str(res), "--benchmark", str(dirty), "--no-plots"]) == 0
     assert (res / "_reports" / "DarkTrack2021" / "pysot" / "report.json").is_file()
+
+
+def test_report_pools_the_comparison_over_benchmarks(tmp_path, capsys):
+    from nighttrack.benchmarks import evaluate_tracker, pool_evals
+
+    from .helpers import make_data_seq
+
+    res, benches = tmp_path / "results", []
+    for name, seqs in (("splitA", {"a": 6, "b": 5}), ("splitB", {"a": 7, "c": 4, "d": 5})):
+        make_data_seq(tmp_path / name, seqs)
+        bench = load_benchmark(tmp_path / name)
+        for k, s in enumerate(bench):
+            write_results(res, bench.name, "trk", s.name, s.groundtruth + 3.0)
+            write_results(res, bench.name, "trk+cgd", s.name, s.groundtruth + [1.0, 0.5 * k, 0.0, 2.0])
+        benches.append(bench)
+    argv = ["report", "--results", str(res), "--benchmark", str(tmp_path / "splitA"), "--no-plots",
+            "--base", "trk", "--stage", "trk+cgd", "--pool", str(tmp_path / "splitB"),
+            "--bootstrap", "200"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "on splitA+splitB" in printed and "5 sequences, 95% paired bootstrap CI" in printed
+    data = json.loads((res / "_reports" / "pooled-2" / "pysot" / "compare.json").read_text())
+    pooled = pool_evals([evaluate_tracker(b, res, "trk+cgd") for b in benches])
+    assert data["rows"][1]["success_auc"] == pytest.approx(pooled.success_auc)
+    assert data["rows"][1]["ci_success_auc"]["n"] == 5 and data["bootstrap"]["resamples"] == 200
+    common = ["report", "--results", str(res), "--benchmark", str(tmp_path / "splitA"), "--no-plots"]
+    twice = [*common, "--base", "trk", "--stage", "trk+cgd", "--pool", str(tmp_path / "splitA")]
+    no_base = [*common, "--pool", str(tmp_path / "splitB")]
+    for bad, message in ((twice, "given twice"), (no_base, "give --base and --stage")):
+        assert main(bad) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1
 
 
 def test_report_command_bad_input_is_one_line(tmp_path, dirty, capsys):

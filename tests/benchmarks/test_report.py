@@ -224,6 +224,27 @@ def test_gain_percent_from_rounded_values():
     assert gain_percent(0.0001, 0.5) is None
 
 
+def test_compare_intervals_equal_a_direct_paired_bootstrap(tmp_path, bench):
+    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+
+    res = tmp_path / "results"
+    _write_tracker(res, bench, "base", 4.0)
+    _write_tracker(res, bench, "base+cgd", [1.0, -1.0, 0.0, 2.0])
+    comp = compare(
+        res, "base", "base+cgd", benchmark=bench, resamples=300, seed=5, out=tmp_path / "c", plots=False
+    )
+    rows = comp.rows()
+    assert rows[0]["ci_success_auc"] is None and comp.to_dict()["bootstrap"]["resamples"] == 300
+    per = {n: evaluate_tracker(bench, res, n).sequence_scores() for n in ("base", "base+cgd")}
+    for key in ("success_auc", "precision_20", "norm_precision_20"):
+        direct = paired_bootstrap({n: v[key] for n, v in per["base"].items()},
+                                  {n: v[key] for n, v in per["base+cgd"].items()}, 300, 5)  # fmt: skip
+        assert rows[1][f"ci_{key}"] == pytest.approx(direct.to_dict(), nan_ok=True)
+    ci = rows[1]["ci_success_auc"]
+    assert f"[{ci['low']:+.1f}, {ci['high']:+.1f}])" in comp.table() and "300 resamples" in comp.table()
+    assert "ci_success_auc" not in compare(res, "base", "base+cgd", benchmark=bench).rows()[1]
+
+
 def test_compare_table_json_plots(tmp_path, bench):
     res, out = tmp_path / "results", tmp_path / "cmp"
     _write_tracker(res, bench, "base", 4.0)
