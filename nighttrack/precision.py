@@ -105,6 +105,23 @@ class CPUInfo:
             return "AVX2"
         return self.capability
 
+    def header(self, threads: int | None = None) -> str:
+        """The line a benchmark starts with, so that every speed figure names its CPU kind:
+        ``CPU: AMD EPYC (AVX2, native bf16: no), 2 cores; torch 2.13.0+cpu, 1 torch thread``.
+
+        Args:
+            threads: torch threads the benchmark runs with (default: torch's current setting).
+        """
+        import torch
+
+        threads = torch.get_num_threads() if threads is None else threads
+        cores = f", {self.cores} cores" if self.cores else ""
+        bf16 = "yes" if self.native_bf16 else "no"
+        return (
+            f"CPU: {self.model} ({self.label}, native bf16: {bf16}){cores}; torch {torch.__version__}, "
+            f"{threads} torch thread{'s' if threads != 1 else ''}"
+        )
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-able: every field (flags sorted) plus ``label`` and ``native_bf16``."""
         return {

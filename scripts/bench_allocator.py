@@ -73,12 +73,11 @@ def main() -> None:
     if args.child:
         child(args)
         return
-    import torch
 
     from nighttrack.precision import cpu_info
 
     info = cpu_info()
-    print(f"CPU: {info.model} ({info.label}); torch {torch.__version__}; 1 thread per child")
+    print(f"{info.header(1)} per child")
     env = {**os.environ, "NIGHTTRACK_KEEP_FREED_MEMORY": "1"}
     runs: dict[str, list[dict]] = {s: [] for s in SETTINGS}
     base = [sys.executable, __file__, "--frames", str(args.frames), "--enhancer", args.enhancer]

@@ -122,7 +122,7 @@ def main() -> int:
     from nighttrack.precision import cpu_info
 
     info = cpu_info()
-    print(f"CPU: {info.model} ({info.label}); torch {torch.__version__}; 1 thread; CPU time of this thread")
+    print(f"{info.header(1)}; CPU time of this thread")
     x = torch.rand(1, 3, args.size, args.size, generator=torch.Generator().manual_seed(0))
     result: dict[str, Any] = {"cpu": info.model, "capability": info.label, "size": args.size}
     with torch.inference_mode():

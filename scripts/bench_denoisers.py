@@ -160,8 +160,9 @@ def main() -> int:
     peaks = {"fp32": gemm_gflops(torch.float32)}
     if info.native_bf16:
         peaks["bf16"] = gemm_gflops(torch.bfloat16)
+    print(info.header(args.threads))
     print(
-        f"CPU: {info.model} ({info.label}), {args.threads} torch thread(s); GEMM "
+        "GEMM "
         + ", ".join(f"{p} {g:.1f} GFLOP/s" for p, g in peaks.items())
         + " (torch.mm 1024 x 1024, median of 7)"
     )

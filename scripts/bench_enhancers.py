@@ -54,7 +54,9 @@ def main() -> None:
     torch.manual_seed(0)
     sizes = [int(s) for s in args.sizes.split(",")]
     names = args.enhancers.split(",")
-    print(f"torch {torch.__version__}, {args.threads} thread(s); medians of runs; crop 1 x 3 x S x S")
+    from nighttrack.precision import cpu_info
+
+    print(f"{cpu_info().header(args.threads)}; medians of runs; crop 1 x 3 x S x S")
     ref = args.reference
     head = (
         f"| enhancer | crop | fp32 ms | bf16 ms | bf16/fp32 | fp32 / {ref} | max abs diff | mean abs diff |"

@@ -150,6 +150,9 @@ def main() -> int:
     rng = np.random.default_rng(args.seed)
     gts, preds = zip(*(make_case(n, rng) for n in lengths(args.sequences, args.frames, rng)))
     gts_all, preds_all = list(gts), list(preds)
+    from nighttrack.precision import cpu_info
+
+    print(cpu_info().header())
     print(f"{len(gts)} sequences, {sum(len(g) for g in gts)} frames, median of {args.runs} runs")
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs; times in ms (wall / CPU)")
     print(f"{'rule':<14} {'vectorised':>15} {'reference':>17} {'ratio':>13}  same curves")

@@ -88,6 +88,9 @@ def main() -> None:
         )
     frames = args.sequences * args.frames
     ref = statistics.median(walls["serial"])
+    from nighttrack.precision import cpu_info
+
+    print(cpu_info().header(1) + " per worker")
     print(
         f"{spec.run_name}: {args.sequences} sequences x {args.frames} frames, medians of {args.repeats} runs"
     )

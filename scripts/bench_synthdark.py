@@ -100,6 +100,9 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     cv2.setNumThreads(1)
+    from nighttrack.precision import cpu_info
+
+    print(cpu_info().header(1))
 
     rng = np.random.default_rng(0)
     frame = make_background(rng, 360, 640)

@@ -107,9 +107,9 @@ def main() -> None:
     from nighttrack.trackers.fast import optimize_for_inference
 
     frames, box = make_sequence(args.frames)
-    print(
-        f"torch {torch.__version__}, {args.threads} thread(s), {args.frames - 1} track steps x {args.repeats}"
-    )
+    from nighttrack.precision import cpu_info
+
+    print(f"{cpu_info().header(args.threads)}; {args.frames - 1} track steps x {args.repeats}")
     print(f"{'variant':<12}{'mode':<11}{'ms/step':>9}{'ratio':>8}{'max |dbox| px':>15}{'mean IoU':>10}")
     for variant in args.variants.split(","):
         torch.manual_seed(0)

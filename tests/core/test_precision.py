@@ -55,6 +55,15 @@ def test_parse_cpuinfo_reads_model_vendor_flags_and_cores():
     assert info.label == "AMX" and info.native_bf16 and P.has_native_bf16(info)
 
 
+def test_benchmark_header_names_the_cpu_kind():
+    amd, amx = P.fake_cpu("AVX2"), P.fake_cpu("AMX")
+    assert "(AVX2, native bf16: no)" in amd.header(1) and amd.header(1).endswith("1 torch thread")
+    assert "(AMX, native bf16: yes)" in amx.header(4) and amx.header(4).endswith("4 torch threads")
+    n = torch.get_num_threads()
+    assert amd.header().endswith(f"{n} torch thread" + ("s" if n != 1 else ""))
+    assert amd.header(1).startswith(f"CPU: {amd.model} ") and torch.__version__ in amd.header(1)
+
+
 def test_real_cpu_info_is_detected_not_assumed():
     info = P.cpu_info()
     assert info.capability == torch.backends.cpu.get_cpu_capability()
