@@ -67,6 +67,14 @@ class PairedBootstrap:
         return f"[{self.low:+.{decimals}f}, {self.high:+.{decimals}f}]"
 
 
+def record_interval_text(record: Mapping | None, decimals: int = 1) -> str:
+    """``[+3.1, +14.2]`` from a :meth:`PairedBootstrap.to_dict` record, ``""`` when there is none or its
+    bounds are undefined (the tables' and the HTML report's form of an interval)."""
+    if not record or record.get("low") is None or record.get("high") is None:
+        return ""
+    return f"[{record['low']:+.{decimals}f}, {record['high']:+.{decimals}f}]"
+
+
 def align_scores(
     base: Mapping[str, float], variant: Mapping[str, float], what: str = "scores"
 ) -> tuple[list[str], np.ndarray, np.ndarray]:

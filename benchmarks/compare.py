@@ -16,7 +16,7 @@ from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
 
 from .benchmark import Benchmark, load_benchmark
-from .bootstrap import paired_bootstrap
+from .bootstrap import paired_bootstrap, record_interval_text
 from .evaluation import TrackerEval
 from .report import Report, evaluate_all
 from .rules import Rule, get_rule
@@ -85,10 +85,8 @@ class Comparison:
             for key in SCORES:
                 cell = f"{row[key]:.{DECIMALS}f}"
                 if row[f"d_{key}"] is not None:
-                    ci = row.get(f"ci_{key}")
-                    defined = ci and ci["low"] is not None and ci["high"] is not None
-                    bounds = f" [{ci['low']:+.1f}, {ci['high']:+.1f}]" if defined else ""
-                    cell += f" ({row[f'd_{key}']:+.2f}%{bounds})"
+                    bounds = record_interval_text(row.get(f"ci_{key}"))
+                    cell += f" ({row[f'd_{key}']:+.2f}%{' ' + bounds if bounds else ''})"
                 cells.append(cell)
             body.append(cells)
         ev = self.evals[self.base]

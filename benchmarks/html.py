@@ -25,6 +25,7 @@ import numpy as np
 from nighttrack.io import atomic_write_text
 
 from .benchmark import Benchmark
+from .bootstrap import record_interval_text
 from .compare import SCORES, Comparison
 from .evaluation import ALL
 from .report import Report
@@ -160,7 +161,8 @@ def score_table(rep: Report, attribute: str = ALL, id: str = "") -> str:
 
 
 def comparison_table(comp: Comparison) -> str:
-    """The with/without table: each score with its Δ% against the base (from 3-decimal values)."""
+    """The with/without table: each score with its Δ% against the base (from 3-decimal values) and, when
+    the comparison has them, its 95 % paired bootstrap interval."""
     headers = ["Tracker", *SCORES.values()]
     rows = []
     for row in comp.rows():
@@ -170,7 +172,8 @@ def comparison_table(comp: Comparison) -> str:
             text = fmt(row[key])
             if gain is not None:
                 cls = "gain-pos" if gain > 0 else "gain-neg" if gain < 0 else ""
-                text += f' <span class="{cls}">({gain:+.2f}%)</span>'
+                bounds = record_interval_text(row.get(f"ci_{key}"))
+                text += f' <span class="{cls}">({gain:+.2f}%{" " + bounds if bounds else ""})</span>'
             cells.append(f'<td data-v="{row[key]!r}">{text}</td>')
         rows.append(cells)
     return html_table(headers, rows)

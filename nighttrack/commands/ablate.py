@@ -216,9 +216,9 @@ def ablation_rows(
 
 
 def _interval(ci: dict | None) -> str:
-    if not ci or ci.get("low") is None or ci.get("high") is None:
-        return ""
-    return f"[{ci['low']:+.1f}, {ci['high']:+.1f}]"
+    from nighttrack.benchmarks.bootstrap import record_interval_text
+
+    return record_interval_text(ci)
 
 
 def _delta_cell(row: dict, col: str) -> str:

@@ -9,6 +9,7 @@ from nighttrack.benchmarks.bootstrap import (
     bootstrap_from_indices,
     paired_bootstrap,
     paired_bootstrap_arrays,
+    record_interval_text,
     resample_indices,
 )
 
@@ -107,3 +108,10 @@ def test_zero_resamples_and_zero_base():
     assert r.to_dict()["low"] is None and r.to_dict()["estimate"] == pytest.approx(100 / 3)
     z = paired_bootstrap_arrays([0.0, 0.0], [0.1, 0.2], resamples=100)
     assert np.isnan(z.estimate) and np.isnan(z.low) and z.diff_low > 0
+
+
+def test_record_interval_text_of_a_record():
+    record = paired_bootstrap({"a": 0.5, "b": 0.4, "c": 0.3}, {"a": 0.6, "b": 0.4, "c": 0.35}, 200, 1)
+    assert record_interval_text(record.to_dict()) == record.interval_text()
+    assert record_interval_text(None) == "" and record_interval_text({"low": None, "high": 2.0}) == ""
+    assert record_interval_text({"low": -1.25, "high": 3.0}, decimals=2) == "[-1.25, +3.00]"

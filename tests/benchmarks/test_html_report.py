@@ -75,3 +75,4 @@ def test_report_command_writes_html_by_default_and_on_request(tmp_path, capsys):
     assert main([*args, "--no-plots", "--html", "--no-thumbnails", "--base", "t", "--stage", "t+gamma"]) == 0
     page = (out2 / "report.html").read_text()
     assert "data:image" not in page and "With and without a stage" in page
+    assert re.search(r"\([+-]\d+\.\d{2}% \[[+-]\d+\.\d, [+-]\d+\.\d\]\)", page)  # the gain's 95 % interval
