@@ -32,9 +32,10 @@ from typing import Any
 
 import torch
 
-#: (name, CGDConfig overrides of ``small``, stage options, what it changes). ``ref`` is the bundled default.
+#: (name, CGDConfig overrides of ``small``, stage options, what it changes). ``ref`` is ``cgd/small``'s
+#: network (the default until ``small-fast``); ``small-fast`` is the bundled default's.
 CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
-    ("ref", {}, {}, "small at quarter (the bundled default): dim 4, 2 heads, ffn 2.66"),
+    ("ref", {}, {}, "small at quarter (cgd/small, the previous default): dim 4, 2 heads, ffn 2.66"),
     ("nchw", {}, {"channels_last": False}, "same network, NCHW memory format (maths unchanged)"),
     ("kernels", {}, {"compile": "kernels"}, "same network, compiled LayerNorm + attention map"),
     ("half", {}, {"resolution": "half"}, "small at half the crop's size (the previous default)"),
@@ -49,6 +50,38 @@ CANDIDATES: list[tuple[str, dict[str, Any], dict[str, Any], str]] = [
     ("dim8", {"dim": 8}, {}, "twice the width (condition 128 ch)"),
     ("dim8-eighth", {"dim": 8}, {"resolution": "eighth"}, "twice the width at an eighth"),
     ("blocks2", {"ce_blocks": [2, 2], "decoder_blocks": [2, 2]}, {}, "two transformer blocks per stage"),
+    ("dec0", {"decoder_blocks": [0, 0]}, {}, "no transformer blocks in the decoder (NRTC keeps its two)"),
+    ("dec0-eighth", {"decoder_blocks": [0, 0]}, {"resolution": "eighth"}, "dec0 at an eighth"),
+    (
+        "dec0-h1f1-eighth",
+        {"decoder_blocks": [0, 0], "num_heads": 1, "ffn_expansion_factor": 1.0},
+        {"resolution": "eighth"},
+        "dec0, one head, GDFN x1.0, at an eighth",
+    ),
+    (
+        "ce10-dec0-eighth",
+        {"ce_blocks": [1, 0], "decoder_blocks": [0, 0]},
+        {"resolution": "eighth"},
+        "one transformer block in all (NRTC's first), at an eighth",
+    ),
+    (
+        "dec0-k16-eighth",
+        {"decoder_blocks": [0, 0], "condition_input": 16},
+        {"resolution": "eighth"},
+        "dec0 with a 16 x 16 kernel-learner input, at an eighth (small-fast, channels-last)",
+    ),
+    (
+        "small-fast",
+        {"decoder_blocks": [0, 0], "condition_input": 16, "channels_last": False},
+        {"resolution": "eighth"},
+        "the bundled default's network (small-fast: dec0-k16-eighth in NCHW)",
+    ),
+    (
+        "ce10-dec0-k16-eighth",
+        {"ce_blocks": [1, 0], "decoder_blocks": [0, 0], "condition_input": 16},
+        {"resolution": "eighth"},
+        "one transformer block, a 16 x 16 kernel-learner input, at an eighth",
+    ),
 ]
 #: Only with ``--compile`` (about a minute of compilation per input size on a 2-core machine).
 COMPILED = [("network", {}, {"compile": "network"}, "same network, whole graph compiled, frozen weights")]

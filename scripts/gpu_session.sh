@@ -49,10 +49,10 @@ PY="$PY" NT="$PY -m nighttrack" DEVICE="$DEVICE" RUNS="$RUNS" STAGES=cgd VARIANT
   timeout "$TRAIN_S" bash scripts/train_chain.sh >"$OUT/train_chain.txt" 2>&1
 echo "train_chain: exit $? (output in $OUT/train_chain.txt)"
 # the finished model, else the newest checkpoint (a cut-short run is resumed by running again)
-model="$RUNS/cgd-task-full/model.safetensors"
-[ -f "$model" ] || model=$(ls -t "$RUNS"/cgd-task-full/checkpoints/* 2>/dev/null | head -n 1)
+model="$RUNS/cgd-fast-full/model.safetensors"
+[ -f "$model" ] || model=$(ls -t "$RUNS"/cgd-fast-full/checkpoints/* 2>/dev/null | head -n 1)
 [ -n "$model" ] && [ -f "$model" ] && cp "$model" "$OUT/cgd-gpu-full.${model##*.}"
 for f in train.json log.csv; do
-  [ -f "$RUNS/cgd-task-full/$f" ] && cp "$RUNS/cgd-task-full/$f" "$OUT/$f"
+  [ -f "$RUNS/cgd-fast-full/$f" ] && cp "$RUNS/cgd-fast-full/$f" "$OUT/$f"
 done
 ls -la "$OUT"

@@ -4,9 +4,9 @@
 #      their night frames), 2,400 scene pairs (seed 202) for the denoiser, 12 validation sequences (seed 303);
 #   2. the daylight SiamRPN++ alex-narrow tracker;
 #   3. DCE++ (zero-reference, preset dce-night) on the night frames;
-#   4. CGD small, full / MKCR-only / NRTC-only, on the DCE++ output of the scene pairs (256 x 256),
-#      trained through the stage's quarter resolution with a feature term on the daylight tracker's
-#      backbone maps (preset cpu-chain-task).
+#   4. CGD small-fast, full / MKCR-only / NRTC-only, on the DCE++ output of the scene pairs (256 x 256),
+#      trained through the stage's eighth resolution with a feature term on the daylight tracker's
+#      backbone maps (preset cpu-chain-fast; the bundled cgd/small-fast*).
 # Every step resumes from its checkpoint (or skips when its output exists): run it again after an
 # interruption. Outputs go to $RUNS (default runs/chain).
 #
@@ -17,7 +17,9 @@
 #
 # Other settings: STAGES (default "tracker dce cgd": a subset trains only those; a stage left out is
 # replaced by the bundled weights, e.g. STAGES=cgd trains the denoisers for the bundled tracker and
-# DCE++), VARIANTS (default "full mkcr nrtc fast"), WORKERS (data-generation processes, default 2),
+# DCE++), VARIANTS (default "full mkcr nrtc"), CGD_RECIPE (default "fast": small-fast through eighth,
+# the bundled cgd/small-fast*; "quarter": small through quarter, preset cpu-chain-task, the earlier
+# cgd/small*; "eighth": small through eighth, cgd/small-eighth), WORKERS (data-generation processes, default 2),
 # and PY / NT (the Python and the nighttrack command; given, the venv is not set up: on a machine
 # where the package was installed otherwise, e.g. scripts/gpu_session.sh).
 set -euo pipefail
@@ -32,7 +34,8 @@ DEVICE=${DEVICE:-cpu}
 RUNS=${RUNS:-runs/chain}
 SMOKE=${SMOKE:-0}
 STAGES=${STAGES:-tracker dce cgd}
-VARIANTS=${VARIANTS:-full mkcr nrtc fast}
+VARIANTS=${VARIANTS:-full mkcr nrtc}
+CGD_RECIPE=${CGD_RECIPE:-fast}
 WORKERS=${WORKERS:-2}
 mkdir -p "$RUNS"
 has() { [[ " $1 " == *" $2 "* ]]; }
@@ -88,18 +91,20 @@ if has "$STAGES" dce; then
 fi
 
 # CGD on what the chain's denoiser sees: this DCE++'s output on the scene pairs, at full size; the
-# network runs at a quarter of it (the stage's quarter resolution) and a feature term keeps what this
-# tracker correlates
+# network runs at an eighth of it (the stage's eighth resolution; quarter for CGD_RECIPE=quarter) and a
+# feature term keeps what this tracker correlates
 if has "$STAGES" cgd; then
   [ -d "$RUNS/cgd-pairs-dce-full" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
     --enhancer dce --enhancer-weights "$DCE_W" --out "$RUNS/cgd-pairs-dce-full"
+  case "$CGD_RECIPE" in
+    fast) config=small-fast; recipe=(--preset cpu-chain-fast) ;;
+    quarter) config=small; recipe=(--preset cpu-chain-task --resolution quarter) ;;
+    eighth) config=small; recipe=(--preset cpu-chain-fast) ;;
+    *) echo "CGD_RECIPE: expected fast, quarter or eighth, got '$CGD_RECIPE'" >&2; exit 2 ;;
+  esac
   for variant in $VARIANTS; do
-    if [ "$variant" = fast ]; then  # the faster option, cgd/small-eighth (issue 13): resolution eighth
-      out="$RUNS/cgd-fast-full"; recipe=(--variant full --preset cpu-chain-fast)
-    else
-      out="$RUNS/cgd-task-$variant"; recipe=(--variant "$variant" --preset cpu-chain-task --resolution quarter)
-    fi
-    $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$out" --config small "${recipe[@]}" \
+    out="$RUNS/cgd-$CGD_RECIPE-$variant"
+    $NT train denoiser cgd --data "$RUNS/cgd-pairs-dce-full" --out "$out" --config "$config" --variant "$variant" "${recipe[@]}" \
       --feature-weight 1 --feature-tracker siamrpnpp/alex-narrow --feature-tracker-weights "$TRACKER_W" \
       --threads 1 --val-limit 60 --device "$DEVICE" --no-progress "${CGD_SET[@]}"
   done

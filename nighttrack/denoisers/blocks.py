@@ -201,7 +201,11 @@ class TransformerBlock(nn.Module):
 
 
 class ResidualBlocks(nn.Module):
-    """The official ``CEB`` / ``RDB`` wrapper: ``x + extract(x)``, ``extract`` a stack of blocks."""
+    """The official ``CEB`` / ``RDB`` wrapper: ``x + extract(x)``, ``extract`` a stack of blocks.
+
+    With 0 blocks (a configuration without that stage's transformer, e.g. ``small-fast``'s decoder) it is
+    the identity, not ``2 x``: a stage with no blocks adds nothing.
+    """
 
     def __init__(self, dim: int, num_blocks: int, num_heads: int = 4, ffn_expansion_factor: float = 2.66):
         super().__init__()
@@ -210,6 +214,8 @@ class ResidualBlocks(nn.Module):
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if not len(self.extract):
+            return x
         return x + self.extract(x)
 
 

@@ -86,7 +86,7 @@ def build_cgd(
     official: bool = False,
     quirks: tuple[str, ...] = (),
     train: bool = False,
-    channels_last: bool = True,
+    channels_last: bool | None = None,
     check_inputs: bool = True,
     compile: str = "none",
 ) -> CGDStage:
@@ -94,9 +94,9 @@ def build_cgd(
 
     Args:
         weights: a file (``.pth``/``.pt``/``.safetensors``, bare or ``{'params': ...}``), a registered
-            name (``cgd/official``, ``cgd/small``, ``cgd/small-mkcr``, ``cgd/small-nrtc``,
-            ``cgd/small-eighth``), ``"random"``
-            for an untrained network, or ``None`` for the bundled weights of the variant.
+            name (``cgd/official``, ``cgd/small-fast`` and its ``-mkcr`` / ``-nrtc`` variants (the
+            defaults), ``cgd/small``, ``cgd/small-mkcr``, ``cgd/small-nrtc``, ``cgd/small-eighth``),
+            ``"random"`` for an untrained network, or ``None`` for the bundled weights of the variant.
         config: configuration name (``official``, ``small``, ``tiny``) or a :class:`CGDConfig`; by
             default taken from the registered weights, or recognised from the file's keys and shapes.
         variant: ``full``, ``mkcr`` (MKCR only: nrtc=False) or ``nrtc`` (NRTC only: mkcr=False).
@@ -104,13 +104,16 @@ def build_cgd(
         latent: ``mean`` (default, deterministic), ``sample`` or ``ensemble:K``.
         seed: seed of the private generator for ``sample`` / ``ensemble`` (None: torch's global RNG).
         resolution: ``official``, ``native``, ``half``, ``quarter`` or ``eighth``; default: the registered
-            weights' (``cgd/small-eighth``: ``eighth``), else the configuration's own.
+            weights' (``cgd/small-eighth``: ``eighth``), else the configuration's own (``small-fast``:
+            ``eighth``).
         precision: ``auto`` (default; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA).
         official: reproduce every official quirk (random latents from the global RNG, height-only
             resize check) and the official resolution handling.
         quirks: a subset of the official quirks (:data:`~nighttrack.denoisers.stage.QUIRKS`).
         train: keep the training-only posterior estimator (DPE) in the network.
-        channels_last, check_inputs, compile: see :class:`~nighttrack.denoisers.stage.CGDStage`.
+        channels_last: run the network channels-last; default: the configuration's (``small-fast``:
+            False, NCHW).
+        check_inputs, compile: see :class:`~nighttrack.denoisers.stage.CGDStage`.
     """
     parse_latent(latent)
     mkcr, nrtc = _variant_flags(variant, mkcr, nrtc)
@@ -170,7 +173,7 @@ def build_cgd(
         resolution=resolution or ("official" if official else cfg.resolution),
         precision=precision,
         quirks=quirks,
-        channels_last=channels_last,
+        channels_last=cfg.channels_last if channels_last is None else channels_last,
         check_inputs=check_inputs,
         compile=compile,
     )

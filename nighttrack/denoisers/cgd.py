@@ -47,7 +47,7 @@ from .config import CGDConfig
 ZX_CHANNELS = 48
 #: Spatial size of the image the DPE's kernelize stack was built for.
 KERNELIZE_INPUT = 256
-#: Spatial size of the condition map the kernel learner's strided stack was built for.
+#: Spatial size of the condition map the official kernel learner's strided stack was built for.
 CONDITION_INPUT = 64
 
 
@@ -173,16 +173,15 @@ class KernelLearner(nn.Module):
         self.fc1 = nn.Linear(features, features)
         self.fc2 = nn.Linear(features, stack * k * k)
         c = 16 * cfg.dim
-        self.condition_kernelize = nn.Sequential(
-            nn.Conv2d(c, 3, 6, stride=2), nn.ReLU(),  # 64 -> 30
-            nn.Conv2d(3, 3, 6, stride=2), nn.ReLU(),  # 30 -> 13
-            nn.Conv2d(3, 3, 3, stride=2), nn.ReLU(),  # 13 -> 6
-            nn.Conv2d(3, 3, 4, stride=1), nn.ReLU(),  # 6 -> 3
-        )  # fmt: skip
-        self.stack, self.size = stack, k
+        # Official (condition_input 64): 64 -> 30 -> 13 -> 6 -> 3; a 16 x 16 input: 16 -> 7 -> 3.
+        layers: list[nn.Module] = []
+        for i, (size, stride) in enumerate(STACK_GEOMETRY[cfg.condition_input]):
+            layers += [nn.Conv2d(c if i == 0 else 3, 3, size, stride=stride), nn.ReLU()]
+        self.condition_kernelize = nn.Sequential(*layers)
+        self.stack, self.size, self.condition_input = stack, k, cfg.condition_input
 
     def forward(self, z_k: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
-        c = self.condition_kernelize(_resize(cond, CONDITION_INPUT))
+        c = self.condition_kernelize(_resize(cond, self.condition_input))
         h = torch.cat([z_k.to(c.dtype), c], dim=1).flatten(1)
         h = self.fc2(F.relu(self.fc1(h)))
         return h.view(-1, self.stack, self.size, self.size)
@@ -229,6 +228,7 @@ def _conv_relu(widths: list[int], kernel: int = 3) -> nn.Sequential:
 STACK_GEOMETRY = {
     256: ((6, 2), (6, 2), (3, 2), (3, 3), (4, 3)),  # 256 -> 126 -> 61 -> 30 -> 10 -> 3 (official DPE)
     64: ((6, 2), (6, 2), (3, 2), (4, 1)),  # 64 -> 30 -> 13 -> 6 -> 3 (official kernel learner)
+    16: ((4, 2), (3, 2)),  # 16 -> 7 -> 3 (condition_input 16: CPU configurations at an eighth)
 }
 
 

@@ -40,7 +40,14 @@ class CGDConfig:
         pe_kernelize_width: hidden width of the DPE's strided kernelize stack (0: 3 x kernel_num, official).
         pe_kernel_input: size the DPE kernel-branch features are resized to before that stack: 256
             (official, 5 convs) or 64 (4 convs with the kernel learner's geometry; much cheaper).
+        condition_input: size the condition map is resized to before the kernel learner's strided
+            stack: 64 (official, 4 convs) or 16 (2 convs; for networks run at an eighth of the crop,
+            whose condition map is about 9 x 9, so that it is not first blown up to 64 x 64).
         resolution: the resolution handling the stage uses by default (``official`` or ``native``).
+        channels_last: the memory format the stage runs the network in by default (True:
+            channels-last, faster for the wider maps; False: NCHW, about 10 % faster for ``small-fast``,
+            whose 9-36 px maps have 3-16 channels and whose dense convolutions then take the faster
+            CPU kernels). A stage option; float-level differences only.
         mkcr: build the kernel learner and MKCR (False: the output is the pre-denoised image).
         nrtc: use NRTC as the conditionaliser (False: a plain convolutional encoder, see cgd.py).
         with_pe: build the posterior estimator (needed for training and for official 222-key files).
@@ -57,7 +64,9 @@ class CGDConfig:
     pe_widths: tuple[int, int, int, int] = (120, 240, 64, 256)
     pe_kernelize_width: int = 0
     pe_kernel_input: int = 256
+    condition_input: int = 64
     resolution: str = "official"
+    channels_last: bool = True
     mkcr: bool = True
     nrtc: bool = True
     with_pe: bool = True
@@ -75,6 +84,8 @@ class CGDConfig:
                 )
         if self.pe_kernel_input not in (64, 256):
             raise ConfigError(f"cgd config {self.name}: pe_kernel_input must be 64 or 256")
+        if self.condition_input not in (16, 64):
+            raise ConfigError(f"cgd config {self.name}: condition_input must be 16 or 64")
         if self.resolution not in RESOLUTIONS:
             raise ConfigError(
                 f"cgd config {self.name}: resolution must be one of {RESOLUTIONS}, got {self.resolution!r}"

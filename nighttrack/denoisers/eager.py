@@ -4,7 +4,8 @@ The parity reference for the tests and the speed reference of ``scripts/bench_de
 parameters from a state_dict by their official keys and does every step the plain way, as the official
 code does: LayerNorm by mean/variance over a (B, HW, C) view, attention per head with an explicit
 softmax, MKCR as 20 separate depthwise convolutions followed by the ConvTranspose2d integration, NCHW
-fp32. It only supports the official 256 x 256 geometry (64 x 64 condition map) for the kernel learner.
+fp32. Its kernel learner needs the condition map at the configuration's ``condition_input`` size: 64 x 64
+(the official 256 x 256 geometry) or 16 x 16 (a 64 x 64 input for ``condition_input`` 16).
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ def _ffn(x, p, key):
 
 
 def _blocks(x, p, key, n, heads):
+    if n == 0:  # a stage without blocks (small-fast's decoder) adds nothing
+        return x
     y = x
     for i in range(n):
         k = f"{key}.extract.{i}"
@@ -95,9 +98,12 @@ def reference_forward(
     d_x = noisy - noise
     if not cfg.mkcr:
         return d_x
-    # Kernel learner: four valid strided convs with ReLU on the 64 x 64 condition map.
+    # Kernel learner: valid strided convs with ReLU, four on the official 64 x 64 condition map, two on
+    # a 16 x 16 one (condition_input 16); the caller's input size gives a condition map of that size.
     h = cond
-    for idx, stride in ((0, 2), (2, 2), (4, 2), (6, 1)):
+    strides = {64: (2, 2, 2, 1), 16: (2, 2)}[cfg.condition_input]
+    for i, stride in enumerate(strides):
+        idx = 2 * i
         h = F.relu(_conv(h, p, f"kernel_learner.condition_kernelize.{idx}", stride=stride))
     f = torch.cat([z_k, h], 1).reshape(noisy.shape[0], -1)
     f = F.relu(F.linear(f, p["kernel_learner.fc1.weight"], p["kernel_learner.fc1.bias"]))

@@ -1,9 +1,11 @@
 """The denoiser family table: one row per denoiser (builder, options class, presets, weights, filter).
 
 ``cgd/official`` is the released checkpoint (not bundled: get it from the official repository).
-``cgd/small``, ``cgd/small-mkcr`` and ``cgd/small-nrtc`` are our weights (the small configuration at
-``resolution=quarter``), trained for the tracker on the chain's own pairs (our DCE++ on SynthDark v9
-search regions, with a feature term on the daylight tracker's backbone) and
+``cgd/small-fast``, ``cgd/small-fast-mkcr`` and ``cgd/small-fast-nrtc`` (the defaults; configuration
+``small-fast`` at ``resolution=eighth``) and the earlier ``cgd/small``, ``cgd/small-mkcr``,
+``cgd/small-nrtc`` (configuration ``small`` at ``quarter``) and ``cgd/small-eighth`` are our weights,
+trained for the tracker on the chain's own pairs (our DCE++ on SynthDark v9 search regions, with a
+feature term on the daylight tracker's backbone) and
 bundled under ``nighttrack/denoisers/weights/`` (fp16 safetensors, inference keys only); see
 ``weights/README.md`` for the commands that trained them and what they measure. Each CGD checkpoint
 records what it was trained as (``architecture``: configuration and ablation switches), so that the
@@ -58,6 +60,34 @@ CGD_WEIGHTS = (
         architecture={"config": "small", "mkcr": False, "nrtc": True},
     ),
     WeightsSpec(
+        name="cgd/small-fast",
+        file="cgd_small_fast.safetensors",
+        bundled="weights/cgd_small_fast.safetensors",
+        package=_PKG,
+        license="Apache-2.0 (ours)",
+        notes="small-fast configuration (no decoder blocks, a 16 x 16 kernel-learner input), full model, "
+        "resolution eighth, trained for the tracker on SynthDark pairs on the CPU (preset cpu-chain-fast)",
+        architecture={"config": "small-fast", "mkcr": True, "nrtc": True},
+    ),
+    WeightsSpec(
+        name="cgd/small-fast-mkcr",
+        file="cgd_small_fast_mkcr.safetensors",
+        bundled="weights/cgd_small_fast_mkcr.safetensors",
+        package=_PKG,
+        license="Apache-2.0 (ours)",
+        notes="small-fast configuration, MKCR only (nrtc=False)",
+        architecture={"config": "small-fast", "mkcr": True, "nrtc": False},
+    ),
+    WeightsSpec(
+        name="cgd/small-fast-nrtc",
+        file="cgd_small_fast_nrtc.safetensors",
+        bundled="weights/cgd_small_fast_nrtc.safetensors",
+        package=_PKG,
+        license="Apache-2.0 (ours)",
+        notes="small-fast configuration, NRTC only (mkcr=False)",
+        architecture={"config": "small-fast", "mkcr": False, "nrtc": True},
+    ),
+    WeightsSpec(
         name="cgd/small-eighth",
         file="cgd_small_eighth.safetensors",
         bundled="weights/cgd_small_eighth.safetensors",
@@ -75,7 +105,7 @@ _CGD = dict(
     presets="presets/cgd.yaml",
     package=_PKG,
     weights=CGD_WEIGHTS,
-    default_weights={"full": "cgd/small", "mkcr": "cgd/small-mkcr", "nrtc": "cgd/small-nrtc"},
+    default_weights={"full": "cgd/small-fast", "mkcr": "cgd/small-fast-mkcr", "nrtc": "cgd/small-fast-nrtc"},
     # an inference-only network has no posterior estimator: the 54 training-only pe.* keys are dropped
     filter="nighttrack.denoisers.build:drop_unused_pe",
 )

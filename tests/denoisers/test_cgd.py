@@ -57,6 +57,33 @@ def test_tiny_matches_reference_forward(variant):
         assert not hasattr(net, "kernel_learner") and not hasattr(net, "refinement")
 
 
+@pytest.mark.parametrize("variant", ["full", "mkcr", "nrtc"])
+def test_small_fast_matches_reference_forward(variant):
+    # small-fast: no decoder blocks (identity stages), a 16 x 16 kernel-learner input (two strided convs);
+    # a 64 x 64 input gives the 16 x 16 condition map the reference's kernel learner reads directly
+    flags = {"full": (True, True), "mkcr": (True, False), "nrtc": (False, True)}[variant]
+    cfg = get_config("small-fast", mkcr=flags[0], nrtc=flags[1])
+    net = _perturbed(cfg, seed=1)
+    assert not any(k.startswith("residual_decoder.rd") for k in net.state_dict())
+    if cfg.mkcr:
+        assert len(net.kernel_learner.condition_kernelize) == 4  # two convs, each with its ReLU
+    x = torch.rand(2, 3, 64, 64)
+    z_x, z_k = net.sample_latents(2, 64, 64, x.device)
+    with torch.no_grad():
+        ours = net(x, z_x, z_k)
+        ref = reference_forward(net.state_dict(), cfg, x, z_x, z_k)
+    assert torch.allclose(ours, ref, atol=1e-5 * max(1.0, ref.abs().max().item()), rtol=0)
+    with torch.no_grad():  # any size: the condition map is resized to 16 x 16 for the kernel learner
+        assert net(torch.rand(1, 3, 36, 44)).shape == (1, 3, 36, 44)
+
+
+def test_zero_blocks_are_the_identity():
+    from nighttrack.denoisers.blocks import ResidualBlocks
+
+    x = torch.rand(1, 8, 6, 6)
+    assert ResidualBlocks(8, 0)(x) is x  # not x + x: a stage with no blocks adds nothing
+
+
 def test_official_config_matches_reference_forward():
     cfg = get_config("official", with_pe=False)
     torch.manual_seed(1)
@@ -131,3 +158,5 @@ def test_errors():
         get_config("smal")
     with pytest.raises(ConfigError, match="heads"):
         get_config("tiny", num_heads=3)
+    with pytest.raises(ConfigError, match="condition_input must be 16 or 64"):
+        get_config("small-fast", condition_input=32)

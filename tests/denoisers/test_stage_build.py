@@ -246,11 +246,13 @@ def test_bundled_weights(name, variant):
 
     if not bundled_weights_present().get(DEFAULT_WEIGHTS[variant]):
         pytest.skip("bundled weights not built yet")
+    from nighttrack.denoisers.config import get_config
+
     stage = build_denoiser(name)
-    assert stage.net.config.name == "small" and stage.net.config.variant == variant
-    assert stage.resolution == "quarter" and stage.weights_source.endswith(
-        WEIGHTS[DEFAULT_WEIGHTS[variant]].file
-    )
+    arch = WEIGHTS[DEFAULT_WEIGHTS[variant]].architecture  # what the default was trained as
+    assert stage.net.config.name == arch["config"] and stage.net.config.variant == variant
+    assert stage.resolution == arch.get("resolution", get_config(arch["config"]).resolution)
+    assert stage.weights_source.endswith(WEIGHTS[DEFAULT_WEIGHTS[variant]].file)
     torch.manual_seed(0)
     clean = torch.linspace(0.2, 0.8, 64).view(1, 1, 1, 64).expand(1, 3, 64, 64).contiguous()
     noisy = (clean + 0.1 * torch.randn_like(clean)).clamp(0, 1)
@@ -265,6 +267,22 @@ def test_bundled_weights(name, variant):
 
     total = sum(p.stat().st_size for p in (Path(stage.weights_source).parent).glob("*.safetensors"))
     assert total < 10e6
+
+
+@pytest.mark.parametrize("name", ["cgd/small-fast", "cgd/small-fast-mkcr", "cgd/small-fast-nrtc"])
+def test_small_fast_weights(name):
+    from nighttrack.denoisers.build import bundled_weights_present
+
+    if not bundled_weights_present().get(name):
+        pytest.skip("bundled weights not built yet")
+    stage = build_denoiser("cgd", weights=name)  # the variant comes from the registration
+    assert stage.resolution == "eighth" and stage.net.config.name == "small-fast"
+    assert stage.net.config.condition_input == 16 and stage.net.config.decoder_blocks == (0, 0)
+    for size in (127, 287):  # the template and the search crop: 4 x 4 and 9 x 9 condition maps
+        x = torch.rand(1, 3, size, size)
+        with torch.no_grad():
+            out = stage(x)
+        assert out.shape == x.shape and float((out - x).abs().max()) > 1e-4
 
 
 def test_eighth_weights_select_their_resolution():

@@ -16,6 +16,22 @@ small:
   pe_kernelize_width: 16
   pe_kernel_input: 64
   resolution: quarter
+small-fast:
+  # small redesigned for the CPU chain's per-frame budget (issue 13): NRTC keeps its two transformer
+  # blocks, the decoder has none (its two stages are only the pixel-shuffle upsamplers and their
+  # shortcuts), and the kernel learner reads the condition map resized to 16 x 16 (two strided convs)
+  # instead of 64 x 64; runs at an eighth of the crop (a 287 search crop: a 36 x 36 network input), in
+  # NCHW (its small dense convolutions run up to 3x faster so than channels-last on the CPU).
+  dim: 4
+  ce_blocks: [1, 1]
+  decoder_blocks: [0, 0]
+  num_heads: 2
+  pe_widths: [16, 16, 16, 32]
+  pe_kernelize_width: 16
+  pe_kernel_input: 64
+  condition_input: 16
+  resolution: eighth
+  channels_last: false
 small-wide:
   # small at twice the width (dim 8): a candidate for more capacity per millisecond (issues 11, 13);
   # resolution quarter like small (its eighth-resolution weights say so in their registration).
