@@ -214,7 +214,7 @@ def main() -> int:
         runs += [("bf16", m) for m, on in (("kernels", args.compile), ("network", args.compile_net)) if on]
         for precision, mode in runs:
             stage = build_denoiser("cgd", precision=precision, compile=mode).eval()
-            row = score(f"cgd small bundled {precision} compile={mode}", stage, images)
+            row = score(f"cgd bundled {precision} compile={mode}", stage, images)
             print(f"{row.name}: PSNR {row.psnr:.3f} dB, SSIM {row.ssim:.3f} on {row.images} val pairs")
     return 0
 

@@ -11,8 +11,8 @@ which synchronises):
    small kernels), in fp32, bf16 and fp16 (autocast); ms, fps and the ratio to eager fp32 in the same
    process (the faithful reference). Paper: 30 fps on an RTX 3060; goal >= 60 fps.
 2. ``tracker step``: SiamRPN++ alex-narrow ``track()`` on synthetic 640 x 360 frames, per precision.
-3. ``chain``: the same with DCE++ and CGD (``small`` at ``half``, the bundled CPU chain, and ``official``),
-   per precision; the ratio chain / tracker.
+3. ``chain``: the same with DCE++ and CGD (the bundled CPU chain, ``small-fast`` at ``eighth``, and
+   ``official``), per precision; the ratio chain / tracker.
 
 A failing variant (no Triton for ``compile``, say) prints its one-line error and the rest goes on.
 Usage: ``scripts/bench_gpu.sh [--runs 50] [--warmup 10] [--json gpu.json] [--quick]``.
@@ -133,7 +133,7 @@ def bench_chain(device: str, frames: int, warmup: int) -> list[dict[str, Any]]:
     seq, box = frames_and_box(frames)
     chains = {
         "tracker step": {},
-        "chain dce+cgd small (half)": {"enhancer": "dce", "denoiser": "cgd"},
+        "chain dce+cgd bundled (small-fast)": {"enhancer": "dce", "denoiser": "cgd"},
         "chain dce+cgd official": {
             "enhancer": "dce",
             "denoiser": "cgd",
