@@ -21,7 +21,7 @@ small-fast:
   # blocks, the decoder has none (its two stages are only the pixel-shuffle upsamplers and their
   # shortcuts), and the kernel learner reads the condition map resized to 16 x 16 (two strided convs)
   # instead of 64 x 64; runs at an eighth of the crop (a 287 search crop: a 36 x 36 network input), in
-  # NCHW (its small dense convolutions run up to 3x faster so than channels-last on the CPU).
+  # NCHW (its small dense convolutions run up to 3x faster in NCHW than channels-last on the CPU).
   dim: 4
   ce_blocks: [1, 1]
   decoder_blocks: [0, 0]
