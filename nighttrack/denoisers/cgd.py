@@ -21,8 +21,9 @@ z_x first, then z_k, as the official code does, from ``generator`` or torch's gl
 Size-agnostic ("native") extension: the two fixed strided stacks (the kernel learner's
 ``condition_kernelize`` and the DPE's kernel branch) were built for a 64 x 64 condition map and a
 256 x 256 clean image. When the input has another size, the condition map entering the kernel learner
-is resized to ``condition_input`` (64 x 64; 16 x 16 in ``small-fast``) and the clean image entering the DPE kernel branch to ``pe_kernel_input``
-(bilinear; antialiased when shrinking), so official weights still apply. At 256 x 256 nothing changes.
+is resized to ``condition_input`` (64 x 64; 16 x 16 in ``small-fast``) and the clean image entering the
+DPE kernel branch to ``pe_kernel_input`` (bilinear; antialiased when shrinking), so official weights
+still apply. At 256 x 256 nothing changes.
 Everything else is fully convolutional.
 
 Ablation variants (``CGDConfig.mkcr`` / ``nrtc``):
