@@ -22,14 +22,23 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from nighttrack.boxfile import read_box_file, read_number_file
 from nighttrack.errors import InputContractError, MissingDataError, UnknownNameError
-from nighttrack.io import atomic_write_json
-from nighttrack.results import TIME_SUFFIX, result_path, write_results
+from nighttrack.io import atomic_write_json, make_temp_dir
+from nighttrack.paths import check_name, temp_prefix
+from nighttrack.results import (
+    TIME_SUFFIX,
+    TIMES_DIR,
+    list_result_sequences,
+    result_path,
+    time_file_for,
+    write_run_files,
+)
 
 log = logging.getLogger(__name__)
 
@@ -58,20 +67,27 @@ class FoundRun:
     times: dict[str, Path] = field(default_factory=dict)
 
 
-def _is_time(path: Path) -> bool:
-    return path.stem.endswith(TIME_SUFFIX)
-
-
 def _flat_files(folder: Path) -> tuple[dict[str, Path], dict[str, Path]]:
-    """``<seq>.txt`` files of a folder and their time files (beside, or in ``times/``)."""
-    files = {p.stem: p for p in sorted(folder.glob("*.txt")) if p.is_file() and not _is_time(p)}
+    """``<seq>.txt`` files of a folder and their time files (in ``times/``, or beside)."""
+    files = {p.stem: folder / f"{p.stem}.txt" for p in map(Path, list_result_sequences(folder))}
     times = {}
-    for seq in files:
-        for t in (folder / f"{seq}{TIME_SUFFIX}.txt", folder / "times" / f"{seq}{TIME_SUFFIX}.txt"):
-            if t.is_file():
-                times[seq] = t
-                break
+    for seq, path in files.items():
+        t = time_file_for(path)
+        if t is not None:
+            times[seq] = t
     return files, times
+
+
+def _within(path: Path, source: Path) -> Path:
+    """``path`` unless it resolves outside ``source`` (a symbolic link out of the folder): nothing outside
+    the folder the user named is read, so no other file's contents can reach a message."""
+    root = source.resolve()
+    resolved = path.resolve()
+    if resolved != root and root not in resolved.parents:
+        raise InputContractError(
+            f"{path}: a symbolic link to outside {source}; not read (copy the file into the folder instead)"
+        )
+    return path
 
 
 def _per_sequence_files(folder: Path) -> tuple[dict[str, Path], dict[str, Path]]:
@@ -113,12 +129,14 @@ def find_runs(toolkit: str, source: str | os.PathLike) -> list[FoundRun]:
         if not files and toolkit in ("pysot", "got10k"):
             files, times = _per_sequence_files(folder)
         if files:
+            for path in [*files.values(), *times.values()]:
+                _within(path, source)
             runs.append(FoundRun(run_name(toolkit, folder, source), folder, files, times))
             return
         if depth < MAX_DEPTH:
             for sub in sorted(p for p in folder.iterdir() if p.is_dir() and p.name[0] not in "._"):
-                if sub.name != "times":
-                    visit(sub, depth + 1)
+                if sub.name != TIMES_DIR:
+                    visit(_within(sub, source), depth + 1)
 
     visit(source, 0)
     if not runs:
@@ -174,61 +192,113 @@ def import_results(
 ) -> list[ImportSummary]:
     """Read every run under ``source`` (``toolkit`` layout) into ``<results_root>/<benchmark>/<run>/``.
 
+    Every run is written into a temporary folder beside its destination; only when all runs have been
+    read are they renamed into place, so a failed import leaves nothing behind (a retry is not blocked).
+
     Args:
         toolkit: ``pysot``, ``got10k`` or ``pytracking``.
-        source: the toolkit's results folder (root, dataset folder or one run).
+        source: the toolkit's results folder (root, dataset folder or one run); symbolic links out of it
+            are refused.
         results_root: our results root.
         benchmark: a :class:`~nighttrack.benchmarks.Benchmark`: the destination name and the sequences
             the files are matched to.
         name: the run's name in our layout (only when ``source`` holds one run).
         prefix: prepended to every run name (e.g. ``pub-``), so published runs never mix with ours.
-        overwrite: replace a run folder that already holds results.
+        overwrite: replace a run folder that already holds results (only one holding nothing but results,
+            time files and the run's records).
 
     Raises:
-        InputContractError: ``name`` with several runs; a destination that holds results already.
+        InputContractError: ``name`` with several runs; a run name that is not one file name
+            (:func:`nighttrack.paths.check_name`); a destination that holds results already; a symbolic
+            link out of ``source``.
         DataFormatError: a malformed file (file and line named).
     """
     runs = find_runs(toolkit, source)
     if name is not None and len(runs) > 1:
         raise InputContractError(f"import: --name given but {source} holds {len(runs)} runs")
     seqs = {s.name: s for s in benchmark.sequences}
-    summaries = []
+    planned: list[tuple[FoundRun, str, Path]] = []
     for run in runs:
-        ours = prefix + (name or run.name)
+        ours = check_name(prefix + (name or run.name), "run name (--prefix and --name, or the folder's)")
         dest = result_path(results_root, benchmark.name, ours, "x").parent
+        if any(ours == other for _, other, _ in planned):
+            raise InputContractError(f"{run.folder}: a second run named '{ours}' (use --prefix or --name)")
         if dest.is_dir() and any(dest.glob("*.txt")) and not overwrite:
             raise InputContractError(f"{dest}: holds results already (use --overwrite or --name/--prefix)")
-        renamed, unknown, written, timed = {}, [], [], 0
-        for theirs, path in run.files.items():
-            seq = match_sequence(theirs, seqs)
-            if seq is None:
-                unknown.append(theirs)
-                continue
-            if seq != theirs:
-                renamed[theirs] = seq
-            boxes = read_box_file(path, what="results")
-            times = read_number_file(run.times[theirs], what="times") if theirs in run.times else None
-            if times is not None and len(times) != len(boxes):
-                log.warning(
-                    "%s: %d times for %d boxes; times dropped", run.times[theirs], len(times), len(boxes)
-                )
-                times = None
-            if len(boxes) != len(seqs[seq].groundtruth):
-                log.warning(
-                    "%s: %d lines for %d ground-truth rows", path, len(boxes), len(seqs[seq].groundtruth)
-                )
-            write_results(results_root, benchmark.name, ours, seq, boxes, times)
-            written.append(seq)
-            timed += times is not None
-        if unknown:
-            shown = ", ".join(unknown[:5]) + (" ..." if len(unknown) > 5 else "")
-            log.warning("%s: %d files for sequences not in %s skipped: %s", run.folder, len(unknown),
-                        benchmark.name, shown)  # fmt: skip
-        if not written:
-            raise MissingDataError(f"{run.folder}: no results file matches a sequence of {benchmark.name}")
-        missing = [s for s in seqs if s not in set(written)]
-        record = {"toolkit": toolkit, "source": str(Path(run.folder).resolve()), "sequences": len(written),
-                  "renamed": renamed, "unknown": unknown, "missing": missing}  # fmt: skip
-        atomic_write_json(dest / IMPORT_RECORD, record)
-        summaries.append(ImportSummary(ours, dest, len(written), renamed, unknown, missing, timed))
+        if dest.exists():
+            _check_run_folder(dest)
+        planned.append((run, ours, dest))
+    staged: list[tuple[Path, Path]] = []
+    summaries = []
+    try:
+        for run, ours, dest in planned:
+            tmp = make_temp_dir(dest.parent, prefix=temp_prefix(ours))
+            staged.append((tmp, dest))
+            summaries.append(_import_run(toolkit, run, ours, tmp, dest, benchmark.name, seqs))
+        for tmp, dest in staged:
+            _replace_dir(tmp, dest)
+    finally:
+        for tmp, _ in staged:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
     return summaries
+
+
+#: What a run folder of ours may hold besides ``<seq>.txt`` files: ``--overwrite`` replaces nothing else.
+RUN_RECORDS = (TIMES_DIR, IMPORT_RECORD, "manifest.json")
+
+
+def _check_run_folder(dest: Path) -> None:
+    """Refuse to replace ``dest`` when it holds anything the project does not write in a run folder."""
+    for entry in sorted(dest.iterdir()):
+        if entry.name in RUN_RECORDS or (entry.suffix == ".txt" and entry.is_file()):
+            continue
+        raise InputContractError(
+            f"{dest}: holds {entry.name!r}, which is not a results file; move it or use --name/--prefix"
+        )
+
+
+def _replace_dir(tmp: Path, dest: Path) -> None:
+    """Rename the complete ``tmp`` to ``dest``; an existing ``dest`` is moved aside first, then deleted."""
+    old = None
+    if dest.exists():
+        old = make_temp_dir(dest.parent, prefix=temp_prefix(dest.name))
+        os.replace(dest, old / "replaced")
+    os.replace(tmp, dest)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def _import_run(
+    toolkit: str, run: FoundRun, ours: str, tmp: Path, dest: Path, benchmark_name: str, seqs: dict
+) -> ImportSummary:
+    """Write one run's files into ``tmp/<seq>.txt`` (and ``times/``) and its ``import.json``."""
+    renamed, unknown, written, timed = {}, [], [], 0
+    for theirs, path in run.files.items():
+        seq = match_sequence(theirs, seqs)
+        if seq is None:
+            unknown.append(theirs)
+            continue
+        if seq != theirs:
+            renamed[theirs] = seq
+        boxes = read_box_file(path, what="results")
+        times = read_number_file(run.times[theirs], what="times") if theirs in run.times else None
+        if times is not None and len(times) != len(boxes):
+            log.warning("%s: %d times for %d boxes; times dropped", run.times[theirs], len(times), len(boxes))
+            times = None
+        if len(boxes) != len(seqs[seq].groundtruth):
+            log.warning("%s: %d lines for %d ground-truth rows", path, len(boxes), len(seqs[seq].groundtruth))
+        write_run_files(tmp, seq, boxes, times)
+        written.append(seq)
+        timed += times is not None
+    if unknown:
+        shown = ", ".join(unknown[:5]) + (" ..." if len(unknown) > 5 else "")
+        log.warning("%s: %d files for sequences not in %s skipped: %s", run.folder, len(unknown),
+                    benchmark_name, shown)  # fmt: skip
+    if not written:
+        raise MissingDataError(f"{run.folder}: no results file matches a sequence of {benchmark_name}")
+    missing = [s for s in seqs if s not in set(written)]
+    record = {"toolkit": toolkit, "source": str(Path(run.folder).resolve()), "sequences": len(written),
+              "renamed": renamed, "unknown": unknown, "missing": missing}  # fmt: skip
+    atomic_write_json(tmp / IMPORT_RECORD, record)
+    return ImportSummary(ours, dest, len(written), renamed, unknown, missing, timed)

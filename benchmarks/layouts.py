@@ -25,6 +25,7 @@ import numpy as np
 from nighttrack.boxfile import read_box_file
 from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
 from nighttrack.io import IMAGE_EXTENSIONS
+from nighttrack.paths import check_name, show
 from nighttrack.types import TrackSequence
 
 log = logging.getLogger(__name__)
@@ -110,15 +111,17 @@ def _attributes_for(root: Path, name: str, names: list[str]) -> dict[str, bool]:
 
 
 def _guarded(
-    items: list[str], build: Callable[[str], TrackSequence], skip_bad: bool
+    items: list[str], build: Callable[[str], TrackSequence], skip_bad: bool, source: Path
 ) -> Iterator[TrackSequence]:
     for item in items:
         try:
+            # a sequence name becomes a results file name: refused unless it is one file name
+            check_name(item, f"{source}: sequence", DataFormatError)
             yield build(item)
         except NightTrackError as exc:
             if not skip_bad:
                 raise
-            log.warning("skipping sequence %s: %s", item, exc)
+            log.warning("skipping sequence %s: %s", show(item), exc)
 
 
 def _subdirs(folder: Path) -> list[str]:
@@ -142,7 +145,7 @@ def read_data_seq(
         _check_lengths(name, frames, gt, gt_path)
         return TrackSequence(name, frames, gt, _attributes_for(root, name, attribute_names))
 
-    return list(_guarded(_subdirs(image_root), build, skip_bad))
+    return list(_guarded(_subdirs(image_root), build, skip_bad, image_root))
 
 
 def read_sequences_layout(
@@ -172,7 +175,7 @@ def read_per_sequence(root: Path, attribute_names: list[str], skip_bad: bool = F
         return TrackSequence(name, frames, gt, attrs)
 
     names = [n for n in _subdirs(root) if is_per_sequence_dir(root / n)]
-    return list(_guarded(names, build, skip_bad))
+    return list(_guarded(names, build, skip_bad, root))
 
 
 def is_per_sequence_dir(folder: Path) -> bool:
@@ -233,7 +236,7 @@ def read_pysot_json(
                 seen.append(a)
         return TrackSequence(name, frames, gt, {a: True for a in attrs})
 
-    sequences = list(_guarded(sorted(data), build, skip_bad))
+    sequences = list(_guarded(sorted(data), build, skip_bad, path))
     for seq in sequences:  # every sequence knows every flag
         seq.attributes = {a: seq.attributes.get(a, False) for a in seen}
     return sequences, seen

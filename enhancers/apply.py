@@ -12,6 +12,7 @@ import torch
 
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_bytes, read_image
+from nighttrack.paths import check_not_input
 from nighttrack.precision import autocast
 from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
 
@@ -110,6 +111,7 @@ def enhance_path(
     src, dst = Path(src), Path(dst)
     if not src.exists():
         raise MissingDataError(f"{src}: input not found")
+    check_not_input(src, dst)
     if src.is_dir():
         files = sorted(p for p in src.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
         if not files:
@@ -124,4 +126,5 @@ def enhance_path(
             f"{src}: not an image ({', '.join(IMAGE_EXTENSIONS)}) or video ({', '.join(VIDEO_EXTENSIONS)})"
         )
     target = dst / src.name if dst.is_dir() or not dst.suffix else dst
+    check_not_input(src, target)
     return [write_image(target, enhance_frame(stage, read_image(src), precision))]

@@ -15,6 +15,7 @@ from typing import IO, Any
 import numpy as np
 
 from .errors import DataFormatError, MissingDataError
+from .paths import TEMP_PREFIX_BYTES, check_output_dir, temp_prefix
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +31,7 @@ def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iter
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        fd, tmp = tempfile.mkstemp(prefix=temp_prefix(path.name), suffix=".tmp", dir=path.parent)
     except OSError as exc:
         _name_path(exc, path.parent)
         raise
@@ -137,9 +138,11 @@ def make_temp_dir(parent: str | os.PathLike, prefix: str) -> Path:
     """A temporary folder inside ``parent`` (to be renamed into place when complete).
 
     Unlike :func:`tempfile.mkdtemp` (owner-only, 0700), it gets the permissions a normal ``mkdir``
-    would (0777 & ~umask), so the renamed result is readable by others as any other output.
+    would (0777 & ~umask), so the renamed result is readable by others as any other output. A long
+    ``prefix`` is cut (:func:`nighttrack.paths.temp_prefix`), so the name never gets too long.
     """
     Path(parent).mkdir(parents=True, exist_ok=True)
+    prefix = prefix.encode("utf-8", "surrogateescape")[: TEMP_PREFIX_BYTES + 2].decode("utf-8", "ignore")
     path = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
     os.chmod(path, 0o777 & ~_umask())
     return path
@@ -150,17 +153,31 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     """Build a folder in a temporary sibling; when the block succeeds it replaces ``path``.
 
     An exception (or Ctrl-C) removes the temporary folder and leaves ``path`` as it was, so a
-    generated benchmark or dataset is either complete or absent.
+    generated benchmark or dataset is either complete or absent. The temporary folder is created beside
+    ``path``, never inside it; ``path`` may not be the current folder or one above it. Whether an
+    existing ``path`` may be replaced is the caller's decision (see
+    :func:`nighttrack.paths.check_replaceable`): it is moved aside, the new folder renamed into place,
+    and only then the old one deleted.
     """
-    path = Path(path)
-    tmp = make_temp_dir(path.parent, prefix=f".{path.name}.")
+    given = path
+    path = check_output_dir(path)
+    tmp = make_temp_dir(path.parent, prefix=temp_prefix(path.name))
     try:
         yield tmp
+        old = None
         if path.exists():
-            shutil.rmtree(path)
-        os.replace(tmp, path)
+            old = Path(tempfile.mkdtemp(prefix=temp_prefix(path.name), suffix=".old", dir=path.parent))
+            os.replace(path, old / "replaced")
+        try:
+            os.replace(tmp, path)
+        except BaseException:
+            if old is not None:
+                os.replace(old / "replaced", path)
+            raise
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OSError):
-            _name_path(exc, path)  # e.g. ENOSPC from a write inside the block: name the folder
+            _name_path(exc, Path(given))  # e.g. ENOSPC from a write inside the block: name the folder
         raise

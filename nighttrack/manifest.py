@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import time
 from dataclasses import asdict
@@ -126,40 +127,102 @@ def software_versions() -> dict[str, str]:
     }
 
 
+def _load(path: Path) -> dict[str, Any]:
+    """The manifest object of ``path``; :class:`DataFormatError` (naming the file and the way out) when it
+    is not JSON holding a ``chain`` object (e.g. a file cut short by a full disk)."""
+    import json
+
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        where = f" at line {exc.lineno}" if isinstance(exc, json.JSONDecodeError) else ""
+        problem = f"not JSON{where}"
+    else:
+        if isinstance(data, dict) and isinstance(data.get("chain"), dict):
+            return data
+        problem = "no 'chain' object"
+    raise DataFormatError(
+        f"{path}: unreadable manifest ({problem}), so the results beside it cannot be matched to a chain; "
+        "use --overwrite to replace them or --name for a new run name"
+    )
+
+
 def write_manifest(results_dir: str | os.PathLike, chain: dict[str, Any], overwrite: bool = False) -> Path:
     """Write ``<results_dir>/manifest.json``: the chain (names, weights with sha256, options) and versions.
 
     An existing manifest describing another chain means the folder holds another run's results: that is an
-    error unless ``overwrite`` (which reruns every sequence anyway).
+    error unless ``overwrite`` (which reruns every sequence anyway). So is a manifest that does not parse,
+    and results files without any manifest (their chain is unknown). With ``overwrite``, every results file
+    already in the folder is recorded as *stale* (``"stale"``: sequence names) until it is rewritten
+    (:func:`mark_rewritten`): an interrupted overwrite never leaves the old chain's files counted as this
+    chain's. Without ``overwrite`` the stale list of the existing manifest is kept.
 
     Raises:
-        InputContractError: the folder holds results of a different chain (names both).
+        InputContractError: the folder holds results of a different chain, or results without a manifest.
+        DataFormatError: the existing manifest does not parse (names the file and the way out).
     """
-    import json
-
     from .io import atomic_write_json
+    from .results import list_result_sequences
 
-    path = Path(results_dir) / MANIFEST_NAME
-    if path.is_file() and not overwrite:
-        try:
-            old = json.loads(path.read_text(encoding="utf-8")).get("chain")
-        except (OSError, ValueError, AttributeError):
-            old = None
+    results_dir = Path(results_dir)
+    path = results_dir / MANIFEST_NAME
+    stale: set[str] = set()
+    if overwrite:
+        if results_dir.is_dir():
+            stale = set(list_result_sequences(results_dir))
+    elif path.exists():
+        data = _load(path)
         # precision_record names this machine's CPU: the same chain run on another CPU is the same chain
         new = comparable_chain(json.loads(json.dumps(chain)))
-        old = None if old is None else comparable_chain(old)
-        if old is not None and old != new:
+        old = comparable_chain(data["chain"])
+        if old != new:
             diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
             raise InputContractError(
                 f"{path}: these results come from another chain (differs in {', '.join(diff)}); "
                 "use --name for a new run name or --overwrite to replace them"
             )
-    manifest = {
+        stale = set(_stale_list(data))
+    elif results_dir.is_dir() and list_result_sequences(results_dir):
+        raise InputContractError(
+            f"{results_dir}: holds results without a {MANIFEST_NAME} (of another chain or toolkit); "
+            "use --name for a new run name or --overwrite to replace them"
+        )
+    manifest: dict[str, Any] = {
         "chain": chain,
         "software": software_versions(),
         "written": time.strftime("%Y-%m-%dT%H:%M:%S"),
     }
+    if stale:
+        manifest["stale"] = sorted(stale)
     return atomic_write_json(path, manifest)
+
+
+def _stale_list(data: dict[str, Any]) -> list[str]:
+    stale = data.get("stale", [])
+    return [s for s in stale if isinstance(s, str)] if isinstance(stale, list) else []
+
+
+def stale_sequences(results_dir: str | os.PathLike) -> set[str]:
+    """Sequences whose results files in ``results_dir`` an interrupted ``--overwrite`` has not rewritten
+    yet (they belong to the chain run before): not complete for the resume, whatever their rows."""
+    path = Path(results_dir) / MANIFEST_NAME
+    return set(_stale_list(_load(path))) if path.exists() else set()
+
+
+def mark_rewritten(results_dir: str | os.PathLike, name: str) -> None:
+    """Take sequence ``name`` off the manifest's stale list (its results file was just rewritten)."""
+    from .io import atomic_write_json
+
+    path = Path(results_dir) / MANIFEST_NAME
+    data = _load(path)
+    stale = _stale_list(data)
+    if name in stale:
+        stale.remove(name)
+        if stale:
+            data["stale"] = stale
+        else:
+            data.pop("stale", None)
+        atomic_write_json(path, data)
 
 
 def read_manifest(results_dir: str | os.PathLike) -> dict[str, Any] | None:
@@ -169,17 +232,7 @@ def read_manifest(results_dir: str | os.PathLike) -> dict[str, Any] | None:
     Raises:
         DataFormatError: a manifest that is not JSON or holds no ``chain`` object (names the file).
     """
-    import json
-
     path = Path(results_dir) / MANIFEST_NAME
     if not path.is_file():
         return None
-    try:
-        chain = json.loads(path.read_text(encoding="utf-8")).get("chain")
-    except (ValueError, AttributeError) as exc:
-        raise DataFormatError(
-            f"{path}: not a manifest (expected JSON with a 'chain' object): {exc}"
-        ) from None
-    if not isinstance(chain, dict):
-        raise DataFormatError(f"{path}: not a manifest (expected a JSON object with a 'chain' object)")
-    return chain
+    return _load(path)["chain"]

@@ -31,7 +31,8 @@ from typing import Any
 from .errors import InputContractError, NightTrackError
 from .executors import Executor, TrackerFactory, iter_dask, iter_pool, iter_serial
 from .loop import SequenceOutcome
-from .manifest import write_manifest
+from .manifest import mark_rewritten, stale_sequences, write_manifest
+from .paths import check_name, name_problem, show
 from .types import TrackSequence
 
 log = logging.getLogger(__name__)
@@ -140,7 +141,9 @@ def run_benchmark(
         A :class:`RunSummary`. A failed sequence leaves no results file.
 
     Raises:
-        InputContractError: an unknown executor, ``workers < 1`` or duplicate sequence names.
+        InputContractError: an unknown executor, ``workers < 1``, duplicate sequence names, or a run or
+            benchmark name that is not one file name (:func:`nighttrack.paths.check_name`). A sequence
+            whose name is not one file name is reported as failed; the others run.
         KeyboardInterrupt: passed on after the workers are stopped; finished sequences are kept.
     """
     from tqdm import tqdm
@@ -156,16 +159,26 @@ def run_benchmark(
     if len(set(names)) != len(names):
         dup = sorted({n for n in names if names.count(n) > 1})
         raise InputContractError(f"duplicate sequence names: {', '.join(dup)}")
+    check_name(benchmark_name, "benchmark name")
+    check_name(run_name, "run name (--name)")
     results_root = Path(results_root)
     summary = RunSummary(run_name, benchmark_name, results_root / benchmark_name / run_name)
     start = time.perf_counter()
+    stale: set[str] = set()
     if manifest is not None:
         write_manifest(summary.results_dir, manifest, overwrite=overwrite)
+        stale = stale_sequences(summary.results_dir)
 
     todo: list[TrackSequence] = []
     for seq in sequences:
+        problem = name_problem(seq.name)
+        if problem is not None:
+            message = f"sequence name {show(seq.name)}: not usable as a file name ({problem})"
+            summary.failed[seq.name] = message
+            log.error("sequence %s skipped: %s", show(seq.name), message)
+            continue
         path = result_path(results_root, benchmark_name, run_name, seq.name)
-        if not overwrite and _is_complete(Path(path), len(seq)):
+        if not overwrite and seq.name not in stale and _is_complete(Path(path), len(seq)):
             summary.skipped.append(seq.name)
         else:
             todo.append(seq)
@@ -195,6 +208,9 @@ def run_benchmark(
                 write_results(
                     results_root, benchmark_name, run_name, outcome.name, outcome.boxes, outcome.times
                 )
+                if outcome.name in stale:
+                    mark_rewritten(summary.results_dir, outcome.name)
+                    stale.discard(outcome.name)
                 summary.done.append(outcome.name)
                 summary.frames += len(outcome.boxes)
                 summary.seconds += float(outcome.times.sum())

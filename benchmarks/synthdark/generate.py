@@ -29,6 +29,7 @@ import numpy as np
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
 from nighttrack.io import atomic_dir, atomic_write_json, make_temp_dir
 from nighttrack.logs import PERSON
+from nighttrack.paths import check_output_dir, check_replaceable
 
 from .attributes import ATTRIBUTES, attribute_flags, ground_truth, sequence_statistics
 from .cache import GENERATOR_VERSION, MANIFEST, remove_leftovers, summarise, verify_benchmark_cache
@@ -192,8 +193,11 @@ def generate_benchmark(
         raise InputContractError(f"sequences >= 1 and frames >= 2 expected, got {n_seq} and {frames}")
     if light is not None and not 0.0 < light <= 1.0:
         raise InputContractError(f"--light: expected a fraction of daylight in (0, 1], got {light}")
-    if out.exists() and any(out.iterdir()) and not overwrite:
-        raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
+    check_output_dir(out)
+    if out.exists() and any(out.iterdir()):
+        if not overwrite:
+            raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
+        check_replaceable(out, MANIFEST, BENCHMARK_ENTRIES)
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_dir(out) as tmp:
         jobs = [(tmp, seed, k, cfg, frames, light) for k in range(n_seq)]
@@ -225,6 +229,9 @@ def generate_benchmark(
     return out
 
 
+#: What a SynthDark benchmark folder holds at its top level (besides its manifest): ``--force`` replaces
+#: only a folder holding nothing else.
+BENCHMARK_ENTRIES = ("data_seq", "anno", "day", "attribute_names.txt", "clean", "clean-camera")
 #: Folder of the noise-free copy written by :func:`write_clean_copy` per target, and the ``exposure``
 #: copy's JPEG quality (near lossless: the copy stands for a perfect denoiser's output, which the night
 #: frames' coding would blur again; the ``camera`` copy is stored as the night frames are).

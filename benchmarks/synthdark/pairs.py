@@ -45,6 +45,7 @@ from nighttrack.errors import (
     UnknownNameError,
 )
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_dir, atomic_write_json
+from nighttrack.paths import check_output_dir, check_replaceable
 
 from .camera import CLEAN_TARGETS, CameraModel, add_noise, jpeg_roundtrip
 from .noise_params import default_camera_config, sample_camera_params
@@ -292,8 +293,11 @@ def generate_pairs(
         )
     if not 0.0 <= val_fraction < 1.0:
         raise InputContractError(f"val_fraction: expected [0, 1), got {val_fraction}")
-    if out.exists() and any(out.iterdir()) and not overwrite:
-        raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
+    check_output_dir(out)
+    if out.exists() and any(out.iterdir()):
+        if not overwrite:
+            raise InputContractError(f"{out}: exists and is not empty; choose another --out or pass --force")
+        check_replaceable(out, MANIFEST, ("train", "val"))
     n_val = int(round(count * val_fraction))
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_dir(out) as tmp:

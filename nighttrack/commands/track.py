@@ -131,6 +131,10 @@ def run(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(max(1, args.threads))
     init_box = parse_init(args.init)
+    if args.out is not None and Path(args.source).exists():
+        from nighttrack.paths import check_not_input
+
+        check_not_input(args.source, args.out, "--out")
     spec = run_spec(args)
     tracker = spec.build_tracker()
     chain = getattr(tracker, "preprocess", None)

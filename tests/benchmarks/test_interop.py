@@ -105,7 +105,7 @@ def test_pysot_reader_behaviour_on_our_files(tmp_path):
     got = np.array(rows)
     assert np.array_equal(got, boxes, equal_nan=True)  # bit for bit (repr floats), NaN as 'nan'
     assert np.array_equal(read_results(path), got, equal_nan=True)
-    assert (path.parent / "car_1_time.txt").is_file()  # not a video name: pysot never opens it
+    assert (path.parent / "times" / "car_1_time.txt").is_file()  # in a sub-folder: pysot never opens it
 
 
 def test_match_sequence():

@@ -30,7 +30,7 @@ def test_eval_identity_writes_results_report_and_resumes(tmp_path, capsys):
     for seq in ("seq0", "seq1"):
         lines = (res / "toybench" / "identity" / f"{seq}.txt").read_text().splitlines()
         assert len(lines) == 6
-        assert (res / "toybench" / "identity" / f"{seq}_time.txt").is_file()
+        assert (res / "toybench" / "identity" / "times" / f"{seq}_time.txt").is_file()
     manifest = json.loads((res / "toybench" / "identity" / "manifest.json").read_text())
     assert manifest["chain"]["tracker"] == "identity" and manifest["software"]["torch"]
     report_json = res / "reports" / "toybench" / "identity" / "report.json"

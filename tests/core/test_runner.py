@@ -73,7 +73,7 @@ def test_benchmark_writes_results_then_resumes(tmp_path):
         rows = read_results(path)
         assert rows.shape == (8, 4)
         np.testing.assert_allclose(rows, seq.groundtruth, atol=1.0)
-        assert path.with_name(f"{seq.name}_time.txt").is_file()
+        assert (path.parent / "times" / f"{seq.name}_time.txt").is_file()
     # a rerun skips everything
     again = run_benchmark(CentroidFactory(), seqs, tmp_path, "toy", "centroid", executor="serial")
     assert again.done == [] and sorted(again.skipped) == ["seq0", "seq1", "seq2"]

@@ -56,12 +56,12 @@ def test_full_disk_stops_the_run_keeps_manifest_and_rerun_finishes(tmp_path, mon
                       manifest=chain, on_outcome=after)  # fmt: skip
     assert info.value.errno == errno.ENOSPC
     run = tmp_path / "toy" / "t"
-    assert Path(info.value.filename).parent == run  # the error names the file it could not write
+    assert run in Path(info.value.filename).parents  # the error names the file it could not write
     complete = sorted(p.stem for p in run.glob("seq?.txt"))
     assert complete == sorted(written[:2])
     for name in complete:
         assert read_results(result_path(tmp_path, "toy", "t", name)).shape == (8, 4)
-    assert not [p for p in run.iterdir() if p.name.startswith(".")]  # no temporary or half-written file
+    assert not [p for p in run.rglob(".*")]  # no temporary or half-written file
     assert json.loads((run / "manifest.json").read_text())["chain"] == chain
 
     state["full"] = False  # space freed: the rerun does the rest
