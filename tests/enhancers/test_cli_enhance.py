@@ -75,3 +75,23 @@ def test_enhance_errors(tmp_path, capsys):
 
 def test_enhance_frame_none_is_identity(dark_frame):
     assert np.array_equal(enhance_frame(build_enhancer("none"), dark_frame), dark_frame)
+
+
+@pytest.mark.parametrize("target", ["{d}", "{d}/", "{d}/out", "{d}/../frames"])
+def test_enhance_never_writes_into_its_own_input(tmp_path, dark_frame, capsys, target):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    cv2.imwrite(str(folder / "0000.png"), dark_frame)
+    before = (folder / "0000.png").read_bytes()
+    assert main(["enhance", "--enhancer", "gamma", str(folder), target.format(d=folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "inputs are never overwritten" in err[0]
+    assert (
+        sorted(p.name for p in folder.iterdir()) == ["0000.png"]
+        and (folder / "0000.png").read_bytes() == before
+    )
+    # the same for a single image written onto itself (as a file or as its folder)
+    for dst in (folder / "0000.png", folder):
+        assert main(["enhance", "--enhancer", "gamma", str(folder / "0000.png"), str(dst)]) == 2
+        assert "inputs are never overwritten" in capsys.readouterr().err
+    assert (folder / "0000.png").read_bytes() == before
