@@ -15,7 +15,7 @@ from typing import IO, Any
 import numpy as np
 
 from .errors import DataFormatError, MissingDataError
-from .paths import TEMP_PREFIX_BYTES, check_output_dir, temp_prefix
+from .paths import TEMP_PREFIX_BYTES, check_output_dir, shorten, temp_prefix
 
 log = logging.getLogger(__name__)
 
@@ -142,7 +142,7 @@ def make_temp_dir(parent: str | os.PathLike, prefix: str) -> Path:
     ``prefix`` is cut (:func:`nighttrack.paths.temp_prefix`), so the name never gets too long.
     """
     Path(parent).mkdir(parents=True, exist_ok=True)
-    prefix = prefix.encode("utf-8", "surrogateescape")[: TEMP_PREFIX_BYTES + 2].decode("utf-8", "ignore")
+    prefix = shorten(prefix, TEMP_PREFIX_BYTES + 2)
     path = Path(tempfile.mkdtemp(prefix=prefix, dir=parent))
     os.chmod(path, 0o777 & ~_umask())
     return path

@@ -47,6 +47,7 @@ from torch import nn
 
 from .errors import InputContractError, MissingPackageError, NightTrackError
 from .manifest import state_digest
+from .paths import shorten
 
 log = logging.getLogger(__name__)
 
@@ -706,7 +707,7 @@ def cached_export(torch_spec: Any, tracker: Any, opset: int = DEFAULT_OPSET, dyn
     """The cache folder of this chain's export, exported (atomically: a temporary folder renamed) first
     when it is not there yet."""
     key = cache_key(torch_spec, tracker, opset, dynamic)
-    folder = cache_root() / f"{torch_spec.run_name}-{key[:16]}"
+    folder = cache_root() / f"{shorten(torch_spec.run_name)}-{key[:16]}"  # the key identifies it
     if (folder / MANIFEST).is_file():
         return folder
     folder.parent.mkdir(parents=True, exist_ok=True)

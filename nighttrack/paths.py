@@ -86,10 +86,14 @@ def inside(root: str | os.PathLike, path: str | os.PathLike, what: str = "output
     return Path(path)
 
 
+def shorten(name: str, max_bytes: int = TEMP_PREFIX_BYTES) -> str:
+    """``name`` cut to ``max_bytes`` UTF-8 bytes at a character boundary (for names that get a suffix)."""
+    return name.encode("utf-8", "surrogateescape")[:max_bytes].decode("utf-8", "ignore")
+
+
 def temp_prefix(name: str) -> str:
-    """``.<name>.`` with ``name`` cut to :data:`TEMP_PREFIX_BYTES` UTF-8 bytes (at a character boundary)."""
-    cut = name.encode("utf-8", "surrogateescape")[:TEMP_PREFIX_BYTES].decode("utf-8", "ignore")
-    return f".{cut}."
+    """``.<name>.`` with ``name`` cut to :data:`TEMP_PREFIX_BYTES` UTF-8 bytes (see :func:`shorten`)."""
+    return f".{shorten(name)}."
 
 
 def _is_cwd_or_above(path: Path) -> bool:

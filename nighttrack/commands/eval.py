@@ -124,6 +124,10 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(max(1, args.threads))
+    if args.name is not None:
+        from nighttrack.paths import check_name
+
+        check_name(args.name, "--name")  # a folder of the results layout: before any work
     spec = run_spec(args)
     benchmark = load_benchmark_arg(args)
     if args.sequences:

@@ -195,3 +195,15 @@ def test_stage_strip_handles_nchw_contiguous_stage_outputs():
     raw = strip[LABEL_HEIGHT:, :side].astype(float)  # below the labels
     half = strip[LABEL_HEIGHT:, side + GAP :].astype(float)
     assert abs(half.mean() - raw.mean() / 2) < 3
+
+
+def test_track_out_never_writes_into_its_input(tmp_path, capsys):
+    folder = _folder(tmp_path / "frames", n=3)
+    video = _video(tmp_path / "in.mp4", n=3)
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    for source, out in ((folder, folder), (folder, folder / "annotated"), (video, video)):
+        argv = ["track", str(source), "--init", "4,6,10,10", "--tracker", "identity", "--out", str(out)]
+        assert main([*argv, "--boxes", str(tmp_path / "b.txt")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--out" in err[0] and "inputs are never overwritten" in err[0]
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before and len(_frames(video)) == 3
