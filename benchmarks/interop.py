@@ -12,10 +12,12 @@ Layouts found (shared/specs/benchmarks.md §2), ``DIR`` being what the user poin
 
 Boxes are copied as they are (x, y, w, h px; frame-0 convention included: pysot writes GT + 0.5, the
 others the GT; the rule set decides what to make of it) and rewritten in our layout
-``<results>/<benchmark>/<run>/<seq>.txt`` (comma, full precision) with ``<seq>_time.txt`` (seconds per
-frame); ``import.json`` beside records the toolkit, the source folder and the renamed sequences.
+``<results>/<benchmark>/<run>/<seq>.txt`` (comma, full precision) with ``times/<seq>_time.txt`` (seconds
+per frame); ``import.json`` beside records the toolkit, the source folder and the renamed sequences.
 Sequence names are matched to the benchmark exactly, then ignoring case, then without a dataset prefix
-such as pytracking's ``uav_``.
+such as pytracking's ``uav_``. Run names follow :func:`nighttrack.paths.check_name`; nothing is read
+through a symbolic link out of ``DIR``; all runs are written into temporary folders first and renamed
+into place together, so a failed import leaves nothing behind.
 """
 
 from __future__ import annotations
