@@ -217,6 +217,18 @@ def pool_evals(
     )
 
 
+def _stale(folder: Path) -> set[str]:
+    """Sequences whose results files in ``folder`` an interrupted ``--overwrite`` has not replaced yet
+    (another chain's; see :func:`nighttrack.manifest.write_manifest`); none when there is no readable
+    manifest."""
+    from nighttrack.manifest import stale_sequences
+
+    try:
+        return stale_sequences(folder)
+    except NightTrackError:
+        return set()
+
+
 def _guard(skip_bad: bool, warnings: list[str], exc: NightTrackError) -> None:
     if not skip_bad:
         raise exc
@@ -263,11 +275,17 @@ def evaluate_tracker(
         )
     names, gts, preds = [], [], []
     time_s, timed = 0.0, 0
+    stale = _stale(folder)
     for seq in benchmark.sequences:
         path = folder / f"{seq.name}.txt"
         try:
             if not path.is_file():
                 raise MissingDataError(f"{path}: no results for sequence '{seq.name}'")
+            if seq.name in stale:
+                raise DataFormatError(
+                    f"{path}: left by the chain run before an interrupted --overwrite (listed as stale in "
+                    "manifest.json); rerun eval to replace it"
+                )
             pred = match_length(read_results(path), len(seq.groundtruth), pad, str(path), rule.pad_value)
             problem = rule_violation(seq.groundtruth, pred, rule)
             if problem:

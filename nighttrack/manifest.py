@@ -13,6 +13,7 @@ import hashlib
 import json
 import os
 import time
+from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -147,15 +148,22 @@ def _load(path: Path) -> dict[str, Any]:
     )
 
 
-def write_manifest(results_dir: str | os.PathLike, chain: dict[str, Any], overwrite: bool = False) -> Path:
+def write_manifest(
+    results_dir: str | os.PathLike,
+    chain: dict[str, Any],
+    overwrite: bool = False,
+    rerun: Iterable[str] | None = None,
+) -> Path:
     """Write ``<results_dir>/manifest.json``: the chain (names, weights with sha256, options) and versions.
 
     An existing manifest describing another chain means the folder holds another run's results: that is an
     error unless ``overwrite`` (which reruns every sequence anyway). So is a manifest that does not parse,
-    and results files without any manifest (their chain is unknown). With ``overwrite``, every results file
-    already in the folder is recorded as *stale* (``"stale"``: sequence names) until it is rewritten
-    (:func:`mark_rewritten`): an interrupted overwrite never leaves the old chain's files counted as this
-    chain's. Without ``overwrite`` the stale list of the existing manifest is kept.
+    and results files without any manifest (their chain is unknown). With ``overwrite``, the results files
+    already in the folder are recorded as *stale* (``"stale"``: sequence names) until they are rewritten
+    (:func:`mark_rewritten`): all of them when the folder held another chain (or an unreadable manifest),
+    else those of the sequences in ``rerun`` (all when ``None``). An interrupted overwrite thus never
+    leaves the old chain's files counted as this chain's. Without ``overwrite`` the stale list of the
+    existing manifest is kept.
 
     Raises:
         InputContractError: the folder holds results of a different chain, or results without a manifest.
@@ -167,13 +175,20 @@ def write_manifest(results_dir: str | os.PathLike, chain: dict[str, Any], overwr
     results_dir = Path(results_dir)
     path = results_dir / MANIFEST_NAME
     stale: set[str] = set()
+    # precision_record names this machine's CPU: the same chain run on another CPU is the same chain
+    new = comparable_chain(json.loads(json.dumps(chain)))
     if overwrite:
-        if results_dir.is_dir():
-            stale = set(list_result_sequences(results_dir))
+        existing = set(list_result_sequences(results_dir)) if results_dir.is_dir() else set()
+        try:
+            data = _load(path) if path.exists() else None
+        except DataFormatError:
+            data = None
+        if data is not None and comparable_chain(data["chain"]) == new:
+            stale = set(_stale_list(data)) | (existing if rerun is None else existing & set(rerun))
+        else:
+            stale = existing
     elif path.exists():
         data = _load(path)
-        # precision_record names this machine's CPU: the same chain run on another CPU is the same chain
-        new = comparable_chain(json.loads(json.dumps(chain)))
         old = comparable_chain(data["chain"])
         if old != new:
             diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))

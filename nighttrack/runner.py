@@ -166,7 +166,8 @@ def run_benchmark(
     start = time.perf_counter()
     stale: set[str] = set()
     if manifest is not None:
-        write_manifest(summary.results_dir, manifest, overwrite=overwrite)
+        valid = [n for n in names if name_problem(n) is None]
+        write_manifest(summary.results_dir, manifest, overwrite=overwrite, rerun=valid)
         stale = stale_sequences(summary.results_dir)
 
     todo: list[TrackSequence] = []

@@ -146,3 +146,15 @@ def test_results_without_a_manifest_are_not_adopted_by_a_chain(tmp_path):
     summary = run_benchmark(CentroidFactory(), seqs, tmp_path, "toy", "t", executor="serial",
                             manifest={"x": 1}, overwrite=True)  # fmt: skip
     assert summary.done == ["seq0"]
+
+
+def test_overwrite_of_some_sequences_marks_only_what_the_chain_does_not_own(tmp_path):
+    seqs = [memory_sequence(f"seq{i}", n=4) for i in range(3)]
+    run_benchmark(CentroidFactory(), seqs, tmp_path, "toy", "t", executor="serial", manifest={"c": "A"})
+    path = tmp_path / "toy" / "t" / "manifest.json"
+    run_benchmark(CentroidFactory(), seqs[:1], tmp_path, "toy", "t", executor="serial", manifest={"c": "A"},
+                  overwrite=True)  # fmt: skip
+    assert "stale" not in json.loads(path.read_text())  # the same chain's other files stay its own
+    run_benchmark(CentroidFactory(), seqs[:1], tmp_path, "toy", "t", executor="serial", manifest={"c": "B"},
+                  overwrite=True)  # fmt: skip
+    assert json.loads(path.read_text())["stale"] == ["seq1", "seq2"]  # chain A's, under chain B's name
