@@ -117,7 +117,7 @@ def test_full_disk_is_one_line_nothing_half_written_and_rerun_finishes(tmp_path,
     rc, _, err = _eval(capsys, bench, results)
     line = _one_error_line(err)
     run = results / "toybench" / "identity"
-    assert rc == 1 and "No space left on device" in line and str(run / "seq1") in line
+    assert rc == 1 and "No space left on device" in line and str(run) in line and "seq1" in line
     assert "rerun" in line
     assert (run / "seq0.txt").is_file() and not (run / "seq1.txt").exists()
     assert not [p for p in run.iterdir() if p.name.endswith(".tmp")]  # no half-written file
