@@ -37,7 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="shot-noise sampler: exact Poisson or its same-variance Gaussian (default: the preset's)",
     )
     b.add_argument("--workers", type=int, default=1, help="parallel processes (one sequence each)")
-    b.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    b.add_argument(
+        "--force", action="store_true", help="replace an --out benchmark this command wrote (synthdark.json)"
+    )
     b.set_defaults(_data_run=_run_benchmark)
     c = sub.add_parser(
         "synth-clean-copy",
@@ -82,7 +84,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed")
     p.add_argument("--val-fraction", type=float, default=0.1, help="fraction of pairs in val/ (default 0.1)")
     p.add_argument("--workers", type=int, default=1, help="parallel processes")
-    p.add_argument("--force", action="store_true", help="replace an existing --out folder")
+    p.add_argument(
+        "--force", action="store_true", help="replace an --out folder this command wrote (pairs.json)"
+    )
     p.set_defaults(_data_run=_run_pairs)
     r = sub.add_parser(
         "realism",
