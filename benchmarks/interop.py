@@ -31,7 +31,8 @@ from pathlib import Path
 
 from nighttrack.boxfile import read_box_file, read_number_file
 from nighttrack.errors import InputContractError, MissingDataError, UnknownNameError
-from nighttrack.io import atomic_write_json, make_temp_dir
+from nighttrack.io import atomic_write_json, make_temp_dir, replace_dir
+from nighttrack.manifest import MANIFEST_NAME
 from nighttrack.paths import check_name, temp_prefix
 from nighttrack.results import (
     TIME_SUFFIX,
@@ -71,7 +72,7 @@ class FoundRun:
 
 def _flat_files(folder: Path) -> tuple[dict[str, Path], dict[str, Path]]:
     """``<seq>.txt`` files of a folder and their time files (in ``times/``, or beside)."""
-    files = {p.stem: folder / f"{p.stem}.txt" for p in map(Path, list_result_sequences(folder))}
+    files = {seq: folder / f"{seq}.txt" for seq in list_result_sequences(folder)}
     times = {}
     for seq, path in files.items():
         t = time_file_for(path)
@@ -238,7 +239,7 @@ def import_results(
             staged.append((tmp, dest))
             summaries.append(_import_run(toolkit, run, ours, tmp, dest, benchmark.name, seqs))
         for tmp, dest in staged:
-            _replace_dir(tmp, dest)
+            replace_dir(tmp, dest)
     finally:
         for tmp, _ in staged:
             if tmp.exists():
@@ -247,7 +248,7 @@ def import_results(
 
 
 #: What a run folder of ours may hold besides ``<seq>.txt`` files: ``--overwrite`` replaces nothing else.
-RUN_RECORDS = (TIMES_DIR, IMPORT_RECORD, "manifest.json")
+RUN_RECORDS = (TIMES_DIR, IMPORT_RECORD, MANIFEST_NAME)
 
 
 def _check_run_folder(dest: Path) -> None:
@@ -258,17 +259,6 @@ def _check_run_folder(dest: Path) -> None:
         raise InputContractError(
             f"{dest}: holds {entry.name!r}, which is not a results file; move it or use --name/--prefix"
         )
-
-
-def _replace_dir(tmp: Path, dest: Path) -> None:
-    """Rename the complete ``tmp`` to ``dest``; an existing ``dest`` is moved aside first, then deleted."""
-    old = None
-    if dest.exists():
-        old = make_temp_dir(dest.parent, prefix=temp_prefix(dest.name))
-        os.replace(dest, old / "replaced")
-    os.replace(tmp, dest)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def _import_run(

@@ -148,6 +148,26 @@ def make_temp_dir(parent: str | os.PathLike, prefix: str) -> Path:
     return path
 
 
+def replace_dir(new: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """Rename the complete folder ``new`` to ``path`` (both in the same folder). An existing ``path`` is
+    first moved aside into a temporary folder beside it and deleted only once ``new`` is in place (put
+    back if the rename fails), so ``path`` is never missing its old or its new contents."""
+    new, path = Path(new), Path(path)
+    old = None
+    if path.exists():
+        old = Path(tempfile.mkdtemp(prefix=temp_prefix(path.name), suffix=".old", dir=path.parent))
+        os.replace(path, old / "replaced")
+    try:
+        os.replace(new, path)
+    except BaseException:
+        if old is not None:
+            os.replace(old / "replaced", path)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return path
+
+
 @contextmanager
 def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     """Build a folder in a temporary sibling; when the block succeeds it replaces ``path``.
@@ -164,18 +184,7 @@ def atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
     tmp = make_temp_dir(path.parent, prefix=temp_prefix(path.name))
     try:
         yield tmp
-        old = None
-        if path.exists():
-            old = Path(tempfile.mkdtemp(prefix=temp_prefix(path.name), suffix=".old", dir=path.parent))
-            os.replace(path, old / "replaced")
-        try:
-            os.replace(tmp, path)
-        except BaseException:
-            if old is not None:
-                os.replace(old / "replaced", path)
-            raise
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_dir(tmp, path)
     except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         if isinstance(exc, OSError):

@@ -131,8 +131,6 @@ def software_versions() -> dict[str, str]:
 def _load(path: Path) -> dict[str, Any]:
     """The manifest object of ``path``; :class:`DataFormatError` (naming the file and the way out) when it
     is not JSON holding a ``chain`` object (e.g. a file cut short by a full disk)."""
-    import json
-
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, ValueError) as exc:

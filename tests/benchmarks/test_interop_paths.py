@@ -91,3 +91,14 @@ def test_import_overwrite_replaces_only_a_folder_of_results(tmp_path, capsys):
     rc, _, err = _import(capsys, src, root, results, "--name", "pub", "--overwrite")
     assert rc == 2 and len(err) == 1 and "notes.md" in err[0]
     assert (run / "notes.md").read_text() == "mine" and (run / "car_1.txt").is_file()
+
+
+def test_find_runs_keeps_names_with_dots_and_names_ending_in_time(tmp_path):
+    from nighttrack.benchmarks.interop import find_runs
+
+    run = tmp_path / "theirs" / "Siam"
+    for name in ("car.1", "night_time", "bike"):
+        write_boxes(run / f"{name}.txt", [[1, 2, 3, 4]])
+    write_boxes(run / "bike_time.txt", [[0.5]])  # bike's times, beside (pytracking's place)
+    (found,) = find_runs("pysot", tmp_path / "theirs")
+    assert sorted(found.files) == ["bike", "car.1", "night_time"] and sorted(found.times) == ["bike"]
