@@ -1,4 +1,4 @@
-"""Realism report: how much a folder of frames looks like real night footage (GitHub issue 11, part 1).
+"""Realism report: how much a folder of frames looks like real night footage.
 
 Every statistic is a pure function of one H x W x 3 uint8 **BGR** frame (as ``cv2.imread`` gives it)
 and is computed on float planes, so sub-DN noise is not rounded away:
@@ -209,7 +209,7 @@ def plane_noise_sigma(plane: np.ndarray, skip_flat: bool = False) -> float:
     Args:
         plane: H x W array (any real dtype), e.g. Y in DN.
         skip_flat: False: ``skimage.restoration.estimate_sigma`` exactly (only exact-zero coefficients
-            are left out; the numbers of GitHub issue 11 use it). Its treatment of flat regions is
+            are left out; the calibration tables of docs/results.md use it). Its treatment of flat regions is
             arbitrary: an exactly black region is left out, but a flat region at 7 DN gives float
             round-off coefficients (~1e-15) that count as zero noise, and once they are most of the
             frame (a dark JPEG whose noise was quantised away) the estimate collapses to ~0. True: every

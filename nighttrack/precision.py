@@ -45,7 +45,7 @@ PRECISIONS: tuple[str, ...] = ("auto", "fp32", "bf16", "fp16")
 #: ``DTYPES`` is the same as torch dtypes and :func:`torch_dtype` one of them.
 DTYPE_NAMES: dict[str, str] = {"fp32": "float32", "bf16": "bfloat16", "fp16": "float16"}
 #: How many times slower than fp32 an emulated bf16 network ran: ~20x for every network (enhancer,
-#: denoiser, tracker) on a 2-core AMD EPYC with AVX2 and no AVX-512 / AMX (issue 13). On Xeons with AMX,
+#: denoiser, tracker) on a 2-core AMD EPYC with AVX2 and no AVX-512 / AMX. On Xeons with AMX,
 #: bf16 ran ~5x *faster* than fp32. Quoted in the warning; not used in any computation.
 EMULATED_BF16_SLOWDOWN = 20.0
 #: The /proc/cpuinfo flags :class:`CPUInfo` keeps (those that decide bf16 / fp16 speed).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Train the chain's three networks the way the bundled weights were trained (issue 11), one command:
+# Train the chain's three networks the way the bundled weights were trained, one command:
 #   1. SynthDark v9 data: 48 training sequences (seed 101; the tracker sees their day copies only, DCE++
 #      their night frames), 2,400 scene pairs (seed 202) for the denoiser, 12 validation sequences (seed 303);
 #   2. the daylight SiamRPN++ alex-narrow tracker;

@@ -30,3 +30,25 @@ def shared_file(*parts: str) -> Path:
     if not path.is_file():
         pytest.skip(f"{path} not present")
     return path
+
+
+#: Filled by :func:`pytest_collection_finish`: how many tests this run collected, and whether the run
+#: is the whole suite (no file, keyword, mark or deselection filter), so that tests/core/test_docs.py
+#: can compare the README's test count with the real one.
+COLLECTED: dict[str, object] = {"count": None, "whole_suite": False}
+
+
+def _is_whole_suite(config) -> bool:
+    opt = config.option
+    if getattr(opt, "keyword", "") or getattr(opt, "markexpr", "") or getattr(opt, "deselect", None):
+        return False
+    if getattr(opt, "lf", False) or getattr(opt, "last_failed", False):
+        return False
+    roots = {REPO.resolve(), (REPO / "tests").resolve()}
+    args = [a for a in config.args if not a.startswith("-")] or [str(REPO / "tests")]
+    return all(Path(config.invocation_params.dir, a).resolve() in roots for a in args)
+
+
+def pytest_collection_finish(session) -> None:
+    COLLECTED["count"] = len(session.items)
+    COLLECTED["whole_suite"] = _is_whole_suite(session.config)

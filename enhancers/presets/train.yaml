@@ -10,7 +10,7 @@ dce-cpu:            # our bundled weights: same losses, optimiser and clip; smal
   crop_size: 96
   lr: 0.001
   loss: {tv: 1600.0, spa: 1.0, col: 5.0, exp: 10.0, exposure_level: 0.6, exposure_patch: 16, col_eps: 1.0e-12}
-dce-night:          # the chain's DCE++ (issue 11): dce-cpu on calibrated SynthDark night frames, a lower
+dce-night:          # the chain's DCE++: dce-cpu on calibrated SynthDark night frames, a lower
                     # exposure target (0.6 saturates lamp-lit night frames) and a stronger colour term
                     # (sodium casts)
   steps: 1500

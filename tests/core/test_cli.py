@@ -34,7 +34,7 @@ def test_console_entry_point_runs():
 
 
 # --------------------------------------------------------------------------------------------------------
-# Every failure is one line (issue 16): OS errors with the path and what to do, tracebacks only on request.
+# Every failure is one line: OS errors with the path and what to do, tracebacks only on request.
 
 
 def _toy(tmp_path, sequences=2):

@@ -17,7 +17,7 @@ small:
   pe_kernel_input: 64
   resolution: quarter
 small-fast:
-  # small redesigned for the CPU chain's per-frame budget (issue 13): NRTC keeps its two transformer
+  # small redesigned for the CPU chain's per-frame budget: NRTC keeps its two transformer
   # blocks, the decoder has none (its two stages are only the pixel-shuffle upsamplers and their
   # shortcuts), and the kernel learner reads the condition map resized to 16 x 16 (two strided convs)
   # instead of 64 x 64; runs at an eighth of the crop (a 287 search crop: a 36 x 36 network input), in
@@ -33,7 +33,7 @@ small-fast:
   resolution: eighth
   channels_last: false
 small-wide:
-  # small at twice the width (dim 8): a candidate for more capacity per millisecond (issues 11, 13);
+  # small at twice the width (dim 8): a candidate for more capacity per millisecond;
   # resolution quarter like small (its eighth-resolution weights say so in their registration).
   dim: 8
   ce_blocks: [1, 1]

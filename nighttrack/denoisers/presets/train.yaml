@@ -40,7 +40,7 @@ cpu-small:
   seed: 100
   init: identity
 cpu-chain:
-  # The chain's small CGD (issue 11): enhanced SynthDark scene pairs halved for resolution=half
+  # The chain's small CGD: enhanced SynthDark scene pairs halved for resolution=half
   # (scripts/chain_data.py cgd-pairs --half, 128 x 128), more iterations and larger batches than
   # cpu-small; precision auto (bf16 only where the CPU has native bf16).
   iters: 1500
@@ -60,7 +60,7 @@ cpu-chain:
   seed: 100
   init: identity
 cpu-chain-task:
-  # cpu-chain trained for the tracker (issue 11; the bundled cgd/small*): full-size enhanced scene pairs
+  # cpu-chain trained for the tracker (cgd/small*): full-size enhanced scene pairs
   # (scripts/chain_data.py cgd-pairs without --half), the network run at a quarter of the size through
   # the stage's quarter resolution, and a feature term on the daylight tracker's backbone maps
   # (--feature-tracker siamrpnpp), weighted so that at the start it is about as large as the summed
@@ -84,7 +84,7 @@ cpu-chain-task:
   resolution: quarter
   feature_weight: 1.0
 cpu-chain-fast:
-  # cpu-chain-task with the network at an eighth of the size (resolution eighth, issue 13: the chain's
+  # cpu-chain-task with the network at an eighth of the size (resolution eighth, for the chain's
   # CPU time): the same pairs, loss and feature term; larger late patches (256: the network sees 32 x 32,
   # near the 36 x 36 of a 287 search crop at an eighth).
   iters: 1500
@@ -124,7 +124,7 @@ smoke:
   seed: 0
   init: identity
 cpu-chain-tracker:
-  # A fine-tune of cgd/small for the tracker itself (issue 11; --init-weights cgd/small): the loss is the
+  # A fine-tune of cgd/small for the tracker itself (--init-weights cgd/small): the loss is the
   # frozen daylight tracker's own pysot loss (cls + 1.2 loc) on night template/search pairs that went
   # through dce/night and the network (--task-tracker siamrpnpp --task-data NIGHT_SEQUENCES), plus the
   # mean squared error on the enhanced pairs (weight 100 against the task term: here 1 against 0.01),
