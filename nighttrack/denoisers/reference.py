@@ -6,7 +6,7 @@ uint8 BGR image per batch item (rounding), run OpenCV, and convert back; the par
 
 ``unsharp`` is not a denoiser: an unsharp mask of luma (:func:`unsharp_luma`, in torch, on the float
 tensor), the reference for *restoring* the texture a camera's noise reduction took, which is most of what
-a perfect denoiser gives the tracker on calibrated SynthDark (docs/denoisers.md).
+a perfect denoiser gives the tracker on calibrated SynthDark (docs/results.md).
 """
 
 from __future__ import annotations
