@@ -9,7 +9,7 @@ which synchronises):
    network, channels-last), ``compile`` (``torch.compile``, default mode) and ``graphs``
    (``torch.compile(mode="reduce-overhead")``: CUDA graphs, which remove the launch overhead of the many
    small kernels), in fp32, bf16 and fp16 (autocast); ms, fps and the ratio to eager fp32 in the same
-   process (the faithful reference). Paper: 30 fps on an RTX 3060; goal >= 60 fps.
+   process (the faithful reference). The paper reports 30 fps on an RTX 3060.
 2. ``tracker step``: SiamRPN++ alex-narrow ``track()`` on synthetic 640 x 360 frames, per precision.
 3. ``chain``: the same with DCE++ and CGD (the bundled CPU chain, ``small-fast`` at ``eighth``, and
    ``official``), per precision; the ratio chain / tracker.
