@@ -63,7 +63,7 @@ HISTORY_MARKERS: dict[str, re.Pattern[str]] = {
     for name, pattern in {
         "internal issue number": r"\b(?:github\s+)?issues?\s+#?\d+",
         "numbered working session": r"\b\d+(?:st|nd|rd|th)\s+session\b",
-        "working session": r"\b(?:this|that|next|previous|earlier|later|a|every)\s+session(?:'s|s)?\b"
+        "working session": r"\b(?:this|that|next|previous|earlier|later)\s+session(?:'s|s)?\b"
         r"(?!\.run|\s*=)",
         "session that did something": r"\bsessions?\s+(?:that|which)\s+(?:trained|wrote|ran|measured)",
         "lent machine": r"\blent\s+(?:a|the|one)\s+(?:gpu|machine|device)",
@@ -109,6 +109,7 @@ def test_history_markers_catch_development_narration(text):
     "text",
     [
         "the networks run as ONNX Runtime sessions",
+        "each export opens a session per input size",
         "session = _session(path, threads=1)",
         "outs = session.run(None, feeds)",
         "(the first one's H and W choose the session)",
