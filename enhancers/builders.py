@@ -12,7 +12,7 @@ from typing import Any
 from nighttrack.config import from_mapping
 from nighttrack.errors import InputContractError
 from nighttrack.registry import Entry, resolve
-from nighttrack.stage import Identity, Stage
+from nighttrack.stage import Identity, Stage, StageOptions
 from nighttrack.weights import load_weights
 
 
@@ -49,7 +49,5 @@ def build_none(entry: Entry | None = None, weights: str | os.PathLike | None = N
     """The ``none`` enhancer: no weights, no options but ``check_inputs``."""
     if weights is not None:
         raise InputContractError("enhancer 'none' takes no weights")
-    options, check = _split(options)
-    if options:
-        raise InputContractError(f"enhancer 'none' takes no options, got {', '.join(sorted(options))}")
-    return Identity(check_inputs=check)
+    typed = from_mapping(StageOptions, options, "enhancer none options", noun="option")
+    return Identity(check_inputs=typed.check_inputs)

@@ -64,7 +64,7 @@ _DARKLIGHTER_WEIGHTS = (
 )
 
 ENHANCERS = Registry("enhancer")
-ENHANCERS.add("none", f"{_B}:build_none", help="no enhancement")
+ENHANCERS.add("none", f"{_B}:build_none", help="no enhancement", options="nighttrack.stage:StageOptions")
 ENHANCERS.add(
     "dce",
     f"{_B}:build_learned",

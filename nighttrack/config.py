@@ -5,13 +5,15 @@ writes each default once, beside its documentation; a YAML preset holds only wha
 defaults. Unknown keys and values of the wrong type are a one-line :class:`ConfigError` naming the
 source (file and block, or the options) and the key, e.g.::
 
-    trackers/presets/siamrpnpp.yaml:alex (preset pysot, options): unknown key(s) penalty; valid: ...
+    trackers/presets/siamrpnpp.yaml:alex (preset pysot, options): unknown key penalty (did you mean
+        'penalty_k'?); valid: ...
     enhancer gamma options: gamma must be float; expected a number, got 'x'
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import types
 import typing
 from collections.abc import Iterable, Mapping
@@ -115,6 +117,20 @@ def _type_of(f: dataclasses.Field, hints: dict[str, Any]) -> Any:
     return Any
 
 
+def unknown_keys_message(source: str, unknown: Iterable[Any], valid: Iterable[str], noun: str = "key") -> str:
+    """The one-line message for keys a dataclass does not have, with the closest valid key of each
+    misspelt one: ``denoiser cgd options: unknown option latnt (did you mean 'latent'?); valid: ...``."""
+    unknown, valid = [str(k) for k in unknown], sorted(valid)
+    if not valid:
+        return f"{source}: takes no {noun}s, got {', '.join(unknown)}"
+    hints = []
+    for key in unknown:
+        close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+        hints.append(f"{key} (did you mean '{close[0]}'?)" if close else key)
+    plural = "s" if len(unknown) > 1 else ""
+    return f"{source}: unknown {noun}{plural} {', '.join(hints)}; valid: {', '.join(valid)}"
+
+
 def from_mapping(
     cls: type[T],
     data: Mapping[str, Any] | None,
@@ -148,9 +164,7 @@ def from_mapping(
     data = dict(data or {})
     unknown = sorted(k for k in data if k not in valid)
     if unknown:
-        raise ConfigError(
-            f"{source}: unknown {noun}(s) {', '.join(map(str, unknown))}; valid: {', '.join(valid)}"
-        )
+        raise ConfigError(unknown_keys_message(source, unknown, valid, noun))
     hints = _hints(cls)
     values: dict[str, Any] = {}
     for key, value in data.items():

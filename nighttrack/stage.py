@@ -12,6 +12,8 @@ enhancers and the denoisers), :func:`upsample_bilinear` (their integer-factor up
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -121,6 +123,15 @@ def upsample_bilinear(
     return torch.baddbmm(base, rows, rw_t.expand(n * c, w, w * factor)).reshape(n, c, h * factor, w * factor)
 
 
+@dataclass(frozen=True)
+class StageOptions:
+    """The options every stage takes; the options class of the rows without others (``none``), and the
+    base of the options classes of stages built by :class:`NetStage` (``dncnn``, ``restormer``)."""
+
+    #: Check the shape, range and finiteness of every input (one reduction each; see :class:`Stage`).
+    check_inputs: bool = True
+
+
 class Stage(nn.Module):
     """Base class: subclasses implement :meth:`process`; :meth:`forward` checks the contract around it.
 
@@ -190,7 +201,12 @@ class NetStage(Stage):
 
 
 def build_identity(entry: object = None, weights: object = None, **options: object) -> Identity:
-    """Builder for the registered ``none`` stage (its table row first); ``weights`` must be ``None``."""
+    """Builder for the registered ``none`` stage (its table row first); ``weights`` must be ``None``;
+    ``options``: those of :class:`StageOptions`."""
+    from .config import from_mapping
+
+    label = getattr(entry, "label", "stage none")
     if weights is not None:
-        raise InputContractError("stage 'none' takes no weights")
-    return Identity(**options)  # type: ignore[arg-type]
+        raise InputContractError(f"{label} takes no weights")
+    typed = from_mapping(StageOptions, options, f"{label} options", noun="option")
+    return Identity(check_inputs=typed.check_inputs)

@@ -9,6 +9,7 @@ then the row's ``tracker`` class, which receives everything it keeps at construc
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from typing import Any
 
 from nighttrack.config import from_mapping
@@ -76,6 +77,11 @@ def build_siamese(
     )
 
 
+@dataclass(frozen=True)
+class IdentityOptions:
+    """The ``identity`` tracker has no options (its row's options class: any option is an error)."""
+
+
 def build_identity(
     entry: TrackerEntry | None = None,
     variant=None,
@@ -86,8 +92,9 @@ def build_identity(
     preset=None,
     **hyper: Any,
 ) -> IdentityTracker:
-    """The identity tracker; it takes no weights, variant or options."""
-    if weights is not None or variant is not None or hyper:
-        raise InputContractError("tracker 'identity' takes no variant, weights or options")
+    """The identity tracker; it takes no weights, variant or options (:class:`IdentityOptions`)."""
+    if weights is not None or variant is not None:
+        raise InputContractError("tracker 'identity' takes no variant or weights")
+    from_mapping(IdentityOptions, hyper, "tracker identity options", noun="option")
     check_precision(precision)  # checked for a clear error, though the identity tracker runs no network
     return IdentityTracker()

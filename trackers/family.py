@@ -218,7 +218,12 @@ TRACKERS.add(
         ),
     ),
 )
-TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
+TRACKERS.add(
+    "identity",
+    "nighttrack.trackers.factory:build_identity",
+    help="returns the init box",
+    options="nighttrack.trackers.factory:IdentityOptions",
+)
 
 #: Every registered tracker checkpoint, name -> spec.
 WEIGHTS: dict[str, WeightsSpec] = TRACKERS.weights()

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import logging
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from ..config import from_mapping
 from ..errors import CheckpointMismatchError, InputContractError, MissingWeightsError
 from ..logs import ONCE
 from ..registry import Entry
@@ -73,23 +75,48 @@ def load_cgd_state(net: CGD, state: dict[str, torch.Tensor], source: str) -> Non
         raise CheckpointMismatchError(f"{exc}; expected configuration {want}; {hint}") from None
 
 
-def build_cgd(
-    weights: str | os.PathLike | None = None,
-    config: str | CGDConfig | None = None,
-    variant: str | None = None,
-    mkcr: bool | None = None,
-    nrtc: bool | None = None,
-    latent: str = "mean",
-    seed: int | None = None,
-    resolution: str | None = None,
-    precision: str = "auto",
-    official: bool = False,
-    quirks: tuple[str, ...] = (),
-    train: bool = False,
-    channels_last: bool | None = None,
-    check_inputs: bool = True,
-    compile: str = "none",
-) -> CGDStage:
+@dataclass(frozen=True)
+class CGDOptions:
+    """The options of the ``cgd`` stage (``--denoiser-option K=V``; ``build_denoiser("cgd", **options)``).
+
+    The network's architecture is its configuration (:class:`~nighttrack.denoisers.config.CGDConfig`,
+    named by ``config``); these are how the stage is built and run. Every default is written here once.
+    """
+
+    #: Configuration name (``official``, ``small``, ``small-fast``, ``tiny``, ...) or a :class:`CGDConfig`;
+    #: ``None``: the registered weights' own, else recognised from the file's keys and shapes.
+    config: str | CGDConfig | None = None
+    #: Ablation variant: ``full``, ``mkcr`` (MKCR only) or ``nrtc`` (NRTC only); ``None``: the row's.
+    variant: str | None = None
+    #: The ablation switches, an alternative to ``variant`` (``None``: the variant's).
+    mkcr: bool | None = None
+    nrtc: bool | None = None
+    #: Latents: ``mean`` (the prior mean: deterministic), ``sample`` or ``ensemble:K`` (mean of K samples).
+    latent: str = "mean"
+    #: Seed of the private generator of ``sample`` / ``ensemble`` (``None``: torch's global RNG).
+    seed: int | None = None
+    #: ``official``, ``native``, ``half``, ``quarter`` or ``eighth``; ``None``: the registered weights'
+    #: (``cgd/small-eighth``: ``eighth``), else the configuration's (``small-fast``: ``eighth``).
+    resolution: str | None = None
+    #: ``None``: the caller's precision (a run sets it to its own, resolved once); or ``auto``, ``fp32``,
+    #: ``bf16``, ``fp16`` for a stage run on its own (see :class:`~nighttrack.denoisers.stage.CGDStage`).
+    precision: str | None = None
+    #: Reproduce every official quirk (latents drawn from the global RNG, the height-only resize check)
+    #: and the official resolution handling.
+    official: bool = False
+    #: A subset of the official quirks (:data:`~nighttrack.denoisers.stage.QUIRKS`).
+    quirks: tuple[str, ...] = ()
+    #: Keep the training-only posterior estimator (DPE) in the network.
+    train: bool = False
+    #: Run the network channels-last; ``None``: the configuration's (``small-fast``: False, NCHW).
+    channels_last: bool | None = None
+    #: Check the shape and range of every input (see :class:`~nighttrack.stage.Stage`).
+    check_inputs: bool = True
+    #: ``torch.compile`` speed-ups: ``none``, ``kernels`` or ``network`` (see ``CGDStage``).
+    compile: str = "none"
+
+
+def build_cgd(weights: str | os.PathLike | None = None, **options: Any) -> CGDStage:
     """Build the ``cgd`` stage.
 
     Args:
@@ -97,26 +124,13 @@ def build_cgd(
             name (``cgd/official``, ``cgd/small-fast`` and its ``-mkcr`` / ``-nrtc`` variants (the
             defaults), ``cgd/small``, ``cgd/small-mkcr``, ``cgd/small-nrtc``, ``cgd/small-eighth``),
             ``"random"`` for an untrained network, or ``None`` for the bundled weights of the variant.
-        config: configuration name (``official``, ``small``, ``tiny``) or a :class:`CGDConfig`; by
-            default taken from the registered weights, or recognised from the file's keys and shapes.
-        variant: ``full``, ``mkcr`` (MKCR only: nrtc=False) or ``nrtc`` (NRTC only: mkcr=False).
-        mkcr, nrtc: the ablation switches (alternative to ``variant``).
-        latent: ``mean`` (default, deterministic), ``sample`` or ``ensemble:K``.
-        seed: seed of the private generator for ``sample`` / ``ensemble`` (None: torch's global RNG).
-        resolution: ``official``, ``native``, ``half``, ``quarter`` or ``eighth``; default: the registered
-            weights' (``cgd/small-eighth``: ``eighth``), else the configuration's own (``small-fast``:
-            ``eighth``).
-        precision: ``auto`` (default; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA).
-        official: reproduce every official quirk (random latents from the global RNG, height-only
-            resize check) and the official resolution handling.
-        quirks: a subset of the official quirks (:data:`~nighttrack.denoisers.stage.QUIRKS`).
-        train: keep the training-only posterior estimator (DPE) in the network.
-        channels_last: run the network channels-last; default: the configuration's (``small-fast``:
-            False, NCHW).
-        check_inputs, compile: see :class:`~nighttrack.denoisers.stage.CGDStage`.
+        options: fields of :class:`CGDOptions` (an unknown or misspelt one is a one-line
+            :class:`~nighttrack.errors.ConfigError` naming the closest valid option).
     """
+    o = from_mapping(CGDOptions, options, "denoiser cgd options", noun="option")
+    config, latent, quirks = o.config, o.latent, o.quirks
     parse_latent(latent)
-    mkcr, nrtc = _variant_flags(variant, mkcr, nrtc)
+    mkcr, nrtc = _variant_flags(o.variant, o.mkcr, o.nrtc)
     v = {(True, True): "full", (True, False): "mkcr", (False, True): "nrtc"}.get(
         (True if mkcr is None else mkcr, True if nrtc is None else nrtc)
     )
@@ -160,22 +174,23 @@ def build_cgd(
         overrides["mkcr"] = mkcr
     if nrtc is not None:
         overrides["nrtc"] = nrtc
-    cfg = cfg.replace(with_pe=train, **overrides)
+    cfg = cfg.replace(with_pe=o.train, **overrides)
+    seed = o.seed
     net = CGD(cfg, latent=latent, generator=None if seed is None else torch.Generator().manual_seed(seed))
     if state is not None:
         load_cgd_state(net, state, source)
         log.info("cgd: loaded %s (configuration %s, variant %s)", source, cfg.name, cfg.variant, extra=ONCE)
-    net.train(train)
-    if official:
+    net.train(o.train)
+    if o.official:
         quirks = QUIRKS
     stage = CGDStage(
         net,
-        resolution=resolution or ("official" if official else cfg.resolution),
-        precision=precision,
+        resolution=o.resolution or ("official" if o.official else cfg.resolution),
+        precision=o.precision,
         quirks=quirks,
-        channels_last=cfg.channels_last if channels_last is None else channels_last,
-        check_inputs=check_inputs,
-        compile=compile,
+        channels_last=cfg.channels_last if o.channels_last is None else o.channels_last,
+        check_inputs=o.check_inputs,
+        compile=o.compile,
     )
     stage.weights_source = source
     return stage
@@ -197,4 +212,11 @@ def bundled_weights_present() -> dict[str, bool]:
     return out
 
 
-__all__ = ["build_cgd", "build_cgd_stage", "load_cgd_state", "bundled_weights_present", "drop_unused_pe"]
+__all__ = [
+    "CGDOptions",
+    "build_cgd",
+    "build_cgd_stage",
+    "load_cgd_state",
+    "bundled_weights_present",
+    "drop_unused_pe",
+]

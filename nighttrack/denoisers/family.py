@@ -101,7 +101,7 @@ CGD_WEIGHTS = (
 
 #: The CGD rows share the weights, defaults (per ablation variant), configurations and filter.
 _CGD = dict(
-    options="nighttrack.denoisers.config:CGDConfig",
+    options="nighttrack.denoisers.build:CGDOptions",
     presets="presets/cgd.yaml",
     package=_PKG,
     weights=CGD_WEIGHTS,
@@ -112,7 +112,12 @@ _CGD = dict(
 _CGD_BUILD = "nighttrack.denoisers.build:build_cgd_stage"
 
 DENOISERS = Registry("denoiser")
-DENOISERS.add("none", "nighttrack.stage:build_identity", help="no denoising (baseline)")
+DENOISERS.add(
+    "none",
+    "nighttrack.stage:build_identity",
+    help="no denoising (baseline)",
+    options="nighttrack.stage:StageOptions",
+)
 DENOISERS.add("cgd", _CGD_BUILD, help="CGDenoiser, full model", aliases=("cgd-full",), **_CGD)
 DENOISERS.add(
     "cgd-mkcr", _CGD_BUILD, help="CGDenoiser ablation: MKCR only", kwargs={"variant": "mkcr"}, **_CGD
@@ -141,9 +146,17 @@ DENOISERS.add(
     options="nighttrack.denoisers.reference:UnsharpOptions",
     kwargs={"stage": "nighttrack.denoisers.reference:UnsharpStage"},
 )
-DENOISERS.add("dncnn", "nighttrack.denoisers.dncnn:build_dncnn", help="DnCNN (17 layers, residual)")
 DENOISERS.add(
-    "restormer", "nighttrack.denoisers.restormer:build_restormer", help="Restormer, real-denoising size"
+    "dncnn",
+    "nighttrack.denoisers.dncnn:build_dncnn",
+    help="DnCNN (17 layers, residual)",
+    options="nighttrack.denoisers.dncnn:DnCNNOptions",
+)
+DENOISERS.add(
+    "restormer",
+    "nighttrack.denoisers.restormer:build_restormer",
+    help="Restormer, real-denoising size",
+    options="nighttrack.denoisers.restormer:RestormerOptions",
 )
 
 #: Every registered denoiser checkpoint, name -> spec.

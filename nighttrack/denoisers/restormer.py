@@ -9,15 +9,33 @@ transformer blocks; Restormer's own down/up-sampling (conv to C/2 or 2C without 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torch import nn
 
+from ..config import from_mapping
 from ..registry import Entry
-from ..stage import NetStage
+from ..stage import NetStage, StageOptions
 from ..weights import load_weights
 from .blocks import TransformerBlock
+
+
+@dataclass(frozen=True)
+class RestormerOptions(StageOptions):
+    """The options of the ``restormer`` stage: the network's size (defaults: real denoising)."""
+
+    #: Channels at full resolution (2x, 4x, 8x that at the three lower levels).
+    dim: int = 48
+    #: Transformer blocks per level, full resolution first.
+    num_blocks: tuple[int, int, int, int] = (4, 6, 6, 8)
+    #: Transformer blocks of the refinement stage.
+    num_refinement_blocks: int = 4
+    #: Attention heads per level, full resolution first.
+    heads: tuple[int, int, int, int] = (1, 2, 4, 8)
+    #: GDFN hidden width factor (hidden = int(C x factor)).
+    ffn_expansion_factor: float = 2.66
 
 
 def _level(dim: int, n: int, heads: int, ffn: float, bias: bool, norm: str) -> nn.Sequential:
@@ -56,11 +74,11 @@ class Restormer(nn.Module):
 
     def __init__(
         self,
-        dim: int = 48,
-        num_blocks: tuple[int, int, int, int] = (4, 6, 6, 8),
-        num_refinement_blocks: int = 4,
-        heads: tuple[int, int, int, int] = (1, 2, 4, 8),
-        ffn_expansion_factor: float = 2.66,
+        dim: int = RestormerOptions.dim,
+        num_blocks: tuple[int, int, int, int] = RestormerOptions.num_blocks,
+        num_refinement_blocks: int = RestormerOptions.num_refinement_blocks,
+        heads: tuple[int, int, int, int] = RestormerOptions.heads,
+        ffn_expansion_factor: float = RestormerOptions.ffn_expansion_factor,
         bias: bool = False,
         layer_norm: str = "BiasFree",
     ):
@@ -97,11 +115,10 @@ class Restormer(nn.Module):
 
 
 def build_restormer(entry: Entry, weights: str | os.PathLike | None = None, **options: Any) -> NetStage:
-    """The ``restormer`` stage: ``weights`` a file (official ``{'params': ...}`` works) or ``"random"``.
-
-    Options ``dim``, ``num_blocks``, ``num_refinement_blocks``, ``heads`` change the size (tests).
-    """
-    keys = ("dim", "num_blocks", "num_refinement_blocks", "heads", "ffn_expansion_factor")
-    net = Restormer(**{k: options.pop(k) for k in keys if k in options})
+    """The ``restormer`` stage: ``weights`` a file (official ``{'params': ...}`` works) or ``"random"``;
+    ``options``: those of :class:`RestormerOptions` (the size; smaller ones for tests)."""
+    o = from_mapping(RestormerOptions, options, f"{entry.label} options", noun="option")
+    size = {k: getattr(o, k) for k in ("dim", "num_blocks", "num_refinement_blocks", "heads")}
+    net = Restormer(**size, ffn_expansion_factor=o.ffn_expansion_factor)
     load_weights(net, weights, entry)
-    return NetStage(net, "restormer", multiple=8, **options)
+    return NetStage(net, "restormer", multiple=8, check_inputs=o.check_inputs)
