@@ -28,7 +28,7 @@ def enhance_frame(stage: torch.nn.Module, frame: np.ndarray, precision: str = "a
     ``precision``: one of :data:`nighttrack.precision.PRECISIONS`; ``auto`` (default) is bf16 only on
     CPUs with native bf16 units, fp32 elsewhere.
     """
-    with torch.inference_mode(), autocast("cpu", precision, cpu_fp16=False):
+    with torch.inference_mode(), autocast("cpu", precision):
         out = stage(bgr_to_tensor(frame))
     return tensor_to_bgr(out.float())
 

@@ -99,10 +99,6 @@ class StageChain(nn.Module):
         stages = self.search_stages if kind == "search" else self.template_stages
         return [getattr(s, "name", type(s).__name__) for s in stages]
 
-    def _autocast(self, device: torch.device):
-        # fp16 on the CPU was always accepted here (torch autocasts it); only the trainers refuse it.
-        return autocast(device, self.precision, cpu_fp16=True)
-
     @torch.inference_mode()
     def forward(self, crop: torch.Tensor, kind: Kind = "search") -> torch.Tensor:
         """Run the chain on a crop.
@@ -175,7 +171,7 @@ class StageChain(nn.Module):
 
     def _run(self, stages: nn.ModuleList, x: torch.Tensor) -> torch.Tensor:
         """The stages on ``x`` (RGB [0, 1]), back to BGR 0-255 float32."""
-        with self._autocast(x.device):
+        with autocast(x.device, self.precision):
             for stage in stages:
                 # the chain's input is u / 255 and each stage's output is in [0, 1]: no range check again
                 trusted = isinstance(stage, Stage) and type(stage).forward is Stage.forward
@@ -196,7 +192,7 @@ class StageChain(nn.Module):
         stages = self.template_stages if kind == "template" else self.search_stages
         x = self._to_stages(crop.to(next(iter(self.parameters()), crop).device))
         out = []
-        with self._autocast(x.device):
+        with autocast(x.device, self.precision):
             for name, stage in zip(self.names(kind), stages):
                 x = stage(x)
                 out.append((name, self._to_bgr(x)))

@@ -1,7 +1,7 @@
-"""Helpers that inference code uses (and the trainers too): seeding and the autocast of a precision.
+"""Seeding, which inference code uses (and the trainers too); the autocast of a precision is
+:func:`nighttrack.precision.autocast`.
 
-They lived in :mod:`nighttrack.training`; the runner and the stages import them from here, so that
-running a chain does not import the training utilities.
+Running a chain imports this module, not the training utilities.
 """
 
 from __future__ import annotations
@@ -17,14 +17,3 @@ def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed % (2**32))
     torch.manual_seed(seed)
-
-
-def autocast(device: torch.device | str, precision: str):
-    """Autocast context for ``precision`` in auto / fp32 / bf16 / fp16 (fp16 on CUDA only).
-
-    ``auto`` is resolved by :func:`nighttrack.precision.resolve_precision` (bf16 only on CPUs with native
-    bf16 units, fp32 elsewhere on the CPU).
-    """
-    from .precision import autocast as precision_autocast
-
-    return precision_autocast(device, precision, cpu_fp16=False)

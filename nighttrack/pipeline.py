@@ -187,19 +187,54 @@ class RunSpec:
                 f"device {self.device!r}: CUDA is not available on this machine; use 'cpu'"
             )
 
+    def stage_options(self, kind: str) -> dict[str, Any]:
+        """The options the ``kind`` (``enhancer`` or ``denoiser``) stage is built with: the spec's, plus
+        the run's resolved precision for a row whose options class has a ``precision`` field (``cgd``),
+        so that every stage computes in the precision the run name and the manifest record.
+
+        Raises:
+            ConfigError: a stage ``precision`` option that differs from the run's.
+        """
+        import dataclasses
+
+        from .errors import ConfigError
+
+        name = self.enhancer if kind == "enhancer" else self.denoiser
+        options = dict(self.enhancer_options if kind == "enhancer" else self.denoiser_options)
+        if kind == "enhancer":
+            from nighttrack.enhancers import ENHANCERS as table
+        else:
+            from nighttrack.denoisers import DENOISERS as table
+        cls = table.entry(name).options_class()
+        if cls is None or "precision" not in {f.name for f in dataclasses.fields(cls)}:
+            return options
+        run = self.resolved_precision
+        if options.get("precision", run) not in (run, self.precision):
+            raise ConfigError(
+                f"{kind} option precision={options['precision']}: the run's precision sets every stage's "
+                f"(--precision {self.precision}, {run} here); set --precision instead"
+            )
+        options["precision"] = run
+        return options
+
     def build_stages(self) -> tuple[Any, Any]:
-        """The enhancer and the denoiser stages (``None`` for ``none``), on ``device``, in eval mode."""
+        """The enhancer and the denoiser stages (``None`` for ``none``), on ``device``, in eval mode.
+
+        Both compute in the run's precision (:meth:`stage_options`, :attr:`resolved_precision`).
+        """
         self.check_device()
         enhancer = denoiser = None
         if not _is_none(self.enhancer):
             from nighttrack.enhancers import build_enhancer
 
-            enhancer = build_enhancer(self.enhancer, weights=self.enhancer_weights, **self.enhancer_options)
+            options = self.stage_options("enhancer")
+            enhancer = build_enhancer(self.enhancer, weights=self.enhancer_weights, **options)
             enhancer = enhancer.to(self.device).eval()
         if not _is_none(self.denoiser):
             from nighttrack.denoisers import build_denoiser
 
-            denoiser = build_denoiser(self.denoiser, weights=self.denoiser_weights, **self.denoiser_options)
+            options = self.stage_options("denoiser")
+            denoiser = build_denoiser(self.denoiser, weights=self.denoiser_weights, **options)
             denoiser = denoiser.to(self.device).eval()
         return enhancer, denoiser
 
@@ -226,7 +261,7 @@ class RunSpec:
             denoiser,
             stage_order=stage_order,
             channel_order=self.channel_order,
-            precision=self.precision,
+            precision=self.resolved_precision,  # auto decided once, for the run (tracker and stages)
             denoise_crops=self.denoise_crops,
         )
 
@@ -256,7 +291,7 @@ class RunSpec:
                 weights=self.tracker_weights,
                 preprocess=chain,
                 device=self.device,
-                precision=self.precision,
+                precision=self.resolved_precision,
                 preset=self.preset,
                 **self.tracker_options,
             )

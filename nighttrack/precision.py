@@ -337,28 +337,37 @@ def dtype_of(precision: str, device: str | torch.device = "cpu") -> torch.dtype:
     return torch_dtype(resolve_precision(precision, device))
 
 
-def autocast(
-    device: str | torch.device, precision: str, cpu_fp16: bool = True
-) -> AbstractContextManager[Any]:
-    """Autocast context for ``precision`` (``auto`` resolved on ``device``); a no-op for fp32.
+def autocast(device: str | torch.device, precision: str) -> AbstractContextManager[Any]:
+    """The one autocast context of nighttrack: ``precision`` (``auto`` resolved on ``device``) on ``device``.
+
+    ``fp32`` switches autocast *off* inside the block (so a stage or tracker asked for fp32 computes in
+    fp32 even when its caller opened a bf16 block); ``bf16`` / ``fp16`` autocast to that dtype. Devices
+    without an autocast backend (other than cpu, cuda, xpu, mps) run as they are for ``fp32``.
 
     Args:
         device: the device the networks run on (its type picks the autocast backend).
-        precision: one of :data:`PRECISIONS`.
-        cpu_fp16: allow fp16 autocast on the CPU (the trainers and the denoiser stage refuse it).
+        precision: one of :data:`PRECISIONS`; a run passes its resolved precision (see
+            :meth:`nighttrack.pipeline.RunSpec.resolved_precision`), so ``auto`` is decided once.
 
     Raises:
-        InputContractError: an unknown precision; fp16 on a CPU with ``cpu_fp16=False``.
+        InputContractError: an unknown precision; fp16 on the CPU (the trackers, the stages and the
+            trainers run fp16 on CUDA only).
     """
     import torch
 
     dev = torch.device(device)
     resolved = resolve_precision(precision, dev)
-    if resolved == "fp32":
-        return nullcontext()
-    if resolved == "fp16" and dev.type == "cpu" and not cpu_fp16:
+    if resolved == "fp16" and dev.type == "cpu":
         raise InputContractError("precision fp16 needs a CUDA device; use auto, fp32 or bf16 on the CPU")
+    if resolved == "fp32":
+        if dev.type not in _AUTOCAST_DEVICES:
+            return nullcontext()
+        return torch.autocast(device_type=dev.type, enabled=False)
     return torch.autocast(device_type=dev.type, dtype=torch_dtype(resolved))
+
+
+#: Device types torch has an autocast backend for.
+_AUTOCAST_DEVICES = ("cpu", "cuda", "xpu", "mps")
 
 
 def precision_record(

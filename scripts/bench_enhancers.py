@@ -49,7 +49,7 @@ def main() -> None:
     logging.basicConfig(level=logging.ERROR)
     from nighttrack.enhancers import build_enhancer
 
-    from nighttrack.inference import autocast
+    from nighttrack.precision import autocast
 
     torch.manual_seed(0)
     sizes = [int(s) for s in args.sizes.split(",")]

@@ -30,8 +30,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from nighttrack.precision import DTYPE_NAMES
-from nighttrack.precision import autocast as precision_autocast
+from nighttrack.precision import DTYPE_NAMES, autocast
 
 #: The precisions that compute (``auto`` resolves to one of them), as nighttrack.precision defines them.
 PRECISIONS = tuple(DTYPE_NAMES)
@@ -68,11 +67,6 @@ def _wall_ms(fn: Callable[[], Any]) -> float:
     return (time.perf_counter() - tic) * 1000.0
 
 
-def autocast(precision: str, device: str = "cuda"):
-    """Autocast for fp16 / bf16 on the device; none for fp32 (fp16 allowed on the CPU, as in the chain)."""
-    return precision_autocast(device, precision, cpu_fp16=True)
-
-
 def bench_cgd(
     device: str, runs: int, warmup: int, weights: str | None, compiled: bool = True
 ) -> list[dict[str, Any]]:
@@ -92,7 +86,7 @@ def bench_cgd(
         for precision in PRECISIONS:
             row: dict[str, Any] = {"part": "CGD official 256", "mode": mode, "precision": precision}
             try:
-                with torch.inference_mode(), autocast(precision, device):
+                with torch.inference_mode(), autocast(device, precision):
                     row["ms"] = cuda_ms(lambda f=fn: f(x), runs, warmup, device)
             except Exception as exc:  # noqa: BLE001 - a missing backend must not stop the table
                 row["error"] = f"{type(exc).__name__}: {str(exc).splitlines()[0][:120]}"

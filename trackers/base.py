@@ -95,9 +95,6 @@ class SiameseTracker:
         return frame
 
     # -- crops ------------------------------------------------------------------------------------
-    def _autocast(self):
-        return autocast(self.device, self.resolved_precision, cpu_fp16=False)
-
     def crop(
         self, frame: np.ndarray, center: Sequence[float], model_size: int, original_size: int, kind: str
     ) -> torch.Tensor:
@@ -123,7 +120,7 @@ class SiameseTracker:
         x, y, w, h = check_box(box, frame.shape, "init box")
         self._shape = frame.shape[:2]
         self._avg = pad_colour(frame, official=self.official)
-        with torch.inference_mode(), self._autocast():
+        with torch.inference_mode(), autocast(self.device, self.resolved_precision):
             self._init(frame, (x, y, w, h))
 
     def track(self, frame: np.ndarray) -> TrackResult:
@@ -131,7 +128,8 @@ class SiameseTracker:
         if self._shape is None:
             raise InputContractError("track() called before init()")
         frame = self._frame(frame)
-        with torch.inference_mode(), self._autocast(), np.errstate(all="ignore"):
+        cast = autocast(self.device, self.resolved_precision)
+        with torch.inference_mode(), cast, np.errstate(all="ignore"):
             result = self._track(frame)
         if not (np.all(np.isfinite(result.box)) and np.isfinite(result.score)):
             if "nan" not in self._warned:

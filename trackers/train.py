@@ -26,7 +26,8 @@ import yaml
 
 from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, UnknownNameError
-from nighttrack.inference import autocast, seed_everything
+from nighttrack.inference import seed_everything
+from nighttrack.precision import autocast
 from nighttrack.training import (
     CSVLog,
     cleanup_distributed,

@@ -88,12 +88,6 @@ def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[
     return t, s
 
 
-def _autocast(precision: str, device: str):
-    from nighttrack.precision import autocast
-
-    return autocast(device, precision, cpu_fp16=True)  # the chain's own rule: fp16 autocasts on CPU too
-
-
 #: Emulated precisions are timed with this share of the calls and frames (they are ~20x slower).
 EMULATED_SHARE = 5
 
@@ -139,7 +133,7 @@ def time_precisions(
     """
     import torch
 
-    from nighttrack.precision import EMULATED_BF16_SLOWDOWN, precisions_for
+    from nighttrack.precision import EMULATED_BF16_SLOWDOWN, autocast, precisions_for
 
     out: dict[str, dict[str, Any]] = {}
     crop = torch.rand(1, 3, search, search, generator=torch.Generator().manual_seed(0)).to(spec.device)
@@ -164,7 +158,7 @@ def time_precisions(
         stages = {}
         for stage in chain.search_stages if chain is not None else ():
             name = getattr(stage, "name", type(stage).__name__)
-            with torch.inference_mode(), _autocast(precision, spec.device):
+            with torch.inference_mode(), autocast(spec.device, precision):
                 stages[name] = median_ms(lambda s=stage: s(crop), reps, min(warmup, reps))
         row.update(stages=stages, step_ms=step_ms(tracker, use, box, warmup))
     return out
@@ -173,6 +167,8 @@ def time_precisions(
 def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
     """ms per template and per search crop for each search-chain stage and for the whole chain."""
     import torch
+
+    from nighttrack.precision import autocast
 
     out: dict[str, Any] = {"stages": {}, "chain": None}
     if chain is None:
@@ -186,7 +182,7 @@ def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, w
         name = getattr(stage, "name", type(stage).__name__)
         row = {}
         for kind, crop in crops.items():
-            with torch.inference_mode(), _autocast(chain.precision, device):
+            with torch.inference_mode(), autocast(device, chain.precision):
                 row[f"{kind}_ms"] = median_ms(lambda s=stage, c=crop: s(c), repeats, warmup)
         out["stages"][name] = row
     bgr255 = {kind: c * 255.0 for kind, c in crops.items()}

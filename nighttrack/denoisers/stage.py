@@ -34,9 +34,8 @@ import torch.nn.functional as F
 
 from ..compiling import LazyCompiled, WeightsWatch
 from ..errors import InputContractError
-from ..inference import autocast
 from ..precision import PRECISIONS as PRECISIONS  # re-exported: it was defined here
-from ..precision import check_precision
+from ..precision import autocast, check_precision
 from ..stage import Stage, pad_to_multiple, upsample_bilinear
 from .blocks import set_kernels
 from .cgd import CGD
@@ -96,9 +95,11 @@ class CGDStage(Stage):
         net: the network (:class:`~nighttrack.denoisers.cgd.CGD`), exposed as ``.net``.
         resolution: ``official`` (pad to 8, resize to 256 and back), ``native`` (run at crop size) or
             ``half`` (run at half size, add the doubled correction; see the module docstring).
-        precision: ``auto`` (default: bf16 on CPUs with native bf16 units and on CUDA, else fp32), ``fp32``,
-            ``bf16`` (fast on CPU AMX / CUDA, emulated elsewhere) or ``fp16`` (CUDA) autocast inside the
-            stage; see :mod:`nighttrack.precision` (``auto`` is resolved on the input's device).
+        precision: ``None`` (default): the stage computes in its caller's precision, the autocast that
+            the chain (and so the run's ``--precision``) opened, fp32 outside any; or ``fp32``, ``bf16``
+            (fast on CPU AMX / CUDA, emulated elsewhere), ``fp16`` (CUDA) or ``auto`` to open its own
+            autocast (:func:`nighttrack.precision.autocast`) when run on its own. A run passes its
+            resolved precision here (:meth:`nighttrack.pipeline.RunSpec.build_stages`).
         quirks: official quirks to reproduce (see :data:`QUIRKS`).
         channels_last: run the network in channels-last memory format (faster convolutions on CPU).
         check_inputs: validate shape and range of every input.
@@ -116,7 +117,7 @@ class CGDStage(Stage):
         self,
         net: CGD,
         resolution: str = "official",
-        precision: str = "auto",
+        precision: str | None = None,
         quirks: Iterable[str] = (),
         channels_last: bool = True,
         check_inputs: bool = True,
@@ -125,7 +126,8 @@ class CGDStage(Stage):
         super().__init__(check_inputs=check_inputs)
         if resolution not in RESOLUTIONS:
             raise InputContractError(f"cgd resolution: expected one of {RESOLUTIONS}, got {resolution!r}")
-        check_precision(precision, "cgd precision")
+        if precision is not None:
+            check_precision(precision, "cgd precision")
         if compile not in COMPILE_MODES:
             raise InputContractError(f"cgd compile: expected one of {COMPILE_MODES}, got {compile!r}")
         quirks = tuple(quirks)
@@ -163,6 +165,8 @@ class CGDStage(Stage):
             elif self._watch.changed():  # frozen weights are stale (the reset clears every compiled cache)
                 self._compiled.reset()
             net = self._compiled
+        if self.precision is None:  # the caller's autocast (the chain's: the run's precision)
+            return net(x).float()
         with autocast(x.device, self.precision):
             return net(x).float()
 

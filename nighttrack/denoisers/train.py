@@ -35,8 +35,9 @@ from torch import nn
 
 from ..config import from_mapping
 from ..errors import ConfigError, InputContractError, UnknownNameError
-from ..inference import autocast, seed_everything
+from ..inference import seed_everything
 from ..io import atomic_write_json
+from ..precision import autocast
 from ..stage import pad_to_multiple
 from ..training import (
     CSVLog,

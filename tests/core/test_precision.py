@@ -131,7 +131,7 @@ def test_bad_names_are_input_contract_errors():
     with pytest.raises(InputContractError, match="fake_cpu label"):
         P.fake_cpu("SSE2")
     with pytest.raises(InputContractError, match="fp16 needs a CUDA device"):
-        P.autocast("cpu", "fp16", cpu_fp16=False)
+        P.autocast("cpu", "fp16")
     assert P.torch_dtype("bf16") is torch.bfloat16 and P.DTYPES["fp16"] is torch.float16
 
 
@@ -227,7 +227,7 @@ def test_tracker_auto_runs_bf16_on_amx(monkeypatch):
         build_tracker("siamrpnpp", variant="alex-narrow", weights="random", precision="fp16")
 
 
-def test_denoiser_stage_auto_runs_bf16_on_amx(monkeypatch):
+def test_denoiser_stage_inherits_its_callers_precision_and_resolves_only_an_explicit_auto(monkeypatch):
     pytest.importorskip("nighttrack.denoisers")
     from nighttrack.denoisers import build_denoiser
 
@@ -235,14 +235,90 @@ def test_denoiser_stage_auto_runs_bf16_on_amx(monkeypatch):
     use_cpu(monkeypatch, "AMX")
     torch.manual_seed(0)
     stage = build_denoiser("cgd", weights="random", config="tiny")
-    assert stage.precision == "auto"
+    assert stage.precision is None  # no autocast of its own: the caller's (the chain's) precision
     conv = next(m for m in stage.net.modules() if isinstance(m, nn.Conv2d))
     conv.register_forward_hook(lambda m, a, out: seen.append(out.dtype))
+    x = torch.rand(1, 3, 32, 32)
     with torch.no_grad():
-        out = stage(torch.rand(1, 3, 32, 32))
-    assert seen and set(seen) == {torch.bfloat16} and out.dtype == torch.float32
+        stage(x)
+    assert set(seen) == {torch.float32}  # on AMX too: nothing asked for bf16
+    seen.clear()
+    with torch.no_grad():
+        StageChain([stage], precision="bf16")(x * 255)
+    assert set(seen) == {torch.bfloat16}
+    seen.clear()
+    stage.precision = "auto"  # a stage run on its own may open its own autocast
+    with torch.no_grad():
+        out = stage(x)
+    assert set(seen) == {torch.bfloat16} and out.dtype == torch.float32
     seen.clear()
     use_cpu(monkeypatch, "AVX2")
     with torch.no_grad():
-        stage(torch.rand(1, 3, 32, 32))
+        stage(x)
     assert set(seen) == {torch.float32}
+
+
+def test_fp32_switches_an_outer_autocast_off():
+    probe = DtypeProbe()
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        StageChain([probe], precision="fp32")(torch.rand(1, 3, 8, 8) * 255)
+        StageChain([probe], precision="bf16")(torch.rand(1, 3, 8, 8) * 255)
+    assert probe.seen == [torch.float32, torch.bfloat16]
+
+
+def _probe_first_conv(module: nn.Module, seen: list[torch.dtype]) -> None:
+    conv = next(m for m in module.modules() if isinstance(m, nn.Conv2d))
+    conv.register_forward_hook(lambda m, a, out: seen.append(out.dtype))
+
+
+@pytest.mark.parametrize(
+    ("requested", "dtype", "suffix"),
+    [("fp32", torch.float32, ""), ("bf16", torch.bfloat16, "_bf16"), ("auto", torch.bfloat16, "_bf16")],
+)
+def test_a_runs_precision_is_what_every_network_computes_in(monkeypatch, requested, dtype, suffix):
+    """On a (faked) AMX CPU, the tracker, the enhancer and CGD each compute in the run's precision,
+    and the run name and the manifest record say the same."""
+    pytest.importorskip("nighttrack.trackers")
+    use_cpu(monkeypatch, "AMX")
+    spec = RunSpec(
+        tracker="siamrpnpp",
+        variant="alex-narrow",
+        tracker_weights="random",
+        enhancer="dce",
+        enhancer_weights="random",
+        denoiser="cgd",
+        denoiser_weights="random",
+        denoiser_options={"config": "tiny"},
+        precision=requested,
+    )
+    tracker = spec.build_tracker()
+    chain = tracker.preprocess
+    enhancer, denoiser = chain.search_stages
+    seen = {"tracker": [], "enhancer": [], "cgd": []}
+    _probe_first_conv(tracker.net, seen["tracker"])
+    _probe_first_conv(enhancer.net, seen["enhancer"])
+    _probe_first_conv(denoiser.net, seen["cgd"])
+    frame = np.random.default_rng(0).integers(0, 255, (160, 160, 3), dtype=np.uint8)
+    tracker.init(frame, (60.0, 60.0, 30.0, 30.0))
+    tracker.track(frame)
+    for name, dtypes in seen.items():
+        assert dtypes and set(dtypes) == {dtype}, name
+    assert spec.run_name == f"siamrpnpp-alex-narrow+dce+cgd{suffix}"
+    record = spec.describe(tracker)
+    assert record["precision"] == spec.resolved_precision == ("fp32" if requested == "fp32" else "bf16")
+    assert record["precision_record"]["requested"] == requested
+    assert tracker.resolved_precision == chain.precision == denoiser.precision == spec.resolved_precision
+
+
+def test_a_stage_precision_option_cannot_contradict_the_run(monkeypatch):
+    from nighttrack.errors import ConfigError
+
+    use_cpu(monkeypatch, "AMX")
+    spec = RunSpec(
+        tracker="identity", denoiser="cgd", denoiser_weights="random",
+        denoiser_options={"config": "tiny", "precision": "bf16"}, precision="fp32",
+    )  # fmt: skip
+    with pytest.raises(ConfigError, match="denoiser option precision=bf16: the run's precision"):
+        spec.build_stages()
+    same = spec.replace(precision="auto")  # auto is bf16 here: no contradiction
+    assert same.build_stages()[1].precision == "bf16"

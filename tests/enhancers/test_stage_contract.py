@@ -7,7 +7,7 @@ from nighttrack.enhancers.dce import DCENet
 from nighttrack.enhancers.losses import DCELoss
 
 from nighttrack.chain import StageChain
-from nighttrack.inference import autocast
+from nighttrack.precision import autocast
 
 LEARNED = ("dce", "sct", "darklighter")
 
