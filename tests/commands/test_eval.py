@@ -87,6 +87,11 @@ def test_eval_sequence_subset(tmp_path, capsys):
         (["--tracker", "identity", "--denoiser", "cgdd"], "unknown denoiser 'cgdd'"),
         (["--tracker", "identity", "--sequences", "nope"], "unknown sequence of toybench 'nope'"),
         (["--tracker", "identity", "--denoiser-option", "latent"], "--denoiser-option: expected KEY=VALUE"),
+        (
+            ["--tracker", "identity", "--denoiser", "cgd", "--denoiser-option", "latnt=mean"],
+            "denoiser cgd options: unknown option latnt (did you mean 'latent'?)",
+        ),
+        (["--tracker", "identity", "--tracker-option", "x=1"], "tracker identity options: takes no options"),
     ],
 )
 def test_eval_bad_names_are_one_line_errors(tmp_path, capsys, argv, message):

@@ -9,6 +9,7 @@ tests in ``tests/enhancers/test_stage_contract.py``.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from nighttrack.trackers import TRACKERS, build_tracker, list_variants
 from nighttrack.chain import STAGE_ORDERS
 from nighttrack.config import from_mapping
 from nighttrack.denoisers import DENOISERS, build_denoiser
+from nighttrack.errors import ConfigError
 from nighttrack.registry import resolve
 
 KINDS = {"tracker": TRACKERS, "enhancer": ENHANCERS, "denoiser": DENOISERS}
@@ -39,10 +41,9 @@ def test_row_data_is_consistent(kind, name):
     entry = KINDS[kind].entry(name)
     assert entry.kind == kind and entry.name == name and entry.help
     assert callable(entry.resolve())
-    cls = entry.options_class()
-    if cls is not None:  # every default is written once, in the dataclass: it builds from nothing
-        assert dataclasses.is_dataclass(cls)
-        from_mapping(cls, {}, f"{kind} {name}")
+    cls = entry.options_class()  # every row has one; every default is written once there
+    assert cls is not None and dataclasses.is_dataclass(cls), f"{kind} {name}: no options dataclass"
+    from_mapping(cls, {}, f"{kind} {name}")
     if entry.presets:
         assert entry.preset_path().is_file()
     table = entry.weights_table()
@@ -59,9 +60,9 @@ def test_row_data_is_consistent(kind, name):
         assert (entry.network is None) == (entry.tracker is None)
 
 
-def _stage(kind, name):
+def _stage(kind, name, **extra):
     entry = KINDS[kind].entry(name)
-    options = dict(TINY.get(name, {}))
+    options = {**TINY.get(name, {}), **extra}
     build = build_enhancer if kind == "enhancer" else build_denoiser
     if entry.weights or name in ("dncnn", "restormer"):
         return build(name, weights="random", **options)
@@ -105,3 +106,108 @@ def test_every_tracker_tracks_a_tiny_sequence(name):
         assert len(result.box) == 4 and np.all(np.isfinite(result.box)) and np.isfinite(result.score)
     if entry.network is not None:  # what it was built from is known at construction
         assert tracker.variant == variant and tracker.preset
+
+
+def _misspelt(cls) -> tuple[str, str | None]:
+    """A bogus option for ``cls`` and the field it misspells (``None`` for a class without fields)."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    if not names:
+        return "latnt", None
+    field = max(names, key=len)
+    return field[:-1] + "q", field
+
+
+@pytest.mark.parametrize(("kind", "name"), ROWS)
+def test_every_row_rejects_a_misspelt_option_in_one_line_naming_the_right_one(kind, name):
+    entry = KINDS[kind].entry(name)
+    bogus, meant = _misspelt(entry.options_class())
+    with pytest.raises(ConfigError) as info:
+        if kind == "tracker":
+            kwargs = {"variant": _smallest_variant(name), "weights": "random"} if entry.network else {}
+            build_tracker(name, precision="fp32", **kwargs, **{bogus: 1})
+        else:
+            _stage(kind, name, **{bogus: 1})
+    message = str(info.value)
+    assert "\n" not in message and bogus in message
+    assert (f"did you mean '{meant}'?" in message) if meant else "takes no options" in message
+
+
+def _variant_presets():
+    """(tracker, variant) of every variant in the tracker family tables."""
+    return [(n, v) for n in TRACKERS.names() if TRACKERS.entry(n).network for v in list_variants(n)]
+
+
+@pytest.mark.parametrize(("name", "variant"), _variant_presets())
+def test_every_tracker_variant_builds_with_each_of_its_presets(name, variant):
+    from nighttrack.trackers import list_presets
+    from nighttrack.trackers.presets import load_variant
+
+    entry = TRACKERS.entry(name)
+    base = build_tracker(name, variant=variant, weights="random", precision="fp32")
+    for preset in list_presets(name, variant):
+        spec = load_variant(
+            name, variant, preset
+        )  # presets hold test-time params; the network is the variant's
+        assert spec.model == load_variant(name, variant).model
+        tracker = resolve(entry.tracker)(
+            base.net, spec.params, None, "cpu", "fp32", False, variant=variant, preset=preset
+        )
+        assert tracker.preset == preset and isinstance(tracker.params, entry.options_class())
+
+
+def _stage_presets():
+    """(kind, name, preset options) for every stage row and each of its stored configurations."""
+    from nighttrack.denoisers.config import preset_names
+
+    out = []
+    for kind in ("enhancer", "denoiser"):
+        for name in KINDS[kind].names():
+            cls = KINDS[kind].entry(name).options_class()
+            fields = {f.name for f in dataclasses.fields(cls)}
+            if "config" in fields:  # the CGD rows: one build per stored configuration
+                out += [(kind, name, {"config": c}) for c in preset_names()]
+            else:
+                out.append((kind, name, dict(TINY.get(name, {}))))
+    return out
+
+
+@pytest.mark.parametrize(("kind", "name", "options"), _stage_presets())
+def test_every_stage_row_builds_with_each_of_its_configurations(kind, name, options):
+    build = build_enhancer if kind == "enhancer" else build_denoiser
+    entry = KINDS[kind].entry(name)
+    learned = bool(entry.weights) or name in ("dncnn", "restormer")
+    stage = build(name, weights="random", **options) if learned else build(name, **options)
+    assert getattr(stage, "name", name) in (name, KINDS[kind].canonical(name))
+
+
+SHARED_WEIGHTS = Path(__file__).resolve().parents[3] / "shared" / "weights"
+
+
+def _defaults():
+    """(kind, name, variant, registered weights) of every row's default weights."""
+    out = []
+    for kind, table in KINDS.items():
+        for entry in table.entries():
+            d = entry.default_weights
+            for variant, weights in d.items() if isinstance(d, dict) else [(None, d)]:
+                if weights is not None:
+                    out.append((kind, entry.name, variant, weights))
+    return out
+
+
+@pytest.mark.parametrize(("kind", "name", "variant", "weights"), _defaults())
+def test_every_rows_default_weights_load_strictly(kind, name, variant, weights):
+    entry = KINDS[kind].entry(name)
+    spec = entry.weights_table()[weights]
+    if not spec.bundled and not (SHARED_WEIGHTS / spec.file).is_file():
+        pytest.skip(f"{spec.file} is not bundled and not in {SHARED_WEIGHTS}")
+    if kind == "tracker":
+        tracker = build_tracker(name, variant=variant, precision="fp32")  # weights=None: the default
+        assert tracker.variant == variant
+        return
+    if kind == "denoiser" and entry.kwargs.get("variant", "full") != variant:
+        return  # an ablation row builds its own variant's default (its own parametrization)
+    build = build_enhancer if kind == "enhancer" else build_denoiser
+    stage = build(name)
+    source = str(getattr(stage, "weights_source", getattr(stage, "weights_path", "")))
+    assert source.endswith(spec.file), (source, spec.file)
