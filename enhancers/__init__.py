@@ -12,11 +12,12 @@ Example:
 from __future__ import annotations
 
 import os
-from typing import Any
-
-from nighttrack.stage import Stage
+from typing import TYPE_CHECKING, Any
 
 from .family import DEFAULT_WEIGHTS, ENHANCERS, WEIGHTS
+
+if TYPE_CHECKING:  # listing names imports no torch
+    from nighttrack.stage import Stage
 
 
 def build_enhancer(name: str, weights: str | os.PathLike | None = None, **options: Any) -> Stage:

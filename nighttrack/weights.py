@@ -26,13 +26,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import torch
-
 from .errors import CheckpointError, CheckpointMismatchError, MissingWeightsError, UnknownNameError
-from .io import atomic_write_bytes
 from .logs import ONCE
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # torch is imported where it is used: the family tables (WeightsSpec) stay light
+    import torch
+
     from .registry import Entry
 
 log = logging.getLogger(__name__)
@@ -188,6 +187,8 @@ def fetch_weights(spec: WeightsSpec, timeout: float = 20.0) -> Path:
         raise MissingWeightsError(
             f"{spec.url}: sha256 {digest[:12]}... is not the registered {spec.sha256[:12]}..."
         )
+    from .io import atomic_write_bytes  # numpy: not imported to list the family tables
+
     atomic_write_bytes(target, data)
     return target
 
@@ -197,6 +198,8 @@ def load_state_dict_file(path: str | os.PathLike) -> Any:
 
     Returns the raw object (a state_dict or a container of one), on the CPU.
     """
+    import torch
+
     path = Path(path)
     try:
         if path.suffix == ".safetensors":
@@ -236,6 +239,8 @@ def unwrap_state_dict(obj: Any, source: str = "checkpoint") -> dict[str, torch.T
 
 
 def _is_state_dict(obj: Mapping) -> bool:
+    import torch
+
     return len(obj) > 0 and all(isinstance(v, torch.Tensor) for v in obj.values())
 
 
@@ -396,6 +401,8 @@ def fill_batchnorm_counters(
 ) -> dict[str, torch.Tensor]:
     """Checkpoint filter: BatchNorm ``num_batches_tracked`` counters the file lacks (pysot files do; they
     are not used at inference) are set to 0, logged."""
+    import torch
+
     own = net.state_dict()
     filled = [k for k in own if k.endswith("num_batches_tracked") and k not in state]
     if filled:
@@ -414,6 +421,10 @@ def save_state_dict(
 
     ``half=True`` stores floating tensors as fp16 (bundled weights are kept small this way).
     """
+    import torch
+
+    from .io import atomic_write_bytes
+
     state = module_or_state.state_dict() if isinstance(module_or_state, torch.nn.Module) else module_or_state
     state = {
         k: (v.half() if half and v.is_floating_point() else v).detach().cpu().contiguous()

@@ -12,14 +12,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, UnknownNameError
 
-from .models import ModelConfig
+if TYPE_CHECKING:  # the networks (torch) are imported by load_variant: listing names stays light
+    from .models import ModelConfig
 
 PRESET_DIR = Path(__file__).resolve().parent / "presets"
 
@@ -161,6 +162,8 @@ def load_variant(
         UnknownNameError: unknown tracker, variant or preset.
         ConfigError: an override or YAML key that the params dataclass does not have, or a bad type.
     """
+    from .models import ModelConfig
+
     entry = _family(tracker)
     tracker = entry.name
     variant = variant or default_variant(tracker)

@@ -34,15 +34,19 @@ def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
 
 def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = "siamrpnpp") -> None:
     """The chain: tracker, enhancer, denoiser, their weights and options, order, device, precision."""
+    from .names import names_help, variants_help
+
     g = parser.add_argument_group("chain")
-    g.add_argument("--tracker", default=default_tracker, help=f"tracker name (default {default_tracker})")
-    g.add_argument("--variant", default=None, help="tracker configuration, e.g. alex, mobilev2, r50")
     g.add_argument(
-        "--enhancer", default="none", help="enhancer name: none, dce, sct, darklighter, gamma, clahe"
+        "--tracker",
+        default=default_tracker,
+        help=f"tracker name: {names_help('tracker')} (default {default_tracker})",
     )
     g.add_argument(
-        "--denoiser", default="none", help="denoiser name: none, cgd, nlm, bilateral, unsharp, dncnn, ..."
+        "--variant", default=None, help=f"tracker configuration ({variants_help()}); default: the tracker's"
     )
+    g.add_argument("--enhancer", default="none", help=f"enhancer name: {names_help('enhancer')}")
+    g.add_argument("--denoiser", default="none", help=f"denoiser name: {names_help('denoiser')}")
     g.add_argument("--tracker-weights", default=None, metavar="W", help="path or registered name")
     g.add_argument("--enhancer-weights", default=None, metavar="W", help="path or registered name")
     g.add_argument("--denoiser-weights", default=None, metavar="W", help="path or registered name")

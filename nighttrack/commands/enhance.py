@@ -24,7 +24,9 @@ def _option(text: str) -> tuple[str, object]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--enhancer", required=True, help="none, dce, sct, darklighter, gamma, clahe")
+    from .names import names_help
+
+    parser.add_argument("--enhancer", required=True, help=f"enhancer name: {names_help('enhancer')}")
     parser.add_argument(
         "--weights", default=None, help="checkpoint path or registered name (default: bundled)"
     )

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
-from .report import RULE_CHOICES
+from .names import DEFAULT_RULE, rule_names
 
 HELP = "the paper's figures: rainbow (Fig. 2), cle (Figs. 1, 12), denoisers (speed), heatmap (Fig. 6)"
 DESCRIPTION = __doc__.split("\n\n")[0] if __doc__ else HELP
@@ -47,7 +47,9 @@ def _results_arguments(p: argparse.ArgumentParser) -> None:
         "--runs", nargs="+", default=None, metavar="NAME",
         help="only these runs (their labels, as printed; default: every run found)",
     )  # fmt: skip
-    p.add_argument("--rule", default="pysot", choices=RULE_CHOICES, help="OPE rule set (default pysot)")
+    p.add_argument(
+        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
+    )
     p.add_argument("--skip-bad", action="store_true", help="skip malformed sequences with a warning")
 
 

@@ -17,20 +17,21 @@ DESCRIPTION = (
 
 #: Report formats (see nighttrack.benchmarks.report.FORMATS).
 FORMAT_CHOICES = ("table", "csv", "json", "latex")
-#: Rule sets (see nighttrack/benchmarks/rules.json); kept here so --help imports nothing heavy.
-RULE_CHOICES = (
-    "pysot", "pysot-toolkit", "got10k-otb", "got10k-uav", "otb-matlab", "pytracking", "pytracking-uav",
-)  # fmt: skip
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .names import DEFAULT_RULE, rule_names
+
     parser.add_argument("--results", required=True, type=Path, help="results root (pysot layout)")
     parser.add_argument(
         "--benchmark", required=True, help="benchmark folder, pysot .json index, or registered name"
     )
     parser.add_argument("--trackers", nargs="+", default=None, metavar="NAME", help="default: all found")
     parser.add_argument(
-        "--rule", default="pysot", choices=RULE_CHOICES, help="OPE rule set (default pysot, the STVIR rule)"
+        "--rule",
+        default=DEFAULT_RULE,
+        choices=rule_names(),
+        help=f"OPE rule set of benchmarks/rules.json (default {DEFAULT_RULE}, the STVIR rule)",
     )
     parser.add_argument("--attributes", action="store_true", help="per-attribute tables, JSON and plots")
     parser.add_argument(

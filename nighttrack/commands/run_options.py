@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .names import DEFAULT_RULE, rule_names
+
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Execution options shared with ``ablate``: results, resume, workers, executor."""
@@ -25,7 +27,12 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
     g.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
     g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
-    g.add_argument("--rule", default="pysot", help="OPE rule set of the report (default pysot)")
+    g.add_argument(
+        "--rule",
+        default=DEFAULT_RULE,
+        choices=rule_names(),
+        help=f"OPE rule set of the report (default {DEFAULT_RULE})",
+    )
     g.add_argument("--no-report", action="store_true", help="only run; skip the report")
     g.add_argument("--no-plots", action="store_true", help="report tables and JSON without the plots")
     g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")

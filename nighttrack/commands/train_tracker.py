@@ -27,13 +27,15 @@ DEFAULT_VARIANT = {"siamcar": "r50", "siamban": "r50", "siamgat": "googlenet"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .names import variants_help
+
     parser.add_argument(
         "name", choices=["siamrpnpp", "siamcar", "siamban", "siamgat"], help="tracker family to train"
     )
     parser.add_argument(
         "--variant",
         default=None,
-        help="configuration (siamrpnpp: alex-narrow (default), alex, mobilev2, r50; siamgat: googlenet)",
+        help=f"configuration ({variants_help()}); default: the family's (siamrpnpp: alex-narrow)",
     )
     parser.add_argument("--data", action="append", required=True, help="training sequences (repeatable)")
     parser.add_argument(
