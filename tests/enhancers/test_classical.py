@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 import torch
-from nighttrack.enhancers import build_enhancer, list_enhancers
+from nighttrack.enhancers import ENHANCERS, build_enhancer, list_enhancers
 from nighttrack.enhancers.classical import (
     ClaheEnhancer,
     ClaheOptions,
@@ -19,10 +19,9 @@ from tests.enhancers.helpers import synthetic_dark
 
 
 def test_registry_names_and_unknown_name():
-    assert list_enhancers() == ["clahe", "darklighter", "dce", "gamma", "none", "sct"]
-    with pytest.raises(
-        UnknownNameError, match="valid: clahe, darklighter, dce, gamma, none, sct; did you mean 'dce'"
-    ):
+    names = list_enhancers()  # the table's rows, sorted (a row added by docs/extending.md included)
+    assert names == sorted(ENHANCERS.names()) and {"none", "dce", "gamma", "clahe"} <= set(names)
+    with pytest.raises(UnknownNameError, match=f"valid: {', '.join(names)}; did you mean 'dce'"):
         build_enhancer("dcee")
     with pytest.raises(ConfigError, match="enhancer gamma options: unknown option.*gama"):
         build_enhancer("gamma", gama=2)

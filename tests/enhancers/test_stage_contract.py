@@ -2,14 +2,15 @@
 
 import pytest
 import torch
-from nighttrack.enhancers import build_enhancer, list_enhancers
+from nighttrack.enhancers import ENHANCERS, build_enhancer, list_enhancers
 from nighttrack.enhancers.dce import DCENet
 from nighttrack.enhancers.losses import DCELoss
 
 from nighttrack.chain import StageChain
 from nighttrack.precision import autocast
 
-LEARNED = ("dce", "sct", "darklighter")
+#: The learned rows (a network with weights), read from the family table.
+LEARNED = tuple(e.name for e in ENHANCERS.entries() if e.target.endswith(":build_learned"))
 
 
 def _build(name):
