@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nighttrack.checks import check_frame
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS
 
@@ -127,21 +128,9 @@ STAT_KEYS = (
 # planes
 
 
-def _check_frame(frame: np.ndarray, name: str = "frame") -> None:
-    # Same contract as nighttrack.checks.check_frame, without importing torch (2 s) for a numpy tool.
-    if not isinstance(frame, np.ndarray):
-        raise InputContractError(
-            f"{name}: expected an H x W x 3 uint8 BGR numpy array, got {type(frame).__name__}"
-        )
-    if frame.ndim != 3 or frame.shape[2] != 3:
-        raise InputContractError(f"{name}: expected H x W x 3 BGR, got shape {frame.shape}")
-    if frame.dtype != np.uint8:
-        raise InputContractError(f"{name}: expected uint8 pixels, got {frame.dtype}")
-
-
 def luminance(frame_bgr: np.ndarray) -> np.ndarray:
     """BT.601 luminance Y of a BGR uint8 frame: H x W float32 in 0..255 DN (not rounded)."""
-    _check_frame(frame_bgr)
+    check_frame(frame_bgr)
     b, g, r = (frame_bgr[:, :, i].astype(np.float32) for i in range(3))
     wr, wg, wb = LUMA_WEIGHTS_RGB
     return wr * r + wg * g + wb * b

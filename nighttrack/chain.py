@@ -10,7 +10,8 @@ crop first); the default is the paper's order on both, enhance then denoise.
 ``channel_order="bgr"`` reproduces the official quirk of feeding BGR crops to networks trained on RGB.
 
 This module is the chain's one home: :func:`build_chain` orders an enhancer and a denoiser into a
-:class:`StageChain` by one of :data:`STAGE_ORDERS` (trackers.md §4.3):
+:class:`StageChain` by one of :data:`STAGE_ORDERS` (trackers.md §4.3; the modes' values and their check
+are in :mod:`nighttrack.modes`):
 
 * ``paper`` (default): enhance then denoise, on template and search crops.
 * ``cgdenoiser-siamrpn`` (official quirk, CGDenoiser ``siamrpn_pipeline.py``): the template is denoised
@@ -29,15 +30,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from .errors import InputContractError, UnknownNameError
+from .checks import check_frame
+from .modes import CHANNEL_ORDERS, DENOISE_CROPS, STAGE_ORDERS, check_mode
 from .precision import Precision, autocast, check_precision
 from .stage import Stage
 
 Kind = Literal["template", "search"]
-#: The stage orders :func:`build_chain` knows (see the module docstring).
-STAGE_ORDERS = ("paper", "cgdenoiser-siamrpn", "cgdenoiser-other")
-#: Which crops the denoiser runs on (:func:`build_chain`'s ``denoise_crops``).
-DENOISE_CROPS = ("both", "search", "template")
 
 
 def patch_planes(patch: np.ndarray, rgb: bool = False, device: torch.device | str = "cpu") -> torch.Tensor:
@@ -49,11 +47,7 @@ def patch_planes(patch: np.ndarray, rgb: bool = False, device: torch.device | st
     Raises:
         InputContractError: not an H x W x 3 uint8 numpy array.
     """
-    if not isinstance(patch, np.ndarray) or patch.ndim != 3 or patch.shape[2] != 3 or patch.dtype != np.uint8:
-        raise InputContractError(
-            f"patch: expected an H x W x 3 uint8 BGR numpy array, got {type(patch).__name__} "
-            f"{getattr(patch, 'shape', '')} {getattr(patch, 'dtype', '')}"
-        )
+    check_frame(patch, "patch")
     planes = patch.transpose(2, 0, 1)
     src = torch.from_numpy(np.ascontiguousarray(planes[::-1] if rgb else planes))[None]
     device = torch.device(device)
@@ -81,8 +75,7 @@ class StageChain(nn.Module):
         precision: Precision = "auto",
     ):
         super().__init__()
-        if channel_order not in ("rgb", "bgr"):
-            raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {channel_order!r}")
+        check_mode("channel_order", channel_order, CHANNEL_ORDERS)
         check_precision(precision)
         self.template_stages = nn.ModuleList(template_stages)
         self.search_stages = self.template_stages if search_stages is None else nn.ModuleList(search_stages)
@@ -219,12 +212,11 @@ def build_chain(
             enhancer runs on both crops in every case.
 
     Raises:
-        UnknownNameError: an unknown ``stage_order`` or ``denoise_crops`` (the message lists the valid ones).
+        InputContractError: an unknown ``stage_order`` or ``denoise_crops`` (the message lists the valid
+            ones; :func:`nighttrack.modes.check_mode`).
     """
-    if stage_order not in STAGE_ORDERS:
-        raise UnknownNameError("stage order", stage_order, STAGE_ORDERS)
-    if denoise_crops not in DENOISE_CROPS:
-        raise UnknownNameError("denoise crops", denoise_crops, DENOISE_CROPS)
+    check_mode("stage_order", stage_order, STAGE_ORDERS)
+    check_mode("denoise_crops", denoise_crops, DENOISE_CROPS)
     e = [enhancer] if enhancer is not None else []
     d = [denoiser] if denoiser is not None else []
     if stage_order == "paper":

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from .errors import InputContractError
+
+if TYPE_CHECKING:  # torch is imported by the tensor check only: numpy tools use the frame check without it
+    import torch
 
 
 def check_image_tensor(x: torch.Tensor, name: str = "input", check_range: bool = True) -> None:
@@ -16,6 +19,8 @@ def check_image_tensor(x: torch.Tensor, name: str = "input", check_range: bool =
     Range and finiteness checks cost one reduction each; they can be switched off per stage
     (``check_range=False``) on hot paths where the chain already guarantees them.
     """
+    import torch
+
     if not isinstance(x, torch.Tensor):
         raise InputContractError(f"{name}: expected a torch.Tensor N x 3 x H x W, got {type(x).__name__}")
     if x.ndim != 4 or x.shape[1] != 3:
@@ -36,7 +41,8 @@ def check_image_tensor(x: torch.Tensor, name: str = "input", check_range: bool =
 
 
 def check_frame(frame: np.ndarray, name: str = "frame") -> None:
-    """Check a frame: H x W x 3 uint8 BGR array."""
+    """Check a frame: H x W x 3 uint8 BGR array (the one frame check of nighttrack: trackers, stages,
+    the chain's patches and the numpy tools use it; imports no torch)."""
     if not isinstance(frame, np.ndarray):
         raise InputContractError(
             f"{name}: expected an H x W x 3 uint8 BGR numpy array, got {type(frame).__name__}"

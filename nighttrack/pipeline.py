@@ -33,6 +33,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import InputContractError
+from .modes import CHANNEL_ORDERS, DENOISE_CROPS, ORDERS, check_mode
 from .precision import check_precision, resolve_precision
 
 log = logging.getLogger(__name__)
@@ -96,16 +97,9 @@ class RunSpec:
     onnx_dir: str | None = None
 
     def __post_init__(self) -> None:
-        if self.order not in ("paper", "official"):
-            raise InputContractError(f"order: expected 'paper' or 'official', got {self.order!r}")
-        if self.channel_order not in ("rgb", "bgr"):
-            raise InputContractError(f"channel_order: expected 'rgb' or 'bgr', got {self.channel_order!r}")
-        from .chain import DENOISE_CROPS
-
-        if self.denoise_crops not in DENOISE_CROPS:
-            raise InputContractError(
-                f"denoise_crops: expected one of {', '.join(DENOISE_CROPS)}, got {self.denoise_crops!r}"
-            )
+        check_mode("order", self.order, ORDERS)
+        check_mode("channel_order", self.channel_order, CHANNEL_ORDERS)
+        check_mode("denoise_crops", self.denoise_crops, DENOISE_CROPS)
         check_precision(self.precision)
         if self.backend != "torch":
             from .onnx_backend import check_backend

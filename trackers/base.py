@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from nighttrack.chain import StageChain, patch_planes
-from nighttrack.checks import check_box
+from nighttrack.checks import check_box, check_frame
 from nighttrack.crop import context_size, get_subwindow, pad_colour
 from nighttrack.errors import ConfigError, InputContractError
 from nighttrack.io import to_bgr_uint8
@@ -81,12 +81,11 @@ class SiameseTracker:
 
     # -- input checks -----------------------------------------------------------------------------
     def _frame(self, frame: np.ndarray) -> np.ndarray:
-        if not isinstance(frame, np.ndarray):
-            raise InputContractError(
-                f"frame: expected an H x W x 3 uint8 BGR array, got {type(frame).__name__}"
-            )
-        if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
-            frame = to_bgr_uint8(frame, "frame")
+        if isinstance(frame, np.ndarray) and (
+            frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8
+        ):
+            frame = to_bgr_uint8(frame, "frame")  # grayscale, BGRA, 16-bit, float: converted (logged)
+        check_frame(frame)
         if self._shape is not None and frame.shape[:2] != self._shape:
             raise InputContractError(
                 f"frame: size {frame.shape[1]}x{frame.shape[0]} differs from the first frame's "

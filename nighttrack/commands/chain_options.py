@@ -34,6 +34,8 @@ def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
 
 def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = "siamrpnpp") -> None:
     """The chain: tracker, enhancer, denoiser, their weights and options, order, device, precision."""
+    from nighttrack.modes import CHANNEL_ORDERS, DENOISE_CROPS, ORDERS
+
     from .names import names_help, variants_help
 
     g = parser.add_argument_group("chain")
@@ -58,19 +60,19 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
     g.add_argument("--preset", default=None, help="tracker hyperparameter preset (default: the variant's)")
     g.add_argument(
         "--order",
-        choices=("paper", "official"),
+        choices=ORDERS,
         default="paper",
         help="stage order: paper (enhance then denoise) or official (the official pipelines' orders)",
     )
     g.add_argument(
         "--channel-order",
-        choices=("rgb", "bgr"),
+        choices=CHANNEL_ORDERS,
         default="rgb",
         help="rgb (default) or bgr (official quirk: BGR crops fed to networks trained on RGB)",
     )
     g.add_argument(
         "--denoise-crops",
-        choices=("both", "search", "template"),
+        choices=DENOISE_CROPS,
         default="both",
         help="which crops the denoiser runs on: both (default, the paper's chain), search (the template is "
         "only enhanced) or template",

@@ -323,3 +323,17 @@ def test_real_night_frames_statistics():
     assert stats["blockiness_chroma16"].median > stats["blockiness_chroma"].median
     assert 0.1 < stats["noise_sigma"].median < 0.5
     assert stats["cast_rg"].median > 1.2  # sodium street light: orange
+
+
+def test_the_frame_check_is_the_kernels_one_and_imports_no_torch():
+    import subprocess
+    import sys
+
+    from nighttrack.checks import check_frame
+
+    assert R.check_frame is check_frame
+    code = "import sys; import nighttrack.benchmarks.realism; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr
+    with pytest.raises(InputContractError, match="frame: expected uint8 pixels, got float32"):
+        R.luminance(np.zeros((4, 4, 3), np.float32))

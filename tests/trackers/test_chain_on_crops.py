@@ -8,7 +8,7 @@ import torch
 from nighttrack.trackers import build_tracker
 
 from nighttrack.chain import build_chain
-from nighttrack.errors import UnknownNameError
+from nighttrack.errors import InputContractError
 from nighttrack.stage import Stage
 
 from .helpers import synthetic_sequence
@@ -57,7 +57,7 @@ def test_stage_orders(order, template, search):
 
 
 def test_unknown_stage_order():
-    with pytest.raises(UnknownNameError, match="stage order"):
+    with pytest.raises(InputContractError, match="stage_order: expected one of paper, cgdenoiser-siamrpn"):
         build_chain(stage_order="official")
 
 
