@@ -24,13 +24,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from collections import defaultdict
 from collections.abc import Callable
 from typing import Any
 
 import torch
+
+from nighttrack import timing
 
 #: (name, CGDConfig overrides of ``small``, stage options, what it changes). ``ref`` is ``cgd/small``'s
 #: network (the default until ``small-fast``); ``small-fast`` is the bundled default's.
@@ -99,16 +100,7 @@ def build(overrides: dict[str, Any], options: dict[str, Any]) -> torch.nn.Module
 
 def interleaved_ms(fns: dict[str, Callable[[], Any]], runs: int, warmup: int = 2) -> dict[str, float]:
     """Median CPU ms of this thread per call of each function, calls interleaved round by round."""
-    for fn in fns.values():
-        for _ in range(warmup):
-            fn()
-    times: dict[str, list[float]] = {name: [] for name in fns}
-    for _ in range(runs):
-        for name, fn in fns.items():
-            tic = time.thread_time()
-            fn()
-            times[name].append((time.thread_time() - tic) * 1000.0)
-    return {name: statistics.median(t) for name, t in times.items()}
+    return timing.interleaved_ms(fns, runs, warmup, clock=time.thread_time)
 
 
 def profile(stage: torch.nn.Module, x: torch.Tensor, runs: int) -> dict[str, float]:

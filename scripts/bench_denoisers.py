@@ -33,21 +33,7 @@ import time
 
 import torch
 
-
-def _median_ms(fns: dict, x: torch.Tensor, runs: int) -> dict[str, float]:
-    """Median ms per call of each function, the calls interleaved (one round = every function once).
-
-    Interleaving makes the ratios robust to load that drifts during the run on a shared machine.
-    """
-    for fn in fns.values():
-        fn(x)  # warm-up (also triggers compilation)
-    times: dict[str, list[float]] = {name: [] for name in fns}
-    for _ in range(runs):
-        for name, fn in fns.items():
-            t = time.perf_counter()
-            fn(x)
-            times[name].append(time.perf_counter() - t)
-    return {name: 1000.0 * statistics.median(ts) for name, ts in times.items()}
+from nighttrack.timing import interleaved_ms
 
 
 def gemm_gflops(dtype: torch.dtype = torch.float32, n: int = 1024, runs: int = 7) -> float:
@@ -185,7 +171,9 @@ def main() -> int:
     with torch.inference_mode():
         for size in (int(s) for s in args.sizes.split(",")):
             x = torch.rand(1, 3, size, size, generator=torch.Generator().manual_seed(size))
-            ms_all = _median_ms({"reference": reference, **stages}, x, args.runs)
+            ms_all = interleaved_ms(
+                {n: (lambda f=f, x=x: f(x)) for n, f in {"reference": reference, **stages}.items()}, args.runs
+            )
             ref_ms = ms_all["reference"]
             ref_out = reference(x)
             print(

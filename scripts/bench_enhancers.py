@@ -13,21 +13,10 @@ Example:
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import torch
 
-
-def median_ms(fn, x: torch.Tensor, repeats: int, warmup: int = 2) -> float:
-    for _ in range(warmup):
-        fn(x)
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn(x)
-        times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times)
+from nighttrack.timing import median_ms
 
 
 def main() -> None:
@@ -78,8 +67,8 @@ def main() -> None:
                 with torch.inference_mode(), autocast("cpu", precision):
                     return stage(t).float()
 
-            fp32 = median_ms(lambda t, run=run: run(t, "fp32"), x, repeats)
-            bf16 = median_ms(lambda t, run=run: run(t, "bf16"), x, repeats)
+            fp32 = median_ms(lambda run=run, x=x: run(x, "fp32"), repeats, warmup=2)
+            bf16 = median_ms(lambda run=run, x=x: run(x, "bf16"), repeats, warmup=2)
             diff = (run(x, "fp32") - run(x, "bf16")).abs()
             rows.append((name, fp32, bf16, float(diff.max()), float(diff.mean())))
         reference = next((r[1] for r in rows if r[0] == args.reference), rows[0][1])

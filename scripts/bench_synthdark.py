@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -29,6 +28,8 @@ from nighttrack.benchmarks.synthdark.camera import CameraModel, add_noise  # noq
 from nighttrack.benchmarks.synthdark.generate import generate_benchmark  # noqa: E402
 from nighttrack.benchmarks.synthdark.noise_params import default_camera_config, sample_camera_params  # noqa: E402
 from nighttrack.benchmarks.synthdark.scenes import make_background  # noqa: E402
+
+from nighttrack.timing import median_ms  # noqa: E402
 
 
 def reference_night(image_bgr: np.ndarray, params, rng: np.random.Generator) -> np.ndarray:
@@ -81,16 +82,6 @@ def _cpu_seconds() -> float:
     return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def _median_ms(fn, runs: int) -> float:
-    fn()
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times) * 1e3
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=7)
@@ -116,8 +107,8 @@ def main() -> None:
         def reference_once(params=params):
             return reference_night(frame, params, rng)
 
-        ours = _median_ms(ours_once, args.runs)
-        ref = _median_ms(reference_once, args.runs)
+        ours = median_ms(ours_once, args.runs)
+        ref = median_ms(reference_once, args.runs)
         a = cam.process(add_noise(cam.expose(cam.unprocess(frame)), params, np.random.default_rng(2)))
         b = reference_night(frame, params, np.random.default_rng(2))
         print(

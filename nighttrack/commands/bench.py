@@ -34,6 +34,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nighttrack.timing import median_ms
+
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 
 HELP = "time each stage, the chain, the tracker step and the end-to-end fps (JSON output)"
@@ -59,25 +61,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also time precisions emulated on this CPU (bf16 without AMX / AVX-512 BF16: ~20x slower "
         "than fp32), with fewer calls",
     )
-
-
-def median_ms(fn, repeats: int, warmup: int) -> float:
-    """Median wall time of ``fn()`` in milliseconds over ``repeats`` calls after ``warmup`` calls."""
-    import torch
-
-    sync = torch.cuda.synchronize if torch.cuda.is_available() and torch.cuda.is_initialized() else None
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(max(1, repeats)):
-        if sync:
-            sync()
-        tic = time.perf_counter()
-        fn()
-        if sync:
-            sync()
-        times.append((time.perf_counter() - tic) * 1000.0)
-    return statistics.median(times)
 
 
 def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[int, int]:
