@@ -25,6 +25,8 @@ Example::
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import os
 from dataclasses import asdict, dataclass, field
@@ -41,6 +43,11 @@ log = logging.getLogger(__name__)
 Order = Literal["paper", "official"]
 #: Seed of the random initialisation of networks built without weights (same in every process).
 BUILD_SEED = 0
+#: Hex digits of the run name's ``_opts-`` digest of the non-default options.
+DIGEST_CHARS = 8
+#: Options that leave the numbers as they are, so not part of the run name (``precision``: the run's own
+#: ``_bf16`` part names it; ``check_inputs``: only checks).
+NAME_NEUTRAL_OPTIONS = ("check_inputs", "precision")
 
 
 def _is_none(name: str | None) -> bool:
@@ -123,17 +130,26 @@ class RunSpec:
 
     @property
     def run_name(self) -> str:
-        """The results folder name: ``tracker[-variant][+enhancer][+denoiser]`` plus non-default modes.
+        """The results folder name: ``tracker[-variant][+enhancer][+denoiser]`` plus what is not default.
 
         With ``variant=None`` the name has no variant part; :meth:`resolved` fills in the default first.
 
-        E.g. ``siamrpnpp-alex+dce+cgd``; ``_official-order``, ``_bgr``, ``_denoise-search`` and ``_bf16`` are
-        appended when those modes are on, so runs that give different numbers never share a folder.
+        E.g. ``siamrpnpp-alex+dce+cgd``; ``_preset-<name>`` (a preset other than the variant's default),
+        ``_opts-<digest>`` (options that differ from their defaults: :meth:`non_default_options`),
+        ``_official-order``, ``_bgr``, ``_denoise-search`` and ``_bf16`` are appended when they apply, so
+        runs that give different numbers never share a folder. A run with default options and preset
+        keeps the plain name.
         """
         name = self.tracker + (f"-{self.variant}" if self.variant else "")
         for stage in (self.enhancer, self.denoiser):
             if not _is_none(stage):
                 name += f"+{stage}"
+        if self.preset is not None and self.preset != self._default_preset():
+            name += f"_preset-{self.preset}"
+        changed = self.non_default_options()
+        if changed:
+            text = json.dumps(changed, sort_keys=True, default=str)
+            name += f"_opts-{hashlib.sha256(text.encode()).hexdigest()[:DIGEST_CHARS]}"
         if self.order == "official" and self.has_stages:
             name += "_official-order"
         if self.channel_order == "bgr" and self.has_stages:
@@ -146,6 +162,79 @@ class RunSpec:
         if self.backend == "onnxruntime":
             name += "_ort"  # the same boxes to 0.01 px, not to the bit: its own folder
         return name
+
+    def _default_preset(self) -> str | None:
+        if self.variant is not None and str(self.variant).endswith((".yaml", ".yml")):
+            return None  # a pysot config file: its own values
+        from nighttrack.errors import NightTrackError
+        from nighttrack.trackers import TRACKERS, default_preset
+
+        try:
+            if not TRACKERS.entry(self.tracker).presets:
+                return None
+            return default_preset(TRACKERS.canonical(self.tracker), self.variant)
+        except NightTrackError:  # an unknown name: the build says so, in one line
+            return None
+
+    def non_default_options(self) -> dict[str, dict[str, Any]]:
+        """The options that differ from their defaults, per part (``tracker``, ``enhancer``, ``denoiser``);
+        what the run name's ``_opts-`` digest is taken over.
+
+        A stage option equal to its options class's default (or to its row's fixed ``kwargs``) and a
+        tracker option equal to the variant's value under the preset are left out; so are the options
+        that do not change the numbers (:data:`NAME_NEUTRAL_OPTIONS`). An option that cannot be read
+        (a misspelt key) is kept as given (the build reports it).
+        """
+        out: dict[str, dict[str, Any]] = {}
+        parts = (
+            ("tracker", self.tracker, self.tracker_options),
+            ("enhancer", self.enhancer, self.enhancer_options),
+            ("denoiser", self.denoiser, self.denoiser_options),
+        )
+        for kind, name, options in parts:
+            options = {k: v for k, v in options.items() if k not in NAME_NEUTRAL_OPTIONS}
+            if not options or (kind != "tracker" and _is_none(name)):
+                continue
+            changed = self._changed(kind, name, options)
+            if changed:
+                out[kind] = changed
+        return out
+
+    def _changed(self, kind: str, name: str, options: dict[str, Any]) -> dict[str, Any]:
+        """``options`` less those equal to their defaults (values as the options class reads them)."""
+        import dataclasses
+
+        from .config import from_mapping
+        from .errors import NightTrackError
+
+        flags: dict[str, Any] = {}
+        try:
+            if kind == "tracker":
+                from nighttrack.trackers import TRACKERS, load_variant
+
+                entry = TRACKERS.entry(name)
+                flags = {k: options[k] for k in ("official", "fast") if k in options and options[k]}
+                options = {k: v for k, v in options.items() if k not in ("official", "fast")}
+                if not options or not entry.presets or str(self.variant).endswith((".yaml", ".yml")):
+                    return {**flags, **options}
+                base = load_variant(entry.name, self.variant, self.preset).params
+                typed = load_variant(entry.name, self.variant, self.preset, options).params
+            else:
+                if kind == "enhancer":
+                    from nighttrack.enhancers import ENHANCERS as table
+                else:
+                    from nighttrack.denoisers import DENOISERS as table
+                entry = table.entry(name)
+                cls = entry.options_class()
+                fixed = {
+                    k: v for k, v in entry.kwargs.items() if k in {f.name for f in dataclasses.fields(cls)}
+                }
+                base = from_mapping(cls, fixed, entry.label, noun="option")
+                typed = from_mapping(cls, {**fixed, **options}, entry.label, noun="option")
+        except NightTrackError:
+            return {**flags, **options}
+        changed = {k: getattr(typed, k) for k in options if getattr(typed, k) != getattr(base, k)}
+        return {**flags, **changed}
 
     @property
     def resolved_precision(self) -> str:

@@ -19,7 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from .family import TRACKERS, WEIGHTS
-from .presets import default_variant, list_presets, list_variants
+from .presets import default_preset, default_variant, list_presets, list_variants, load_variant
 
 
 def build_tracker(
@@ -75,10 +75,12 @@ __all__ = [
     "TRACKERS",
     "WEIGHTS",
     "build_tracker",
+    "default_preset",
     "default_variant",
     "list_presets",
     "list_trackers",
     "list_variants",
+    "load_variant",
     "official_order",
 ]
 

@@ -138,6 +138,13 @@ def default_variant(tracker: str) -> str | None:
         return None
 
 
+def default_preset(tracker: str, variant: str | None = None) -> str | None:
+    """The preset ``tracker``/``variant`` uses when none is named (``None``: the params' defaults only)."""
+    data = _variant_data(tracker, variant or default_variant(tracker))
+    preset = data.get("default_preset")
+    return None if preset is None else str(preset)
+
+
 def list_presets(tracker: str, variant: str) -> list[str]:
     """Preset names of one variant (e.g. ``pysot``, ``sct``, ``cgdenoiser``, ``uav123``)."""
     return sorted(_variant_data(tracker, variant).get("presets", {}))

@@ -58,6 +58,39 @@ def test_run_names(fields, expected):
     assert RunSpec(**fields).run_name == expected
 
 
+def test_run_names_name_a_non_default_preset_and_non_default_options():
+    base = RunSpec(tracker="siamrpnpp", variant="alex", enhancer="dce", denoiser="cgd")
+    plain = base.run_name
+    assert plain == "siamrpnpp-alex+dce+cgd"
+    # the defaults, written out, are the same chain: the same folder
+    same = base.replace(
+        preset="pysot",  # the variant's default preset
+        denoiser_options={"latent": "mean", "check_inputs": False},
+        tracker_options={"official": False},
+    )
+    assert same.run_name == plain and same.non_default_options() == {}
+    assert base.replace(denoiser="cgd-mkcr", denoiser_options={"variant": "mkcr"}).run_name.endswith(
+        "cgd-mkcr"
+    )
+    # a preset, or options, that change the numbers: their own folders, each distinct
+    names = {
+        base.replace(preset="sct").run_name,
+        base.replace(denoiser_options={"latent": "ensemble:4"}).run_name,
+        base.replace(denoiser_options={"latent": "ensemble:8"}).run_name,
+        base.replace(tracker_options={"penalty_k": 0.2}).run_name,
+        base.replace(tracker_options={"fast": True}).run_name,
+        base.replace(enhancer_options={"scale_factor": 2}).run_name,
+    }
+    assert len(names) == 6 and plain not in names
+    assert base.replace(preset="sct").run_name == "siamrpnpp-alex+dce+cgd_preset-sct"
+    spec = base.replace(denoiser_options={"latent": "ensemble:4", "seed": 3})
+    assert spec.non_default_options() == {"denoiser": {"latent": "ensemble:4", "seed": 3}}
+    digest = spec.run_name.split("_opts-")[1]
+    assert len(digest) == 8 and int(digest, 16) >= 0
+    # the same options in another order, or with 3.0 for 3, are the same name
+    assert base.replace(denoiser_options={"seed": 3.0, "latent": "ensemble:4"}).run_name == spec.run_name
+
+
 def test_bad_modes_are_one_line_errors():
     with pytest.raises(InputContractError, match="order"):
         RunSpec(order="reverse")
