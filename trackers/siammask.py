@@ -14,10 +14,11 @@ Tracking, per frame (:class:`SiamMaskTracker`):
 3. pixels above ``mask_threshold`` form the binary mask; the largest external contour, if its area
    exceeds ``min_mask_area``, gives the rotated rectangle (``cv2.minAreaRect`` -> 4 corners,
    :attr:`SiamMaskTracker.polygon`); otherwise the polygon is the RPN box's corners;
-4. the reported box (``box_mode``): ``rotated`` (default) is that rectangle as an axis-aligned
-   (x, y, w, h) with the same centre and area (pysot's ``get_axis_aligned_bbox``, the conversion its
-   toolkit applies to rotated boxes); ``rpn`` is the RPN box, which is what the official OPE scripts
-   report (pysot ``tools/test.py``, SNOT ``test_siammask.py``, CGDenoiser's SiamMask pipeline).
+4. the reported box (``box_mode``): ``rpn`` (default) is the RPN box, which is what the official OPE
+   scripts report (pysot ``tools/test.py`` on OPE benchmarks, SNOT ``test_siammask.py``, CGDenoiser's
+   SiamMask pipeline); ``rotated`` (preset ``rotated``) is that rectangle as an axis-aligned (x, y, w, h)
+   with the same centre and area (pysot's ``get_axis_aligned_bbox``, the conversion its toolkit applies
+   to rotated boxes).
 
 ``official=True`` reproduces the official numerics (see :func:`mask_to_frame` for the mask geometry,
 and docs/trackers.md for the list); the crashes of the official code on today's libraries (the
@@ -63,14 +64,14 @@ class MaskParams(RPNParams):
             ``TRACK.MASK_THERSHOLD``, spelt so in the code).
         min_mask_area: area in frame px^2 the largest contour must exceed for the mask to give the
             polygon (hard-coded 100 in the official tracker); below it the RPN box's corners are used.
-        box_mode: the box ``track`` returns: ``rotated`` (the mask's rotated rectangle as an
-            area-preserving axis-aligned box) or ``rpn`` (the RPN box, what the official OPE scripts
-            report).
+        box_mode: the box ``track`` returns: ``rpn`` (default: the RPN box, what the official OPE scripts
+            report, so that a default OPE run follows the published protocol) or ``rotated`` (the mask's
+            rotated rectangle as an area-preserving axis-aligned box; the polygon is kept either way).
     """
 
     mask_threshold: float = 0.30
     min_mask_area: float = 100.0
-    box_mode: str = "rotated"
+    box_mode: str = "rpn"
 
 
 class SiamMaskModel(nn.Module):

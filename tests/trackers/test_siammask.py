@@ -142,7 +142,7 @@ def _calibrated_tracker(frames, boxes, **kwargs):
 
 def test_official_boxes_equal_the_pysot_reference():
     frames, boxes = synthetic_sequence(5, start=(40.0, 40.0))
-    tracker = _calibrated_tracker(frames, boxes, official=True)
+    tracker = _calibrated_tracker(frames, boxes, official=True, preset="rotated")
     ref = RefSiamMask(tracker.net, tracker.params)
     tracker.init(frames[0], boxes[0])
     ref.init(frames[0], boxes[0])
@@ -159,12 +159,21 @@ def test_official_boxes_equal_the_pysot_reference():
     assert any(found)  # the mask path (contour, rectangle) was exercised, not only the fallback
 
 
-def test_box_modes_and_the_default_fixes():
+def test_the_default_box_is_the_rpn_box_of_the_ope_protocol_and_rotated_is_an_option():
+    for variant in list_variants("siammask"):
+        assert load_variant("siammask", variant).params.box_mode == "rpn"  # pysot tools/test.py on OPE
+        for preset in ("pysot", "ope"):
+            assert load_variant("siammask", variant, preset).params.box_mode == "rpn"
+        assert load_variant("siammask", variant, "rotated").params.box_mode == "rotated"
+    assert MaskParams().box_mode == "rpn"
     frames, boxes = synthetic_sequence(3, start=(40.0, 40.0))
-    a = _calibrated_tracker(frames, boxes)
-    b = build_tracker("siammask", variant=NARROW, weights="random", precision="fp32", preset="ope")
+    a = _calibrated_tracker(frames, boxes, preset="rotated")
+    b = build_tracker("siammask", variant=NARROW, weights="random", precision="fp32")  # the default
     b.net.load_state_dict(a.net.state_dict())
-    assert b.params.box_mode == "rpn"
+    assert a.params.box_mode == "rotated" and b.params.box_mode == "rpn"
+    assert build_tracker(
+        "siammask", variant=NARROW, weights="random", box_mode="rotated"
+    ).params.box_mode == ("rotated")
     a.init(frames[0], boxes[0])
     b.init(frames[0], boxes[0])
     for f in frames[1:]:
@@ -191,7 +200,7 @@ def test_variants_presets_and_row():
         0.15,
     )
     assert MaskParams().mask_threshold == 0.30  # pysot config.py's default; 0.15 is siammask_r50_l3's
-    assert {"pysot", "ope", "cgdenoiser", "snot"} <= set(list_presets("siammask", "r50-l3"))
+    assert {"pysot", "ope", "cgdenoiser", "snot", "rotated"} <= set(list_presets("siammask", "r50-l3"))
     entry = TRACKERS.entry("siammask")
     assert entry.official_order == "cgdenoiser-other"
     assert [w.name for w in entry.weights] == ["siammask/r50-l3-pysot"] and "MODEL_ZOO" in entry.weights[

@@ -15,10 +15,11 @@ variants:
     track: {penalty_k: 0.10, window_influence: 0.41, lr: 0.32, mask_threshold: 0.15}
     default_preset: pysot
     presets:
-      pysot: {}                    # box from the mask's rotated rectangle
-      ope: {box_mode: rpn}         # the RPN box: what pysot tools/test.py reports on OPE benchmarks
-      snot: {box_mode: rpn}        # SNOT tools/test_siammask.py reports the RPN box too
-      cgdenoiser: {box_mode: rpn}  # CGDenoiser's SiamMask pipeline computes no mask at all
+      pysot: {}                       # the RPN box: what pysot tools/test.py reports on OPE benchmarks
+      ope: {}                         # the same: the official OPE protocol
+      snot: {}                        # SNOT tools/test_siammask.py reports the RPN box too
+      cgdenoiser: {}                  # CGDenoiser's SiamMask pipeline computes no mask at all
+      rotated: {box_mode: rotated}    # the box of the mask's rotated rectangle (the polygon pysot reports on VOT)
   r50-l3-narrow:
     help: the same layers and key names at width 1/8 (a cheap network for tests and CPU experiments), search 255
     model:
@@ -33,4 +34,5 @@ variants:
     default_preset: pysot
     presets:
       pysot: {}
-      ope: {box_mode: rpn}
+      ope: {}
+      rotated: {box_mode: rotated}
