@@ -27,7 +27,7 @@ def test_bench_reports_stages_step_and_fps(tmp_path, capsys, monkeypatch):
     text = capsys.readouterr().out
     assert "gamma" in text and "cgd" in text and "end to end" in text
     r = json.loads(out.read_text())
-    assert r["run_name"] == "siamrpnpp-alex-narrow+gamma+cgd"
+    assert r["run_name"].startswith("siamrpnpp-alex-narrow+gamma+cgd_opts-")  # config=tiny is not the default
     assert set(r["stages"]) == {"gamma", "cgd"}
     assert r["template_size"] == 127 and r["search_size"] in (255, 287)
     for row in r["stages"].values():
