@@ -77,8 +77,11 @@ def test_ablate_runs_the_chains_and_writes_the_table(tmp_path, capsys, caplog):
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     assert "no day-copy row" in caplog.text  # toybench has no day/ folder: the row is skipped
+    from nighttrack.pipeline import RunSpec
+
     base = "siamrpnpp-alex-narrow+gamma"
-    runs = ["siamrpnpp-alex-narrow", base, f"{base}+cgd-mkcr", f"{base}+cgd-nrtc", f"{base}+cgd"]
+    tiny = "_opts-" + RunSpec(denoiser="cgd", denoiser_options={"config": "tiny"}).run_name.split("_opts-")[1]
+    runs = ["siamrpnpp-alex-narrow", base] + [f"{base}+{d}{tiny}" for d in ("cgd-mkcr", "cgd-nrtc", "cgd")]
     for run in runs:
         assert (res / "toybench" / run / "seq0.txt").is_file()
     out = res / "ablation" / "toybench" / base

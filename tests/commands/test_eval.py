@@ -116,19 +116,28 @@ def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
             "--results", str(res), "--workers", "1", "--no-plots", "--baselines"]  # fmt: skip
     rc, out, err = _eval(capsys, *argv)
     assert rc == 0, err
-    for run in ("siamrpnpp-alex-narrow", "siamrpnpp-alex-narrow+gamma", "siamrpnpp-alex-narrow+cgd"):
+    from nighttrack.pipeline import RunSpec
+
+    # config=tiny is not CGD's default: the runs with the denoiser carry the options' digest
+    tiny = "_opts-" + RunSpec(denoiser="cgd", denoiser_options={"config": "tiny"}).run_name.split("_opts-")[1]
+    full = f"siamrpnpp-alex-narrow+gamma+cgd{tiny}"
+    for run in ("siamrpnpp-alex-narrow", "siamrpnpp-alex-narrow+gamma", f"siamrpnpp-alex-narrow+cgd{tiny}"):
         assert f"{run} on toybench: 2 run" in out
     assert "without denoiser:" in out and "without stages:" in out and "%)" in out  # Δ% cells
-    comp = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_vs_siamrpnpp-alex-narrow+gamma"
+    comp = res / "reports" / "toybench" / f"{full}_vs_siamrpnpp-alex-narrow+gamma"
     assert (comp / "compare.json").is_file()
     # the three steps in one table: tracker alone, + enhancer, + enhancer + denoiser
     assert "the chain step by step" in out and "+ enhancer + denoiser" in out
-    chain_dir = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_chain"
+    chain_dir = res / "reports" / "toybench" / f"{full}_chain"
     chain = json.loads((chain_dir / "compare.json").read_text())
     assert chain["base"] == "siamrpnpp-alex-narrow" and len(chain["stages"]) == 2
-    # the manifest guard: other denoiser weights under the same run name are refused
-    rc, _, err = _eval(capsys, *argv[:-1], "--denoiser-option", "latent=sample")
+    # other options are another chain: its own folder by default; the manifest guard refuses them
+    # under the first run's name
+    other = [*argv[:-1], "--denoiser-option", "latent=sample"]
+    rc, _, err = _eval(capsys, *other, "--name", full)
     assert rc == 2 and "another chain" in err and "denoiser_options" in err
+    rc, out, err = _eval(capsys, *other)
+    assert rc == 0 and "+gamma+cgd_opts-" in out and f"{full} on" not in out, err
 
 
 def test_eval_without_benchmark_uses_synthdark_default(tmp_path, capsys, monkeypatch):
