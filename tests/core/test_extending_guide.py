@@ -1,0 +1,109 @@
+"""docs/extending.md, verified: its worked enhancer, denoiser and tracker are added as the guide says
+(its code blocks, verbatim, as modules and table rows) and pass the generated family-table tests.
+
+Each block starts with a comment naming its file (``# enhancers/logcurve.py``) or its row
+(``# enhancers/family.py, one row``). The modules are loaded from a temporary folder under the names
+the rows give them; the rows go into the real tables for the test only (restored afterwards), and the
+tracker's preset file is read from the temporary folder.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.core import test_family_tables as generated
+
+GUIDE = Path(__file__).resolve().parents[2] / "docs" / "extending.md"
+#: file named in the guide -> the module name it is installed as.
+MODULES = {
+    "enhancers/logcurve.py": "nighttrack.enhancers.logcurve",
+    "nighttrack/denoisers/median.py": "nighttrack.denoisers.median",
+    "trackers/siamrpn_small.py": "nighttrack.trackers.siamrpn_small",
+}
+#: the family file of each row block -> the module whose globals the row is written in.
+FAMILIES = {
+    "enhancers/family.py": "nighttrack.enhancers.family",
+    "nighttrack/denoisers/family.py": "nighttrack.denoisers.family",
+    "trackers/family.py": "nighttrack.trackers.family",
+}
+
+
+def _blocks() -> dict[str, str]:
+    """``{first comment line: code}`` of every fenced block of the guide that starts with one."""
+    text = GUIDE.read_text(encoding="utf-8")
+    out = {}
+    for body in re.findall(r"```(?:python|yaml)\n(.*?)```", text, flags=re.S):
+        first, _, rest = body.partition("\n")
+        if first.startswith("# "):
+            out[first[2:].strip()] = rest
+    return out
+
+
+def _load(name: str, path: Path, monkeypatch) -> None:
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, name, module)
+    spec.loader.exec_module(module)
+
+
+@pytest.fixture
+def guide_rows(tmp_path, monkeypatch):
+    """Apply the guide's enhancer, denoiser and tracker examples; yields the (kind, name) rows added."""
+    pytest.importorskip("nighttrack.trackers")
+    blocks = _blocks()
+    for file, name in MODULES.items():
+        path = tmp_path / Path(file).name
+        path.write_text(blocks[file], encoding="utf-8")
+        _load(name, path, monkeypatch)
+    preset_file = tmp_path / "siamrpn-small.yaml"
+    preset_file.write_text(blocks["trackers/presets/siamrpn-small.yaml"], encoding="utf-8")
+    added = []
+    for family, module_name in FAMILIES.items():
+        module = importlib.import_module(module_name)
+        table = next(v for v in vars(module).values() if type(v).__name__ == "Registry")
+        monkeypatch.setattr(table, "_entries", dict(table._entries))  # restored after the test
+        before = set(table.names())
+        exec(blocks[f"{family}, one row"], dict(vars(module)))  # noqa: S102 - the guide's own code
+        (name,) = set(table.names()) - before
+        if table.kind == "tracker":  # the guide's preset file, from the temporary folder
+            entry = table._entries[name]
+            table._entries[name] = dataclasses.replace(entry, presets=str(preset_file))
+        added.append((table.kind, name))
+    return added
+
+
+def test_the_guides_examples_are_the_rows_it_names(guide_rows):
+    assert guide_rows == [("enhancer", "logcurve"), ("denoiser", "median"), ("tracker", "siamrpn-small")]
+
+
+def test_the_guides_examples_pass_the_generated_tests(guide_rows):
+    from nighttrack.trackers import list_variants
+
+    for kind, name in guide_rows:
+        generated.test_row_data_is_consistent(kind, name)
+        generated.test_every_row_rejects_a_misspelt_option_in_one_line_naming_the_right_one(kind, name)
+        if kind == "tracker":
+            generated.test_every_tracker_tracks_a_tiny_sequence(name)
+            for variant in list_variants(name):
+                generated.test_every_tracker_variant_builds_with_each_of_its_presets(name, variant)
+        else:
+            generated.test_every_stage_keeps_the_contract_on_a_tiny_crop(kind, name)
+
+
+def test_the_guides_enhancer_works_from_the_command_line(guide_rows, tmp_path, capsys):
+    from nighttrack.cli import main
+    from tests.commands.bench_fixture import make_benchmark
+
+    bench = make_benchmark(tmp_path, sequences=1, frames=3)
+    argv = ["eval", "--tracker", "identity", "--enhancer", "logcurve", "--benchmark", str(bench),
+            "--results", str(tmp_path / "r"), "--workers", "1", "--no-report"]  # fmt: skip
+    assert main([*argv, "--enhancer-option", "strength=4"]) == 0, capsys.readouterr().err
+    assert main([*argv, "--enhancer-option", "strenght=4"]) == 2
+    err = capsys.readouterr().err
+    assert "enhancer logcurve options: unknown option strenght (did you mean 'strength'?)" in err
