@@ -292,7 +292,7 @@ class RunSpec:
         if cls is None or "precision" not in {f.name for f in dataclasses.fields(cls)}:
             return options
         run = self.resolved_precision
-        if options.get("precision", run) not in (run, self.precision):
+        if options.get("precision", run) not in (None, run, self.precision):
             raise ConfigError(
                 f"{kind} option precision={options['precision']}: the run's precision sets every stage's "
                 f"(--precision {self.precision}, {run} here); set --precision instead"
