@@ -303,7 +303,9 @@ def test_a_runs_precision_is_what_every_network_computes_in(monkeypatch, request
     tracker.track(frame)
     for name, dtypes in seen.items():
         assert dtypes and set(dtypes) == {dtype}, name
-    assert spec.run_name == f"siamrpnpp-alex-narrow+dce+cgd{suffix}"
+    name = spec.run_name  # config=tiny is not the default: the options' digest, then the precision
+    assert name.startswith("siamrpnpp-alex-narrow+dce+cgd_opts-") and name.endswith(suffix)
+    assert name.endswith("_bf16") == (suffix == "_bf16")
     record = spec.describe(tracker)
     assert record["precision"] == spec.resolved_precision == ("fp32" if requested == "fp32" else "bf16")
     assert record["precision_record"]["requested"] == requested
