@@ -70,7 +70,15 @@ class Rule:
 @lru_cache(maxsize=1)
 def rule_sets() -> dict[str, Rule]:
     """All rule sets of ``rules.json``, keyed by name."""
-    text = resources.files(__package__).joinpath("rules.json").read_text(encoding="utf-8")
+    return parse_rules(resources.files(__package__).joinpath("rules.json").read_text(encoding="utf-8"))
+
+
+def parse_rules(text: str) -> dict[str, Rule]:
+    """The rule sets of a ``rules.json`` text, keyed by name (each checked: its keys, its choices).
+
+    Raises:
+        ConfigError: a rule with missing or extra keys, or a value outside its field's choices.
+    """
     data = json.loads(text)["rules"]
     expected = {f.name for f in fields(Rule)} - {"name"}
     out: dict[str, Rule] = {}

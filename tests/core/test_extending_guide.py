@@ -107,3 +107,32 @@ def test_the_guides_enhancer_works_from_the_command_line(guide_rows, tmp_path, c
     assert main([*argv, "--enhancer-option", "strenght=4"]) == 2
     err = capsys.readouterr().err
     assert "enhancer logcurve options: unknown option strenght (did you mean 'strength'?)" in err
+
+
+def test_the_guides_rule_set_works_in_eval_and_report(tmp_path, monkeypatch, capsys):
+    import json
+
+    from nighttrack.benchmarks import rules as R
+
+    from nighttrack.cli import main
+    from nighttrack.commands import names
+    from tests.commands.bench_fixture import make_benchmark
+
+    text = GUIDE.read_text(encoding="utf-8")
+    (block,) = re.findall(r"```json\n(.*?)```", text, flags=re.S)
+    rules = json.loads(names.rules_file().read_text(encoding="utf-8"))
+    rules["rules"].update(json.loads(block))  # the guide's entry, added to rules.json (a copy)
+    copy = tmp_path / "rules.json"
+    copy.write_text(json.dumps(rules), encoding="utf-8")
+    monkeypatch.setattr(names, "rules_file", lambda: copy)
+    monkeypatch.setattr(R, "rule_sets", lambda: R.parse_rules(copy.read_text(encoding="utf-8")))
+    (name,) = json.loads(block)
+    assert R.get_rule(name).bad_prediction == "error"
+    bench, res = make_benchmark(tmp_path, sequences=1, frames=3), tmp_path / "r"
+    argv = ["eval", "--tracker", "identity", "--benchmark", str(bench), "--results", str(res),
+            "--workers", "1", "--no-plots", "--rule", name]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    assert (
+        main(["report", "--results", str(res), "--benchmark", str(bench), "--rule", name, "--no-plots"]) == 0
+    )
+    assert name in capsys.readouterr().out
