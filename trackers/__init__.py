@@ -19,7 +19,14 @@ from __future__ import annotations
 from typing import Any
 
 from .family import TRACKERS, WEIGHTS
-from .presets import default_preset, default_variant, list_presets, list_variants, load_variant
+from .presets import (
+    default_preset,
+    default_variant,
+    list_presets,
+    list_variants,
+    load_variant,
+    trainable_trackers,
+)
 
 
 def build_tracker(
@@ -82,6 +89,7 @@ __all__ = [
     "list_variants",
     "load_variant",
     "official_order",
+    "trainable_trackers",
 ]
 
 

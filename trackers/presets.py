@@ -122,6 +122,20 @@ def _read_file(path: Path) -> dict[str, Any]:
     return data
 
 
+def train_yaml() -> dict[str, Any]:
+    """``presets/train.yaml``: the training configurations (``configs``) and the colour PCA."""
+    return yaml.safe_load((PRESET_DIR / "train.yaml").read_text(encoding="utf-8"))
+
+
+def trainable_trackers() -> list[str]:
+    """The tracker families ``nighttrack train tracker`` trains: those with a training configuration of
+    their own name in ``presets/train.yaml``."""
+    from .family import TRACKERS
+
+    configs = train_yaml()["configs"]
+    return [name for name in TRACKERS.names() if name in configs]
+
+
 def list_variants(tracker: str) -> list[str]:
     """Variant names of ``tracker`` (``siamrpnpp``: alex, mobilev2, r50, alex-narrow; ``siamcar``: r50)."""
     try:

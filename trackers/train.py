@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, UnknownNameError
@@ -41,7 +40,7 @@ from nighttrack.types import TrackSequence
 from nighttrack.weights import save_state_dict
 
 from .factory import build_network
-from .presets import PRESET_DIR, load_variant
+from .presets import load_variant, train_yaml
 from .targets import anchor_target, rpn_losses, training_anchors
 from .targets_ban import ban_losses, ban_points, point_target
 from .targets_car import car_locations, car_losses, car_target
@@ -95,7 +94,7 @@ class TrainConfig:
 
 @cache
 def _train_yaml() -> dict[str, Any]:
-    return yaml.safe_load((PRESET_DIR / "train.yaml").read_text(encoding="utf-8"))
+    return train_yaml()
 
 
 def load_train_config(name: str = "siamrpnpp-cpu", overrides: dict[str, Any] | None = None) -> TrainConfig:

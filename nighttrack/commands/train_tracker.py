@@ -27,10 +27,14 @@ DEFAULT_VARIANT = {"siamcar": "r50", "siamban": "r50", "siamgat": "googlenet"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from nighttrack.trackers import trainable_trackers
+
     from .names import variants_help
 
     parser.add_argument(
-        "name", choices=["siamrpnpp", "siamcar", "siamban", "siamgat"], help="tracker family to train"
+        "name",
+        choices=trainable_trackers(),
+        help="tracker family to train (those with a training configuration in presets/train.yaml)",
     )
     parser.add_argument(
         "--variant",

@@ -79,3 +79,18 @@ def test_building_the_parser_imports_neither_torch_nor_numpy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_train_tracker_offers_every_family_with_a_training_configuration():
+    import argparse
+
+    from nighttrack.trackers import TRACKERS, trainable_trackers
+    from nighttrack.trackers.presets import train_yaml
+
+    configs = train_yaml()["configs"]
+    assert trainable_trackers() == [n for n in TRACKERS.names() if n in configs] and "siamrpnpp" in configs
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices["train"]
+    train = next(a for a in sub._actions if isinstance(a, argparse._SubParsersAction)).choices["tracker"]
+    name = next(a for a in train._actions if a.dest == "name")
+    assert list(name.choices) == trainable_trackers()
