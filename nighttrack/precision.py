@@ -1,7 +1,9 @@
 """One home for numeric precision: the names, their dtypes, what the CPU can do, and ``auto``.
 
-Precisions are ``auto`` (the default of every inference stage, tracker and command), ``fp32``, ``bf16``
-and ``fp16``. :func:`resolve_precision` turns a requested name into the one that runs:
+Precisions are ``auto`` (the default of every tracker, run and command), ``fp32``, ``bf16`` and ``fp16``.
+:func:`resolve_precision` turns a requested name into the one that runs; a run resolves its own once
+(:attr:`nighttrack.pipeline.RunSpec.resolved_precision`) and builds the tracker, the chain and every stage
+with it, and :func:`autocast` is the one autocast context they open:
 
 * ``auto`` on the CPU is ``bf16`` only where the CPU has bf16 matrix units (AMX, or AVX-512 BF16); it is
   ``fp32`` elsewhere, because on other CPUs bf16 is emulated and much slower than fp32 (about
