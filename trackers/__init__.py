@@ -19,7 +19,14 @@ from __future__ import annotations
 from typing import Any
 
 from .family import TRACKERS, WEIGHTS
-from .presets import default_variant, list_presets, list_variants
+from .presets import (
+    default_preset,
+    default_variant,
+    list_presets,
+    list_variants,
+    load_variant,
+    trainable_trackers,
+)
 
 
 def build_tracker(
@@ -75,11 +82,14 @@ __all__ = [
     "TRACKERS",
     "WEIGHTS",
     "build_tracker",
+    "default_preset",
     "default_variant",
     "list_presets",
     "list_trackers",
     "list_variants",
+    "load_variant",
     "official_order",
+    "trainable_trackers",
 ]
 
 

@@ -12,14 +12,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from nighttrack.config import from_mapping
 from nighttrack.errors import ConfigError, UnknownNameError
 
-from .models import ModelConfig
+if TYPE_CHECKING:  # the networks (torch) are imported by load_variant: listing names stays light
+    from .models import ModelConfig
 
 PRESET_DIR = Path(__file__).resolve().parent / "presets"
 
@@ -121,6 +122,20 @@ def _read_file(path: Path) -> dict[str, Any]:
     return data
 
 
+def train_yaml() -> dict[str, Any]:
+    """``presets/train.yaml``: the training configurations (``configs``) and the colour PCA."""
+    return yaml.safe_load((PRESET_DIR / "train.yaml").read_text(encoding="utf-8"))
+
+
+def trainable_trackers() -> list[str]:
+    """The tracker families ``nighttrack train tracker`` trains: those with a training configuration of
+    their own name in ``presets/train.yaml``."""
+    from .family import TRACKERS
+
+    configs = train_yaml()["configs"]
+    return [name for name in TRACKERS.names() if name in configs]
+
+
 def list_variants(tracker: str) -> list[str]:
     """Variant names of ``tracker`` (``siamrpnpp``: alex, mobilev2, r50, alex-narrow; ``siamcar``: r50)."""
     try:
@@ -135,6 +150,13 @@ def default_variant(tracker: str) -> str | None:
         return str(_read(tracker)["default_variant"])
     except UnknownNameError:
         return None
+
+
+def default_preset(tracker: str, variant: str | None = None) -> str | None:
+    """The preset ``tracker``/``variant`` uses when none is named (``None``: the params' defaults only)."""
+    data = _variant_data(tracker, variant or default_variant(tracker))
+    preset = data.get("default_preset")
+    return None if preset is None else str(preset)
 
 
 def list_presets(tracker: str, variant: str) -> list[str]:
@@ -161,6 +183,8 @@ def load_variant(
         UnknownNameError: unknown tracker, variant or preset.
         ConfigError: an override or YAML key that the params dataclass does not have, or a bad type.
     """
+    from .models import ModelConfig
+
     entry = _family(tracker)
     tracker = entry.name
     variant = variant or default_variant(tracker)

@@ -34,6 +34,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from nighttrack.timing import median_ms
+
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 
 HELP = "time each stage, the chain, the tracker step and the end-to-end fps (JSON output)"
@@ -61,37 +63,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def median_ms(fn, repeats: int, warmup: int) -> float:
-    """Median wall time of ``fn()`` in milliseconds over ``repeats`` calls after ``warmup`` calls."""
-    import torch
-
-    sync = torch.cuda.synchronize if torch.cuda.is_available() and torch.cuda.is_initialized() else None
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(max(1, repeats)):
-        if sync:
-            sync()
-        tic = time.perf_counter()
-        fn()
-        if sync:
-            sync()
-        times.append((time.perf_counter() - tic) * 1000.0)
-    return statistics.median(times)
-
-
 def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[int, int]:
     """Template and search crop sides: the options, else the tracker's params, else 127 / 255."""
     params = getattr(tracker, "params", None)
     t = template or int(getattr(params, "exemplar_size", 127))
     s = search or int(getattr(params, "instance_size", 255))
     return t, s
-
-
-def _autocast(precision: str, device: str):
-    from nighttrack.precision import autocast
-
-    return autocast(device, precision, cpu_fp16=True)  # the chain's own rule: fp16 autocasts on CPU too
 
 
 #: Emulated precisions are timed with this share of the calls and frames (they are ~20x slower).
@@ -139,7 +116,7 @@ def time_precisions(
     """
     import torch
 
-    from nighttrack.precision import EMULATED_BF16_SLOWDOWN, precisions_for
+    from nighttrack.precision import EMULATED_BF16_SLOWDOWN, autocast, precisions_for
 
     out: dict[str, dict[str, Any]] = {}
     crop = torch.rand(1, 3, search, search, generator=torch.Generator().manual_seed(0)).to(spec.device)
@@ -164,7 +141,7 @@ def time_precisions(
         stages = {}
         for stage in chain.search_stages if chain is not None else ():
             name = getattr(stage, "name", type(stage).__name__)
-            with torch.inference_mode(), _autocast(precision, spec.device):
+            with torch.inference_mode(), autocast(spec.device, precision):
                 stages[name] = median_ms(lambda s=stage: s(crop), reps, min(warmup, reps))
         row.update(stages=stages, step_ms=step_ms(tracker, use, box, warmup))
     return out
@@ -173,6 +150,8 @@ def time_precisions(
 def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
     """ms per template and per search crop for each search-chain stage and for the whole chain."""
     import torch
+
+    from nighttrack.precision import autocast
 
     out: dict[str, Any] = {"stages": {}, "chain": None}
     if chain is None:
@@ -186,7 +165,7 @@ def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, w
         name = getattr(stage, "name", type(stage).__name__)
         row = {}
         for kind, crop in crops.items():
-            with torch.inference_mode(), _autocast(chain.precision, device):
+            with torch.inference_mode(), autocast(device, chain.precision):
                 row[f"{kind}_ms"] = median_ms(lambda s=stage, c=crop: s(c), repeats, warmup)
         out["stages"][name] = row
     bgr255 = {kind: c * 255.0 for kind, c in crops.items()}

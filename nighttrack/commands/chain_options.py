@@ -34,15 +34,21 @@ def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
 
 def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = "siamrpnpp") -> None:
     """The chain: tracker, enhancer, denoiser, their weights and options, order, device, precision."""
+    from nighttrack.modes import CHANNEL_ORDERS, DENOISE_CROPS, ORDERS
+
+    from .names import names_help, variants_help
+
     g = parser.add_argument_group("chain")
-    g.add_argument("--tracker", default=default_tracker, help=f"tracker name (default {default_tracker})")
-    g.add_argument("--variant", default=None, help="tracker configuration, e.g. alex, mobilev2, r50")
     g.add_argument(
-        "--enhancer", default="none", help="enhancer name: none, dce, sct, darklighter, gamma, clahe"
+        "--tracker",
+        default=default_tracker,
+        help=f"tracker name: {names_help('tracker')} (default {default_tracker})",
     )
     g.add_argument(
-        "--denoiser", default="none", help="denoiser name: none, cgd, nlm, bilateral, unsharp, dncnn, ..."
+        "--variant", default=None, help=f"tracker configuration ({variants_help()}); default: the tracker's"
     )
+    g.add_argument("--enhancer", default="none", help=f"enhancer name: {names_help('enhancer')}")
+    g.add_argument("--denoiser", default="none", help=f"denoiser name: {names_help('denoiser')}")
     g.add_argument("--tracker-weights", default=None, metavar="W", help="path or registered name")
     g.add_argument("--enhancer-weights", default=None, metavar="W", help="path or registered name")
     g.add_argument("--denoiser-weights", default=None, metavar="W", help="path or registered name")
@@ -54,19 +60,19 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
     g.add_argument("--preset", default=None, help="tracker hyperparameter preset (default: the variant's)")
     g.add_argument(
         "--order",
-        choices=("paper", "official"),
+        choices=ORDERS,
         default="paper",
         help="stage order: paper (enhance then denoise) or official (the official pipelines' orders)",
     )
     g.add_argument(
         "--channel-order",
-        choices=("rgb", "bgr"),
+        choices=CHANNEL_ORDERS,
         default="rgb",
         help="rgb (default) or bgr (official quirk: BGR crops fed to networks trained on RGB)",
     )
     g.add_argument(
         "--denoise-crops",
-        choices=("both", "search", "template"),
+        choices=DENOISE_CROPS,
         default="both",
         help="which crops the denoiser runs on: both (default, the paper's chain), search (the template is "
         "only enhanced) or template",
