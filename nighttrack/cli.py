@@ -12,7 +12,9 @@ Every failure is one line on stderr, never a traceback (unless ``--debug`` or ``
   2 for a path the user can change, 1 for a fault;
 * anything else (a bug): a one-line summary and the file the full traceback was written to (in the
   results folder when the command has one), exit status 1;
-* Ctrl-C: exit status 130, after the command has kept its finished work.
+* Ctrl-C: exit status 130, after the command has kept its finished work;
+* SIGTERM or SIGHUP: handled as Ctrl-C (worker processes stopped, finished work kept), exit status
+  128 + the signal number (143, 129).
 """
 
 from __future__ import annotations
@@ -21,11 +23,11 @@ import argparse
 import importlib
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
-from .errors import NightTrackError, os_error_message
+from .errors import NightTrackError, Terminated, os_error_message
 
 #: subcommand -> module under nighttrack.commands (the order is the order of ``--help``).
 COMMANDS: dict[str, str] = {
@@ -126,6 +128,43 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
+#: Signals that end a command the way Ctrl-C does (workers stopped, finished work kept).
+TERMINATING_SIGNALS = ("SIGTERM", "SIGHUP")
+
+
+def _on_termination() -> Callable[[], None]:
+    """Turn SIGTERM and SIGHUP into :class:`~nighttrack.errors.Terminated` in this (main) thread.
+
+    The default action of both kills the process at once, so nothing stops its worker processes (they
+    would live on, re-parented to PID 1). A repeated signal while the command cleans up is ignored.
+    Returns the function that restores the previous handlers.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    received: list[int] = []
+
+    def handler(signum, _frame):
+        if received:
+            return  # already ending: let the clean-up finish
+        received.append(signum)
+        raise Terminated(signum)
+
+    previous = {}
+    for name in TERMINATING_SIGNALS:
+        number = getattr(signal, name, None)
+        if number is not None and signal.getsignal(number) is not signal.SIG_IGN:  # nohup: stays ignored
+            previous[number] = signal.signal(number, handler)
+
+    def restore() -> None:
+        for number, old in previous.items():
+            signal.signal(number, old)
+
+    return restore
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status."""
     from .allocator import keep_freed_memory
@@ -140,8 +179,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.progress = False  # -q: errors only, no progress bar either
     undo_logging = setup_logging(args.verbose, args.quiet)
     keep_freed_memory()  # warm pages for every frame's tensors (about 1.2x per frame on the CPU)
+    restore_signals = _on_termination()
     try:
         return int(args._run(args) or 0)
+    except Terminated as exc:
+        print(f"nighttrack: terminated by {exc.signame}; finished work is kept", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("nighttrack: interrupted; finished work is kept", file=sys.stderr)
         return 130
@@ -166,6 +209,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"nighttrack: unexpected error: {_one_line(exc)} ({tail})", file=sys.stderr)
         return 1
     finally:
+        restore_signals()
         undo_logging()
 
 

@@ -61,6 +61,51 @@ class ConfigError(NightTrackError, ValueError):
     """A preset or configuration file with an unknown key or a value of the wrong type."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP arrived: raised in the main thread by the CLI's signal handler.
+
+    A :class:`KeyboardInterrupt`, so every clean-up that Ctrl-C runs (the pool's workers terminated,
+    temporary files removed, finished work kept) runs for it too.
+    """
+
+    def __init__(self, signum: int):
+        import signal
+
+        self.signum = signum
+        self.signame = signal.Signals(signum).name
+        super().__init__(self.signame)
+
+
+#: Longest quoted value in a message (characters); a longer one is cut and its length given.
+QUOTE_LIMIT = 60
+#: Longest message the CLI prints (characters); a longer one keeps its head and tail.
+MESSAGE_LIMIT = 600
+
+
+def quote(value: object, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)`` for a message, cut to ``limit`` characters with the value's length given.
+
+    ``quote("x" * 6_000_000)`` is ``'xxxx...' (6000000 characters)``: a bad 6 MB line still gives a
+    one-line error of a few dozen characters.
+    """
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    size = len(value) if isinstance(value, (str, bytes)) else len(text)
+    unit = "bytes" if isinstance(value, bytes) else "characters"
+    return f"{text[:limit]}... ({size} {unit})"
+
+
+def shorten_message(text: str, limit: int = MESSAGE_LIMIT) -> str:
+    """A message as one line of at most about ``limit`` characters: the head and tail kept, the middle
+    replaced by its length (so the file named first and the advice at the end both survive)."""
+    text = " ".join(text.split("\n"))
+    if len(text) <= limit:
+        return text
+    head, tail = text[: limit * 2 // 3], text[-(limit // 3) :]
+    return f"{head} ... [{len(text) - len(head) - len(tail)} characters cut] ... {tail}"
+
+
 #: errno name -> (what to do, exit status): 2 for a path the user can change, 1 for a fault of the system.
 _OS_ERROR_ADVICE: dict[str, tuple[str, int]] = {
     "EACCES": ("choose a folder you can write to (e.g. --results DIR) or change its permissions", 2),

@@ -33,6 +33,10 @@ def _set_threads(threads: int) -> None:
 
 def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
+    for name in ("SIGTERM", "SIGHUP"):  # a forked worker inherits the parent's Python handlers: the
+        number = getattr(signal, name, None)  # default action again, so that terminate() ends it (an
+        if number is not None and callable(signal.getsignal(number)):  # ignored one, nohup's, stays so)
+            signal.signal(number, signal.SIG_DFL)
     keep_freed_memory()  # a spawned worker does not inherit the parent's allocator setting
     _set_threads(threads)
     _WORKER.clear()
@@ -123,12 +127,29 @@ def iter_pool(factory, todo, workers, threads, seed, bar, start_method):
         drain()
         pool.shutdown(wait=True)
     except BaseException:
-        for proc in list(getattr(pool, "_processes", {}).values()):
+        processes = list(getattr(pool, "_processes", {}).values())
+        for proc in processes:
             proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
+        _reap(processes)
         raise
     finally:
         queue.close()
+
+
+def _reap(processes: list, timeout: float = 5.0) -> None:
+    """Wait for terminated workers (no zombie, no orphan outlives the parent); kill any that linger."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            try:
+                proc.kill()
+                proc.join(1.0)
+            except OSError:  # already reaped by the pool's own thread
+                pass
 
 
 def iter_dask(factory, todo, workers, threads, seed, bar, scheduler):
