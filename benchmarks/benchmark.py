@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nighttrack.errors import DataFormatError, MissingDataError, UnknownNameError
+from nighttrack.io import read_image_lenient
 from nighttrack.types import TrackSequence
 
 from . import layouts
@@ -131,7 +132,8 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
             :data:`~nighttrack.benchmarks.BENCHMARKS` (e.g. ``"synthdark-mini"``) or a folder under
             ``<nighttrack home>/benchmarks/`` (``$NIGHTTRACK_HOME``, default ``~/.cache/nighttrack``).
         skip_bad: log a warning and skip a sequence that cannot be read (missing or malformed annotation,
-            empty folder) instead of raising.
+            empty folder) instead of raising; a truncated frame is then decoded with a warning naming it
+            (:func:`nighttrack.io.read_image` ``lenient``) instead of failing its sequence.
 
     A SynthDark folder (``synthdark.json`` beside ``data_seq/``) is first checked against its manifest
     (:func:`~nighttrack.benchmarks.synthdark.cache.check_synthdark_folder`): a deleted or miscounted file
@@ -172,6 +174,10 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
         sequences = layouts.read_per_sequence(root, attribute_names, skip_bad)
     if not sequences:
         raise DataFormatError(f"{where}: benchmark has no readable sequences")
+    if skip_bad:  # a truncated frame: decoded with a warning naming it, not an error
+        for seq in sequences:
+            if seq.loader is None:
+                seq.loader = read_image_lenient
     if not kind and not attribute_names:
         attribute_names = list(dict.fromkeys(a for s in sequences for a in s.attributes))
     if not any(s.attributes for s in sequences):

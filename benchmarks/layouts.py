@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from nighttrack.boxfile import read_box_file
-from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError
-from nighttrack.io import IMAGE_EXTENSIONS
+from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError, quote
+from nighttrack.io import IMAGE_EXTENSIONS, read_input_text
 from nighttrack.types import TrackSequence
 
 log = logging.getLogger(__name__)
@@ -57,15 +57,15 @@ def read_attribute_flags(path: Path, names: list[str]) -> dict[str, bool]:
         path: the flag file.
         names: attribute names in file order; when empty, names ``A0, A1, ...`` are made up.
     """
-    tokens = path.read_text(encoding="utf-8-sig").replace(",", " ").replace("\t", " ").split()
+    tokens = read_input_text(path, "attribute file").replace(",", " ").replace("\t", " ").split()
     flags: list[bool] = []
     for tok in tokens:
         try:
             value = float(tok)
         except ValueError:
-            raise DataFormatError(f"{path}:1: attribute flag {tok!r} is not 0 or 1") from None
+            raise DataFormatError(f"{path}:1: attribute flag {quote(tok)} is not 0 or 1") from None
         if value not in (0.0, 1.0):
-            raise DataFormatError(f"{path}:1: attribute flag {tok!r} is not 0 or 1")
+            raise DataFormatError(f"{path}:1: attribute flag {quote(tok)} is not 0 or 1")
         flags.append(value == 1.0)
     if names and len(flags) != len(names):
         raise DataFormatError(
@@ -83,11 +83,11 @@ def declared_attribute_names(root: Path) -> list[str]:
     """
     txt = root / "attribute_names.txt"
     if txt.is_file():
-        return txt.read_text(encoding="utf-8-sig").replace(",", " ").split()
+        return read_input_text(txt, "attribute names file").replace(",", " ").split()
     for manifest in sorted(root.glob("*.json")):
         try:
-            data = json.loads(manifest.read_text(encoding="utf-8-sig"))
-        except (ValueError, OSError):
+            data = json.loads(read_input_text(manifest, "JSON manifest"))
+        except (ValueError, OSError, RecursionError):  # DataFormatError is a ValueError: not a manifest
             continue
         names = data.get("attribute_names") if isinstance(data, dict) else None
         if isinstance(names, list) and names and all(isinstance(n, str) for n in names):
@@ -182,15 +182,54 @@ def is_per_sequence_dir(folder: Path) -> bool:
 
 def load_json_index(path: Path) -> dict:
     """Parse a pysot JSON index, accepting bare ``NaN``/``Infinity`` tokens; errors name file and line."""
+    text = read_input_text(path, "JSON index")
     try:
-        data = json.loads(path.read_text(encoding="utf-8-sig"))
-    except FileNotFoundError:
-        raise MissingDataError(f"{path}: index file not found") from None
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise DataFormatError(f"{path}:{exc.lineno}: invalid JSON index ({exc.msg})") from None
+    except RecursionError:
+        raise DataFormatError(f"{path}: JSON index nested too deeply to be a pysot index") from None
     if not isinstance(data, dict):
         raise DataFormatError(f"{path}:1: expected an object keyed by sequence name")
     return data
+
+
+def _type_name(value: object) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean", type(None): "null",
+            int: "a number", float: "a number"}.get(type(value), type(value).__name__)  # fmt: skip
+
+
+def _json_boxes(rows: object, where: str) -> np.ndarray:
+    """``gt_rect`` as N x 4 float64: each row [x, y, w, h] of numbers (``[]``, ``null``: NaN; no inf)."""
+    shape = f"{where}: key 'gt_rect' must be a list of [x, y, w, h]"
+    if not isinstance(rows, list):
+        raise DataFormatError(f"{shape}, got {_type_name(rows)}")
+    out = np.empty((len(rows), 4), dtype=np.float64)
+    for i, row in enumerate(rows):
+        if row is None or row == []:
+            out[i] = np.nan
+            continue
+        if (
+            not isinstance(row, list)
+            or len(row) != 4
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+        ):
+            raise DataFormatError(f"{shape}; row {i} is {quote(row)}")
+        if any(np.isinf(v) for v in row):
+            raise DataFormatError(f"{where}: gt_rect row {i} holds an infinite value: {quote(row)}")
+        out[i] = row
+    return out
+
+
+def _json_strings(value: object, key: str, where: str, what: str) -> list[str]:
+    if not isinstance(value, list):
+        raise DataFormatError(f"{where}: key '{key}' must be a list of {what}, got {_type_name(value)}")
+    for i, item in enumerate(value):
+        if not isinstance(item, str):
+            raise DataFormatError(
+                f"{where}: key '{key}' must be a list of {what}; item {i} is {_type_name(item)}"
+            )
+    return value
 
 
 def read_pysot_json(
@@ -214,20 +253,14 @@ def read_pysot_json(
         for key in ("img_names", "gt_rect"):
             if key not in record:
                 raise DataFormatError(f"{where}: missing key '{key}'")
-        frames = [root / p for p in record["img_names"]]
+        frames = [root / p for p in _json_strings(record["img_names"], "img_names", where, "image paths")]
         if not frames:
             raise DataFormatError(f"{where}: empty sequence (no img_names)")
-        try:
-            gt = np.asarray(
-                [[np.nan] * 4 if r is None or len(r) == 0 else r for r in record["gt_rect"]], dtype=np.float64
-            )
-        except (TypeError, ValueError):
-            raise DataFormatError(f"{where}: key 'gt_rect' is not a list of [x, y, w, h]") from None
-        if gt.ndim != 2 or gt.shape[1] != 4:
-            raise DataFormatError(f"{where}: key 'gt_rect' is not a list of [x, y, w, h]")
+        gt = _json_boxes(record["gt_rect"], where)
         if len(frames) != len(gt):
             log.warning("%s: %d img_names but %d gt_rect rows", where, len(frames), len(gt))
-        attrs = [str(a) for a in record.get("attr", []) or []]
+        attr = record.get("attr")
+        attrs = [] if attr is None else _json_strings(attr, "attr", where, "attribute names")
         for a in attrs:
             if a not in seen:
                 seen.append(a)

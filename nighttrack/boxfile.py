@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import DataFormatError, MissingDataError
+from .errors import DataFormatError, quote
+from .io import read_input_text
 
 log = logging.getLogger(__name__)
 
@@ -61,14 +62,26 @@ def parse_boxes(text: str, source: str = "<text>", columns: int = 4) -> np.ndarr
     for i, line in enumerate(lines):
         fields = _split(line.strip())
         if len(fields) != columns:
-            raise DataFormatError(
-                f"{source}:{i + 1}: expected {columns} fields (x,y,w,h), got {len(fields)}: {line.strip()!r}"
-            )
+            got = f"got {len(fields)}: {quote(line.strip())}"
+            raise DataFormatError(f"{source}:{i + 1}: expected {columns} fields (x,y,w,h), {got}")
         try:
             rows[i] = [float(f) for f in fields]
         except ValueError:
-            raise DataFormatError(f"{source}:{i + 1}: non-numeric field in {line.strip()!r}") from None
+            raise DataFormatError(f"{source}:{i + 1}: non-numeric field in {quote(line.strip())}") from None
     return rows
+
+
+def check_no_infinity(boxes: np.ndarray, source: str) -> np.ndarray:
+    """Refuse ``inf``/``-inf`` in an annotation (NaN is a frame without a box; infinity is no box at all,
+    and every rule would score it as a valid row): the first one is an error naming file and line."""
+    bad = np.isinf(boxes).any(axis=1)
+    if bad.any():
+        line = int(np.argmax(bad))
+        raise DataFormatError(
+            f"{source}:{line + 1}: infinite value in {', '.join(map(str, boxes[line]))} "
+            f"({int(bad.sum())} such rows); write nan for a frame without a box"
+        )
+    return boxes
 
 
 def read_box_file(path: str | os.PathLike, what: str = "annotation") -> np.ndarray:
@@ -78,18 +91,17 @@ def read_box_file(path: str | os.PathLike, what: str = "annotation") -> np.ndarr
         path: the text file.
         what: what the file is, for the error message (``"annotation"``, ``"results"``).
 
+    An annotation may hold NaN rows but no infinite value (:func:`check_no_infinity`); results may (a
+    tracker's infinite box scores as a miss).
+
     Raises:
         MissingDataError: the file does not exist.
-        DataFormatError: a malformed line (names the file and line).
+        DataFormatError: not a regular file of a sane size (:func:`nighttrack.io.read_input_text`), not
+            text, or a malformed line (names the file and line).
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise MissingDataError(f"{path}: {what} file not found") from None
-    except UnicodeDecodeError:
-        raise DataFormatError(f"{path}: {what} file is not text") from None
-    return parse_boxes(text, str(path))
+    boxes = parse_boxes(read_input_text(path, f"{what} file"), str(path))
+    return check_no_infinity(boxes, str(path)) if what == "annotation" else boxes
 
 
 def read_number_file(path: str | os.PathLike, what: str = "times") -> np.ndarray:
@@ -98,10 +110,7 @@ def read_number_file(path: str | os.PathLike, what: str = "times") -> np.ndarray
     Lines may also hold several separated numbers (got10k writes one per line); all are read in order.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise MissingDataError(f"{path}: {what} file not found") from None
+    text = read_input_text(path, f"{what} file")
     values: list[float] = []
     for i, line in enumerate(text.splitlines()):
         if not line.strip():
@@ -109,7 +118,7 @@ def read_number_file(path: str | os.PathLike, what: str = "times") -> np.ndarray
         try:
             values.extend(float(f) for f in _split(line.strip()))
         except ValueError:
-            raise DataFormatError(f"{path}:{i + 1}: non-numeric value in {line.strip()!r}") from None
+            raise DataFormatError(f"{path}:{i + 1}: non-numeric value in {quote(line.strip())}") from None
     return np.asarray(values, dtype=np.float64)
 
 

@@ -1,4 +1,11 @@
-"""Files: atomic writes (finished work is never half-written) and frame reading with clear errors."""
+"""Files: atomic writes (finished work is never half-written), checked input reads, strict frame decoding.
+
+Every input file (annotation, results, times, attribute flags, JSON index, frame, checkpoint) is read
+through :func:`read_input_bytes` / :func:`read_input_text` or checked by :func:`check_input_file` first:
+it must be a regular file (a FIFO would block the read forever, ``/dev/zero`` would fill the memory) of at
+most the size cap of its kind (:data:`MAX_TEXT_BYTES`, :data:`MAX_FRAME_BYTES`,
+:data:`MAX_CHECKPOINT_BYTES`); anything else is a one-line error naming the file.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +13,7 @@ import json
 import logging
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -14,7 +22,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from .errors import DataFormatError, MissingDataError
+from .errors import DataFormatError, MissingDataError, quote
 
 log = logging.getLogger(__name__)
 
@@ -76,15 +84,123 @@ def atomic_write_json(path: str | os.PathLike, obj: Any, indent: int = 2) -> Pat
     return atomic_write_text(path, json.dumps(obj, indent=indent) + "\n")
 
 
+#: Largest text input (annotation, results, times, attribute flags, JSON index), bytes: 256 MiB.
+MAX_TEXT_BYTES = 256 << 20
+#: Largest frame file, bytes: 1 GiB (an 8000 x 8000 float TIFF is 768 MB).
+MAX_FRAME_BYTES = 1 << 30
+#: Largest checkpoint file, bytes: 16 GiB.
+MAX_CHECKPOINT_BYTES = 16 << 30
+
+_KINDS = (
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _size_text(n: int) -> str:
+    for unit, size in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return f"{n} bytes"
+
+
+def _check_stat(st: os.stat_result, path: str, what: str, max_bytes: int) -> None:
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
+        raise DataFormatError(f"{path}: {what} is {kind}, not a regular file")
+    if st.st_size > max_bytes:
+        raise DataFormatError(
+            f"{path}: {what} is {_size_text(st.st_size)}, more than the {_size_text(max_bytes)} "
+            f"a {what} may be"
+        )
+
+
+def check_input_file(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_TEXT_BYTES) -> Path:
+    """Check that ``path`` (symbolic links followed) is a regular file of at most ``max_bytes``.
+
+    For files handed to a library that opens them itself (checkpoints); :func:`read_input_bytes` checks
+    and reads in one go.
+
+    Raises:
+        MissingDataError: nothing there.
+        DataFormatError: a folder, FIFO, device or socket, or a file over the cap (names the file).
+    """
+    text = os.fspath(path)
+    try:
+        st = os.stat(text)
+    except FileNotFoundError:
+        raise MissingDataError(f"{text}: {what} not found") from None
+    _check_stat(st, text, what, max_bytes)
+    return Path(text)
+
+
+def read_input_bytes(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_TEXT_BYTES) -> bytes:
+    """The bytes of an input file, after checking it is a regular file of at most ``max_bytes``.
+
+    The file is opened without blocking (a FIFO is refused, not waited on) and checked on the open
+    descriptor (no race with a swapped path); at most ``max_bytes`` are ever read.
+
+    Raises:
+        MissingDataError: nothing there.
+        DataFormatError: not a regular file, or larger than ``max_bytes``.
+        OSError: any other failure to open or read (permission denied, I/O error), with the path.
+    """
+    text = os.fspath(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
+    try:
+        fd = os.open(text, flags)
+    except FileNotFoundError:
+        raise MissingDataError(f"{text}: {what} not found") from None
+    except IsADirectoryError:
+        raise DataFormatError(f"{text}: {what} is a folder, not a regular file") from None
+    try:
+        _check_stat(os.fstat(fd), text, what, max_bytes)
+        chunks, size = [], 0
+        while size <= max_bytes:
+            block = os.read(fd, min(1 << 24, max_bytes + 1 - size))
+            if not block:
+                break
+            chunks.append(block)
+            size += len(block)
+        if size > max_bytes:  # grew while being read
+            raise DataFormatError(f"{text}: {what} is more than the {_size_text(max_bytes)} a {what} may be")
+        return b"".join(chunks)
+    except OSError as exc:
+        _name_path(exc, Path(text))
+        raise
+    finally:
+        os.close(fd)
+
+
+def read_input_text(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_TEXT_BYTES) -> str:
+    """:func:`read_input_bytes` decoded as UTF-8 (a byte-order mark dropped); not UTF-8 is an error."""
+    data = read_input_bytes(path, what, max_bytes)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        bad = quote(data[exc.start : exc.start + 4])
+        where = f"{os.fspath(path)}: {what}"
+        raise DataFormatError(f"{where} is not UTF-8 text (byte {exc.start}: {bad})") from None
+
+
 #: Extensions read as frames.
 IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+
+
+#: Float frames: values within this of [0, 1] are read as 0-1, else within this of [0, 255] as 0-255.
+FLOAT_TOLERANCE = 1e-3
 
 
 def to_bgr_uint8(image: np.ndarray, source: str = "image") -> np.ndarray:
     """Convert what OpenCV may return into H x W x 3 uint8 BGR, logging each conversion.
 
-    Grayscale (H x W or H x W x 1) is replicated, BGRA drops alpha, 16-bit is scaled by 1/257,
-    float in [0, 1] is scaled by 255. Anything else raises :class:`DataFormatError`.
+    Grayscale (H x W or H x W x 1) is replicated, BGRA drops alpha, 16-bit is scaled by its full range
+    (x / 257: 65535 -> 255). Float pixels are scaled by their range: a frame whose values all lie in
+    [0, 1] is read as 0-1 (x 255), one within [0, 255] as 0-255 (rounded), anything else (negative,
+    above 255, NaN or infinite) is refused. Other pixel types raise :class:`DataFormatError`.
     """
     if image.ndim == 2:
         log.info("%s: grayscale converted to BGR", source)
@@ -100,31 +216,91 @@ def to_bgr_uint8(image: np.ndarray, source: str = "image") -> np.ndarray:
     if image.dtype == np.uint16:
         log.info("%s: 16-bit converted to 8-bit", source)
         image = (image.astype(np.float32) / 257.0 + 0.5).astype(np.uint8)
-    elif image.dtype in (np.float32, np.float64):
-        if not np.isfinite(image).all():
-            raise DataFormatError(f"{source}: non-finite pixel values")
-        image = (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    elif image.dtype in (np.float16, np.float32, np.float64):
+        image = _float_to_uint8(image, source)
     elif image.dtype != np.uint8:
-        raise DataFormatError(f"{source}: unsupported pixel type {image.dtype} (expected uint8 or uint16)")
+        raise DataFormatError(
+            f"{source}: unsupported pixel type {image.dtype} (expected uint8, uint16 or float)"
+        )
     return np.ascontiguousarray(image)
 
 
-def read_image(path: str | os.PathLike) -> np.ndarray:
-    """Read a frame as H x W x 3 uint8 BGR (what ``cv2.imread`` gives), converting odd formats.
+def _float_to_uint8(image: np.ndarray, source: str) -> np.ndarray:
+    if not np.isfinite(image).all():
+        raise DataFormatError(f"{source}: NaN or infinite pixel values")
+    lo, hi = float(image.min()), float(image.max())
+    if lo < -FLOAT_TOLERANCE or hi > 255.0 + FLOAT_TOLERANCE:
+        raise DataFormatError(
+            f"{source}: float pixels in [{lo:.4g}, {hi:.4g}], neither 0-1 nor 0-255; convert the frame to "
+            "8-bit (or scale it to 0-1)"
+        )
+    scale = 255.0 if hi <= 1.0 + FLOAT_TOLERANCE else 1.0
+    log.info("%s: float pixels in [%.4g, %.4g] read as 0-%s", source, lo, hi, "1" if scale > 1 else "255")
+    return (np.clip(image.astype(np.float64) * scale, 0.0, 255.0) + 0.5).astype(np.uint8)
+
+
+#: JPEG markers: start of scan, end of image.
+_JPEG_SOS, _JPEG_EOI = b"\xff\xda", b"\xff\xd9"
+_PNG_MAGIC, _PNG_IEND = b"\x89PNG\r\n\x1a\n", b"IEND\xaeB`\x82"
+
+
+def truncation(data: bytes) -> str | None:
+    """Why the bytes of a JPEG or PNG file are cut short (``None``: complete, or another format).
+
+    A JPEG must end its last scan with an end-of-image marker (entropy-coded data never holds one, and
+    one inside an EXIF thumbnail comes before the main scan); a PNG must hold its ``IEND`` chunk.
+    """
+    if data[:3] == b"\xff\xd8\xff":
+        sos = data.rfind(_JPEG_SOS)
+        if sos < 0 or data.find(_JPEG_EOI, sos) < 0:
+            return f"truncated JPEG: no end-of-image marker ({len(data)} bytes)"
+    elif data[:8] == _PNG_MAGIC and data.rfind(_PNG_IEND) < 0:
+        return f"truncated PNG: no IEND chunk ({len(data)} bytes)"
+    return None
+
+
+#: How frames are decoded: any depth (16-bit, float kept for :func:`to_bgr_uint8`), any colour (grey kept,
+#: alpha dropped), EXIF orientation applied, as ``cv2.imread``'s default does (IMREAD_UNCHANGED does not).
+IMREAD_FLAGS = 2 | 4  # cv2.IMREAD_ANYDEPTH | cv2.IMREAD_ANYCOLOR
+
+
+def read_image(path: str | os.PathLike, lenient: bool = False) -> np.ndarray:
+    """Read a frame as H x W x 3 uint8 BGR, as ``cv2.imread`` gives it, strictly, converting odd formats.
+
+    The file must be a regular file of at most :data:`MAX_FRAME_BYTES` (:func:`read_input_bytes`). EXIF
+    orientation is applied as ``cv2.imread`` applies it; 16-bit and float frames are scaled by their
+    range (:func:`to_bgr_uint8`). A JPEG or PNG cut short (:func:`truncation`) is an error naming the
+    file, where OpenCV would print a nameless "Premature end of JPEG file" and return a grey lower part.
+
+    Args:
+        path: the frame file.
+        lenient: decode a truncated frame with a warning naming the file instead (``--skip-bad``).
 
     Raises:
         MissingDataError: the file does not exist.
-        DataFormatError: the file exists but OpenCV cannot decode it.
+        DataFormatError: not a regular file, truncated (unless ``lenient``), or not decodable.
     """
     import cv2
 
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise MissingDataError(f"{path}: image not found")
-    image = cv2.imread(path, cv2.IMREAD_UNCHANGED)
+    data = read_input_bytes(path, "frame", MAX_FRAME_BYTES)
+    cut = truncation(data)
+    if cut and not lenient:
+        raise DataFormatError(f"{path}: {cut}; replace the frame (or pass --skip-bad to read what it holds)")
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), IMREAD_FLAGS) if data else None
+    if image is None and cut:  # some decoders refuse a cut buffer that the file reader decodes in part
+        image = cv2.imread(path, IMREAD_FLAGS)
     if image is None:
-        raise DataFormatError(f"{path}: unreadable image (not a format OpenCV can decode)")
+        why = cut or "not a format OpenCV can decode"
+        raise DataFormatError(f"{path}: unreadable image ({why})")
+    if cut:
+        log.warning("%s: %s; decoded what it holds", path, cut)
     return to_bgr_uint8(image, path)
+
+
+def read_image_lenient(path: str | os.PathLike) -> np.ndarray:
+    """:func:`read_image` with ``lenient=True`` (a picklable frame loader for ``--skip-bad``)."""
+    return read_image(path, lenient=True)
 
 
 def _umask() -> int:

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 import torch
 
 from .errors import CheckpointError, CheckpointMismatchError, MissingWeightsError, UnknownNameError
-from .io import atomic_write_bytes
+from .io import MAX_CHECKPOINT_BYTES, atomic_write_bytes, check_input_file
 from .logs import ONCE
 
 if TYPE_CHECKING:
@@ -143,6 +143,8 @@ def resolve_weights(
     path = Path(text).expanduser()
     if path.is_file():
         return path
+    if path.exists():  # a folder named x.pth, a FIFO, a device: say what it is
+        check_input_file(path, f"{kind} weights file", MAX_CHECKPOINT_BYTES)
     if text in table:
         spec = table[text]
         bundled = _bundled_path(spec)
@@ -198,6 +200,9 @@ def load_state_dict_file(path: str | os.PathLike) -> Any:
     Returns the raw object (a state_dict or a container of one), on the CPU.
     """
     path = Path(path)
+    if not path.exists():
+        raise MissingWeightsError(f"checkpoint not found: {path}")
+    check_input_file(path, "checkpoint", MAX_CHECKPOINT_BYTES)  # a FIFO, a device, a folder: refused
     try:
         if path.suffix == ".safetensors":
             from safetensors.torch import load_file
@@ -347,9 +352,34 @@ def resolve_family_weights(
     return path
 
 
+def check_finite_state(state: Mapping[str, torch.Tensor], source: str = "checkpoint") -> None:
+    """Refuse a state_dict with NaN or infinite values: a network built from it scores nonsense that looks
+    plausible (a frozen box), so the error names the file, the first bad key and how many there are.
+
+    Raises:
+        CheckpointError: naming ``source`` and the first floating tensor that is not finite.
+    """
+    bad = [
+        k
+        for k, v in state.items()
+        if isinstance(v, torch.Tensor) and v.is_floating_point() and not bool(torch.isfinite(v).all())
+    ]
+    if bad:
+        v = state[bad[0]].float()
+        what = "NaN" if bool(torch.isnan(v).any()) else "infinite"
+        more = f" (and {len(bad) - 1} more tensors)" if len(bad) > 1 else ""
+        raise CheckpointError(
+            f"{source}: {what} values in '{bad[0]}'{more}; the checkpoint is corrupt or from a diverged "
+            "training: use another one"
+        )
+
+
 def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
-    """The flat state_dict of a checkpoint file, whatever its container (:func:`unwrap_state_dict`)."""
-    return unwrap_state_dict(load_state_dict_file(path), source=str(path))
+    """The flat state_dict of a checkpoint file, whatever its container (:func:`unwrap_state_dict`),
+    checked to hold only finite values (:func:`check_finite_state`)."""
+    state = unwrap_state_dict(load_state_dict_file(path), source=str(path))
+    check_finite_state(state, str(path))
+    return state
 
 
 def load_state(
