@@ -1,6 +1,7 @@
 """Benchmark audit (spec §1.2, §8.6): the ground-truth rows on which the rule sets disagree.
 
-Per sequence: frames, annotation rows, NaN rows, all-zero rows, rows with w <= 0 or h <= 0, rows with
+Per sequence: frames, annotation rows, NaN rows, infinite rows (a benchmark built in memory; files
+with them do not load), all-zero rows, rows with w <= 0 or h <= 0, rows with
 x <= 0 or y <= 0 (targets touching the left/top border), the frame/annotation count mismatch, missing
 images (files listed but absent, or gaps in the numbering of the frame names) and unreadable images
 (empty files or files whose header is not an image; with ``decode=True`` every frame is decoded).
@@ -41,6 +42,7 @@ IMAGE_MAGIC = (
 #: Counters reported per sequence, in table order.
 COUNTERS = (
     "nan_rows",
+    "infinite_rows",
     "zero_rows",
     "nonpositive_size",
     "nonpositive_origin",
@@ -52,6 +54,7 @@ COUNTERS = (
 #: Counter -> (singular, plural) words of :meth:`SequenceAudit.problems`.
 _PROBLEM_WORDS = {
     "nan_rows": ("NaN row", "NaN rows"),
+    "infinite_rows": ("infinite row", "infinite rows"),
     "zero_rows": ("all-zero row", "all-zero rows"),
     "nonpositive_size": ("row with w/h<=0", "rows with w/h<=0"),
     "nonpositive_origin": ("row with x/y<=0", "rows with x/y<=0"),
@@ -80,6 +83,7 @@ class SequenceAudit:
     frames: int
     annotations: int
     nan_rows: int = 0
+    infinite_rows: int = 0
     zero_rows: int = 0
     nonpositive_size: int = 0
     nonpositive_origin: int = 0
@@ -148,8 +152,8 @@ class AuditReport:
 
         The last column says what is wrong with each sequence, or ``ok``.
         """
-        headers = ["Sequence", "Frames", "Annos", "Mismatch", "NaN", "Zero", "w/h<=0", "x/y<=0", "Missing",
-                   "Unreadable"]  # fmt: skip
+        headers = ["Sequence", "Frames", "Annos", "Mismatch", "NaN", "Inf", "Zero", "w/h<=0", "x/y<=0",
+                   "Missing", "Unreadable"]  # fmt: skip
         facts = self.facts_of is not None
         if facts:
             headers += ["Published", "Init box"]
@@ -213,10 +217,15 @@ def _numbering_gaps(frames: list[Path]) -> int:
 
 
 def _readable(path: Path, decode: bool) -> bool:
-    if decode:
-        import cv2
+    if decode:  # as a run reads it: strictly (a truncated frame is unreadable)
+        from nighttrack.errors import NightTrackError
+        from nighttrack.io import read_image
 
-        return cv2.imread(str(path), cv2.IMREAD_UNCHANGED) is not None
+        try:
+            read_image(path)
+        except (NightTrackError, OSError):
+            return False
+        return True
     try:
         with open(path, "rb") as f:
             head = f.read(8)
@@ -242,12 +251,14 @@ def audit_benchmark(benchmark: Benchmark, check_images: bool = True, decode: boo
     for seq in benchmark.sequences:
         gt = np.asarray(seq.groundtruth, dtype=np.float64)
         nan = np.isnan(gt).any(axis=1)
-        finite = gt[~nan]
+        inf = np.isinf(gt).any(axis=1) & ~nan
+        finite = gt[~nan & ~inf]
         a = SequenceAudit(
             seq.name,
             frames=len(seq.frames),
             annotations=len(gt),
             nan_rows=int(nan.sum()),
+            infinite_rows=int(inf.sum()),
             zero_rows=int((finite == 0).all(axis=1).sum()),
             nonpositive_size=int(((finite[:, 2] <= 0) | (finite[:, 3] <= 0)).sum()),
             nonpositive_origin=int(((finite[:, 0] <= 0) | (finite[:, 1] <= 0)).sum()),

@@ -6,11 +6,12 @@ Each operation is a pure function on N x 3 x H x W float RGB tensors in [0, 1] p
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 
+from nighttrack.config import in_range
 from nighttrack.errors import InputContractError
 from nighttrack.stage import Stage
 
@@ -93,16 +94,16 @@ class GammaOptions:
 
     Attributes:
         mode: ``adaptive`` (per crop, from its mean) or ``fixed``.
-        gamma: the exponent in ``fixed`` mode (< 1 brightens).
+        gamma: the exponent in ``fixed`` mode (> 0; < 1 brightens).
         target: mean grey level the adaptive mode aims at, in (0, 1).
-        min_gamma, max_gamma: bounds of the adaptive exponent (1 = never darken).
+        min_gamma, max_gamma: bounds of the adaptive exponent (> 0; 1 = never darken).
     """
 
     mode: str = "adaptive"
-    gamma: float = 0.5
-    target: float = 0.45
-    min_gamma: float = 0.2
-    max_gamma: float = 1.0
+    gamma: float = field(default=0.5, metadata=in_range(0, None, open_lo=True))
+    target: float = field(default=0.45, metadata=in_range(0, 1, open_lo=True, open_hi=True))
+    min_gamma: float = field(default=0.2, metadata=in_range(0, None, open_lo=True))
+    max_gamma: float = field(default=1.0, metadata=in_range(0, None, open_lo=True))
 
 
 class GammaEnhancer(Stage):
@@ -132,9 +133,9 @@ class GammaEnhancer(Stage):
 
 @dataclass(frozen=True)
 class ClaheOptions:
-    """Options of the ``clahe`` stage: OpenCV ``clipLimit`` and tiles per side of the grid."""
+    """Options of the ``clahe`` stage: OpenCV ``clipLimit`` (> 0) and tiles per side of the grid."""
 
-    clip_limit: float = 2.0
+    clip_limit: float = field(default=2.0, metadata=in_range(0, None, open_lo=True))
     tiles: int = 8
 
 

@@ -7,21 +7,82 @@ source (file and block, or the options) and the key, e.g.::
 
     trackers/presets/siamrpnpp.yaml:alex (preset pysot, options): unknown key(s) penalty; valid: ...
     enhancer gamma options: gamma must be float; expected a number, got 'x'
+
+Numbers are checked too: a float field takes only finite values (``gamma=.nan`` is an error naming the
+option), and a field whose documentation gives a range carries it as metadata (:func:`in_range`, the
+metadata key :data:`RANGE`), checked on every value read::
+
+    lr: float = field(default=0.4, metadata=in_range(0, 1))    # lr in [0, 1]
+    gamma: float = field(default=0.5, metadata=in_range(0, None, open_lo=True))    # gamma > 0
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Iterable, Mapping
 from typing import Any, TypeVar
 
-from .errors import ConfigError
+from .errors import ConfigError, quote
 
 T = TypeVar("T")
 
 _MISSING = object()
+
+
+#: Field metadata key of a documented range: ``(lo, hi)``, inclusive, ``None`` for no bound.
+RANGE = "range"
+#: Field metadata key of which bounds of :data:`RANGE` are excluded: ``(lo open, hi open)``.
+RANGE_OPEN = "range_open"
+
+
+def in_range(
+    lo: float | None, hi: float | None, *, open_lo: bool = False, open_hi: bool = False
+) -> dict[str, Any]:
+    """Field metadata for a documented range: ``field(default=..., metadata=in_range(0, 1))``.
+
+    Bounds are inclusive unless ``open_lo`` / ``open_hi``; ``None`` is no bound. :func:`from_mapping`
+    refuses a value outside it with a one-line error naming the key and the range.
+    """
+    return {RANGE: (lo, hi), RANGE_OPEN: (open_lo, open_hi)}
+
+
+def range_text(f: dataclasses.Field) -> str:
+    """The range of a field in words, e.g. ``[0, 1]``, ``> 0``; ``""`` when it has none."""
+    if RANGE not in f.metadata:
+        return ""
+    lo, hi = f.metadata[RANGE]
+    open_lo, open_hi = f.metadata.get(RANGE_OPEN, (False, False))
+    if lo is not None and hi is not None:
+        return f"{'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}"
+    if lo is not None:
+        return f"{'>' if open_lo else '>='} {lo:g}"
+    if hi is not None:
+        return f"{'<' if open_hi else '<='} {hi:g}"
+    return ""
+
+
+def _check_number(f: dataclasses.Field, value: Any, source: str, noun: str) -> None:
+    """Finite floats (a NaN passes every comparison and scores nonsense) within the field's range."""
+    numbers = value if isinstance(value, tuple) else (value,)
+    for v in numbers:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ConfigError(f"{source}: {noun} {f.name} must be a finite number, got {v}")
+    if RANGE not in f.metadata:
+        return
+    lo, hi = f.metadata[RANGE]
+    open_lo, open_hi = f.metadata.get(RANGE_OPEN, (False, False))
+    for v in numbers:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            continue
+        below = lo is not None and (v <= lo if open_lo else v < lo)
+        above = hi is not None and (v >= hi if open_hi else v > hi)
+        if below or above:
+            where = range_text(f)
+            where = f"in {where}" if where[0] in "[(" else where
+            raise ConfigError(f"{source}: {noun} {f.name} must be {where}, got {v:g}")
 
 
 def _hints(cls: type) -> dict[str, Any]:
@@ -141,7 +202,8 @@ def from_mapping(
         lists -> tuples).
 
     Raises:
-        ConfigError: an unknown key, a value of the wrong type, or a field without default left out.
+        ConfigError: an unknown key, a value of the wrong type, a float that is NaN or infinite, a value
+            outside the field's documented range (:func:`in_range`), or a field without default left out.
     """
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
     valid = sorted(set(fields) - set(exclude))
@@ -159,7 +221,9 @@ def from_mapping(
             values[key] = _coerce(value, tp)
         except (TypeError, ValueError):
             name, desc = _describe(_optional(tp)[1])
-            raise ConfigError(f"{source}: {key} must be {name}; expected {desc}, got {value!r}") from None
+            got = quote(value)
+            raise ConfigError(f"{source}: {key} must be {name}; expected {desc}, got {got}") from None
+        _check_number(fields[key], values[key], source, noun)
     if base is not None:
         return dataclasses.replace(base, **values)  # type: ignore[type-var]
     missing = [

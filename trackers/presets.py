@@ -9,14 +9,14 @@ Unknown keys raise :class:`~nighttrack.errors.ConfigError`; unknown names raise 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from nighttrack.config import from_mapping
+from nighttrack.config import from_mapping, in_range
 from nighttrack.errors import ConfigError, UnknownNameError
 
 from .models import ModelConfig
@@ -33,7 +33,7 @@ class RPNParams:
         instance_size: search crop side in px (255 or 287).
         base_size: added to the score size (8 for R50/MobileNetV2, 0 for AlexNet).
         context_amount: context margin as a fraction of (w + h) (0.5).
-        penalty_k: scale/ratio change penalty strength.
+        penalty_k: scale/ratio change penalty strength (>= 0).
         window_influence: weight of the cosine (Hann) window in [0, 1].
         lr: box-size update rate in [0, 1].
         stride: total network stride in px (8).
@@ -45,9 +45,9 @@ class RPNParams:
     instance_size: int = 255
     base_size: int = 8
     context_amount: float = 0.5
-    penalty_k: float = 0.04
-    window_influence: float = 0.44
-    lr: float = 0.4
+    penalty_k: float = field(default=0.04, metadata=in_range(0, None))
+    window_influence: float = field(default=0.44, metadata=in_range(0, 1))
+    lr: float = field(default=0.4, metadata=in_range(0, 1))
     stride: int = 8
     ratios: tuple[float, ...] = (0.33, 0.5, 1.0, 2.0, 3.0)
     scales: tuple[float, ...] = (8.0,)
@@ -68,7 +68,7 @@ class CARParams:
             as (instance - exemplar) // stride + 1 + 8 unless ``official`` is set.
         region_s, region_l: fractions of the exemplar size bounding the coarse ltrb (0.1, 0.44).
         hanming: use the Hann window.
-        lr, penalty_k, window_lr: the per-dataset hp row.
+        lr, penalty_k, window_lr: the per-dataset hp row (lr and window_lr in [0, 1], penalty_k >= 0).
     """
 
     exemplar_size: int = 127
@@ -79,9 +79,9 @@ class CARParams:
     region_s: float = 0.1
     region_l: float = 0.44
     hanming: bool = True
-    lr: float = 0.4
-    penalty_k: float = 0.2
-    window_lr: float = 0.3
+    lr: float = field(default=0.4, metadata=in_range(0, 1))
+    penalty_k: float = field(default=0.2, metadata=in_range(0, None))
+    window_lr: float = field(default=0.3, metadata=in_range(0, 1))
 
 
 @dataclass(frozen=True)

@@ -16,13 +16,14 @@ reproduced: the CUDA-only loading and crop (``load_pretrain`` maps to ``torch.cu
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import torch
 from torch import nn
 
+from nighttrack.config import in_range
 from nighttrack.errors import ConfigError
 from nighttrack.types import TrackResult
 
@@ -46,7 +47,7 @@ class BANParams:
         instance_size: search crop side in px (255).
         base_size: added to the score size (8 for ResNet-50: 25 x 25 at 255, 29 x 29 at 287).
         context_amount: context margin as a fraction of (w + h) (0.5).
-        penalty_k: scale/ratio change penalty strength.
+        penalty_k: scale/ratio change penalty strength (>= 0).
         window_influence: weight of the cosine (Hann) window in [0, 1].
         lr: box-size update rate in [0, 1].
         stride: point stride in px (``POINT.STRIDE``, 8).
@@ -56,9 +57,9 @@ class BANParams:
     instance_size: int = 255
     base_size: int = 8
     context_amount: float = 0.5
-    penalty_k: float = 0.14
-    window_influence: float = 0.45
-    lr: float = 0.30
+    penalty_k: float = field(default=0.14, metadata=in_range(0, None))
+    window_influence: float = field(default=0.45, metadata=in_range(0, 1))
+    lr: float = field(default=0.30, metadata=in_range(0, 1))
     stride: int = 8
 
     @property

@@ -18,7 +18,7 @@ and the CUDA-only calls. See ``docs/trackers.md`` (SiamGAT).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from nighttrack.config import in_range
 from nighttrack.crop import context_size
 from nighttrack.errors import ConfigError
 from nighttrack.types import Box, TrackResult
@@ -57,9 +58,9 @@ class GATParams:
         hanming: mix the Hann window into the coarse score.
         cls_bias: added to the foreground probability before everything else (0.05, the official
             ``_convert_cls``); it also raises the size update rate.
-        lr: size update rate (``TRACK.LR`` 0.4; per-dataset rows in the presets).
-        penalty_k: scale/ratio change penalty (``TRACK.PENALTY_K`` 0.04).
-        window_influence: Hann window weight (``TRACK.WINDOW_INFLUENCE`` 0.44).
+        lr: size update rate in [0, 1] (``TRACK.LR`` 0.4; per-dataset rows in the presets).
+        penalty_k: scale/ratio change penalty, >= 0 (``TRACK.PENALTY_K`` 0.04).
+        window_influence: Hann window weight in [0, 1] (``TRACK.WINDOW_INFLUENCE`` 0.44).
     """
 
     exemplar_size: int = 127
@@ -73,9 +74,9 @@ class GATParams:
     region_l: float = 0.44
     hanming: bool = True
     cls_bias: float = 0.05
-    lr: float = 0.4
-    penalty_k: float = 0.04
-    window_influence: float = 0.44
+    lr: float = field(default=0.4, metadata=in_range(0, 1))
+    penalty_k: float = field(default=0.04, metadata=in_range(0, None))
+    window_influence: float = field(default=0.44, metadata=in_range(0, 1))
 
     @property
     def derived_score_size(self) -> int:

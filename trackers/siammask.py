@@ -27,7 +27,7 @@ and docs/trackers.md for the list); the crashes of the official code on today's 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import cv2
@@ -35,6 +35,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from nighttrack.config import in_range
 from nighttrack.crop import context_size, crop_window
 from nighttrack.errors import ConfigError
 from nighttrack.types import Box, TrackResult
@@ -59,7 +60,7 @@ class MaskParams(RPNParams):
     lr 0.32, mask threshold 0.15) are the variant's ``track`` block in ``presets/siammask.yaml``.
 
     Attributes:
-        mask_threshold: mask probability above which a frame pixel is target (pysot
+        mask_threshold: mask probability (in [0, 1]) above which a frame pixel is target (pysot
             ``TRACK.MASK_THERSHOLD``, spelt so in the code).
         min_mask_area: area in frame px^2 the largest contour must exceed for the mask to give the
             polygon (hard-coded 100 in the official tracker); below it the RPN box's corners are used.
@@ -68,8 +69,8 @@ class MaskParams(RPNParams):
             report).
     """
 
-    mask_threshold: float = 0.30
-    min_mask_area: float = 100.0
+    mask_threshold: float = field(default=0.30, metadata=in_range(0, 1))
+    min_mask_area: float = field(default=100.0, metadata=in_range(0, None))
     box_mode: str = "rotated"
 
 

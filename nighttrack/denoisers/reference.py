@@ -12,12 +12,12 @@ a perfect denoiser gives the tracker on calibrated SynthDark (docs/denoisers.md)
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import torch
 
-from ..config import from_mapping
+from ..config import from_mapping, in_range
 from ..errors import InputContractError
 from ..registry import Entry, resolve
 from ..stage import Stage, bgr_to_tensor, tensor_to_bgr
@@ -63,7 +63,7 @@ class UnsharpOptions:
     """
 
     amount: float = 0.5
-    sigma: float = 1.0
+    sigma: float = field(default=1.0, metadata=in_range(0, None, open_lo=True))
 
 
 #: Rec. 601 luma weights of R, G, B (what OpenCV's YCrCb uses).

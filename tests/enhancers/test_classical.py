@@ -69,8 +69,8 @@ def test_classical_take_no_weights_and_bad_options():
         build_enhancer("clahe", weights="x.pth")
     with pytest.raises(InputContractError, match="gamma mode"):
         build_enhancer("gamma", mode="auto")
-    with pytest.raises(InputContractError, match="clahe"):
-        build_enhancer("clahe", clip_limit=0.0)
+    with pytest.raises(ConfigError, match="clahe options: option clip_limit must be > 0, got 0"):
+        build_enhancer("clahe", clip_limit=0.0)  # its documented range, checked where options are read
     assert torch.equal(build_enhancer("none")(synthetic_dark()), synthetic_dark())
 
 
