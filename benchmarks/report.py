@@ -26,7 +26,7 @@ from .audit import groundtruth_note
 from .benchmark import Benchmark, load_benchmark
 from .evaluation import ALL, TrackerEval, evaluate_tracker
 from .rules import Rule, get_rule
-from .tables import DECIMALS, text_table
+from .tables import DECIMALS, latex_escape, text_table
 
 log = logging.getLogger(__name__)
 
@@ -48,12 +48,6 @@ def _eval_dict(ev: TrackerEval) -> dict:
         "norm_precision_curve": ev.norm_precision_curve.tolist(),
         "frames": ev.frames,
     }
-
-
-def _latex_escape(text: str) -> str:
-    for a, b in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("%", r"\%"), ("&", r"\&"), ("#", r"\#")):
-        text = text.replace(a, b)
-    return text
 
 
 @dataclass
@@ -181,8 +175,9 @@ class Report:
         view = self.view(attribute)
         cols = ("success_auc", "precision_20", "norm_precision_20")
         best = {c: max((round(getattr(e, c), DECIMALS) for e in view.values()), default=None) for c in cols}
+        where = f"{self.benchmark} ({attribute}), rule {self.rule}"
         lines = [
-            f"% OPE on {self.benchmark} ({attribute}), rule {self.rule}",
+            f"% OPE on {latex_escape(where)}",
             r"\begin{tabular}{lccc}",
             r"\toprule",
             r"Tracker & Succ. & Prec. & Norm. Prec. \\",
@@ -193,7 +188,7 @@ class Report:
             for c in cols:
                 v = round(getattr(ev, c), DECIMALS)
                 cells.append(rf"\textbf{{{v:.{DECIMALS}f}}}" if v == best[c] else f"{v:.{DECIMALS}f}")
-            lines.append(f"{_latex_escape(name)} & " + " & ".join(cells) + r" \\")
+            lines.append(f"{latex_escape(name)} & " + " & ".join(cells) + r" \\")
         lines += [r"\bottomrule", r"\end{tabular}"]
         return "\n".join(lines) + "\n"
 

@@ -6,6 +6,7 @@ importing the report, which imports the audit and the plots.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 
 #: Decimals printed in tables (pysot's ``{:.3f}``); JSON and CSV keep full precision.
@@ -24,3 +25,26 @@ def text_table(headers: Sequence[str], rows: Iterable[Sequence[str]], title: str
 
     out = ([title] if title else []) + [line, fmt(headers), line] + [fmt(r) for r in rows] + [line]
     return "\n".join(out)
+
+
+#: LaTeX's special characters and what stands for each in text mode.
+_LATEX = {
+    "\\": r"\textbackslash{}",
+    "{": r"\{",
+    "}": r"\}",
+    "$": r"\$",
+    "&": r"\&",
+    "%": r"\%",
+    "#": r"\#",
+    "_": r"\_",
+    "~": r"\textasciitilde{}",
+    "^": r"\textasciicircum{}",
+}
+_LATEX_RE = re.compile("|".join(re.escape(c) for c in _LATEX))
+
+
+def latex_escape(text: str) -> str:
+    """``text`` safe in LaTeX text mode: ``\\ { } $ & % # _ ~ ^`` escaped in one pass, line breaks as
+    spaces (a name can never end a comment or a table row early)."""
+    text = " ".join(str(text).splitlines())
+    return _LATEX_RE.sub(lambda m: _LATEX[m.group(0)], text)

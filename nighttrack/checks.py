@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
-from .errors import InputContractError
+from .errors import InputContractError, quote
 
 
 def check_image_tensor(x: torch.Tensor, name: str = "input", check_range: bool = True) -> None:
@@ -55,9 +55,9 @@ def check_box(box: Sequence[float], frame_shape: Sequence[int] | None = None, na
     try:
         values = tuple(float(v) for v in box)
     except (TypeError, ValueError) as exc:
-        raise InputContractError(f"{name}: expected four numbers (x, y, w, h), got {box!r}") from exc
+        raise InputContractError(f"{name}: expected four numbers (x, y, w, h), got {quote(box)}") from exc
     if len(values) != 4 or not all(np.isfinite(values)):
-        raise InputContractError(f"{name}: expected four finite numbers (x, y, w, h), got {box!r}")
+        raise InputContractError(f"{name}: expected four finite numbers (x, y, w, h), got {quote(box)}")
     x, y, w, h = values
     if w <= 0 or h <= 0:
         raise InputContractError(f"{name}: width and height must be > 0, got w={w:g}, h={h:g}")

@@ -27,7 +27,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from . import __version__
-from .errors import NightTrackError, Terminated, os_error_message
+from .errors import NightTrackError, Terminated, os_error_message, shorten_message
 
 #: subcommand -> module under nighttrack.commands (the order is the order of ``--help``).
 COMMANDS: dict[str, str] = {
@@ -192,7 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if _debug(args):
             raise
         if isinstance(exc, NightTrackError):
-            print(f"nighttrack: error: {exc}", file=sys.stderr)
+            print(f"nighttrack: error: {shorten_message(str(exc))}", file=sys.stderr)
             return 2
         if isinstance(exc, BrokenPipeError) and exc.filename is None:  # `nighttrack ... | head`: quietly
             try:
@@ -202,11 +202,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 141
         if isinstance(exc, OSError):
             message, status = os_error_message(exc)
-            print(f"nighttrack: error: {message}", file=sys.stderr)
+            print(f"nighttrack: error: {shorten_message(message)}", file=sys.stderr)
             return status
         where = write_traceback(exc, args, argv)
         tail = f"the full traceback is in {where}" if where else "rerun with --debug for the traceback"
-        print(f"nighttrack: unexpected error: {_one_line(exc)} ({tail})", file=sys.stderr)
+        print(f"nighttrack: unexpected error: {shorten_message(_one_line(exc))} ({tail})", file=sys.stderr)
         return 1
     finally:
         restore_signals()

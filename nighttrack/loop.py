@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import check_box
-from .errors import InputContractError, NightTrackError
+from .errors import InputContractError, NightTrackError, shorten_message
 from .types import Tracker, TrackSequence
 
 log = logging.getLogger(__name__)
@@ -53,8 +53,8 @@ def one_line(exc: BaseException) -> str:
     """An exception as one line: nighttrack's own message, or ``Type: first line`` for the others."""
     text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
     if isinstance(exc, NightTrackError):
-        return text or type(exc).__name__
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+        return shorten_message(text or type(exc).__name__)
+    return shorten_message(f"{type(exc).__name__}: {text}" if text else type(exc).__name__)
 
 
 def run_sequence(

@@ -29,7 +29,7 @@ from .chain_options import (
     parse_options,
     run_spec,
 )
-from .run_options import add_run_arguments, run_on_benchmark
+from .run_options import add_run_arguments, check_run_arguments, run_on_benchmark
 
 HELP = "run the chains of the paper's ablation (day, raw, baseline, MKCR only, NRTC only, full CGD)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -269,10 +269,7 @@ def format_csv(rows: list[dict]) -> str:
 def format_latex(rows: list[dict], caption: str) -> str:
     """A ``table`` environment: Chain, Prec., Δp (%), Succ., Δs (%); intervals in small type."""
 
-    def esc(text: str) -> str:
-        for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#")):
-            text = text.replace(a, b)
-        return text
+    from nighttrack.benchmarks.tables import latex_escape as esc
 
     def delta(row: dict, col: str) -> str:
         interval = _interval(row.get(f"d{col[0]}_ci"))
@@ -340,6 +337,7 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.benchmarks import evaluate_tracker, pool_evals
     from nighttrack.errors import InputContractError
 
+    check_run_arguments(args)
     if args.bootstrap < 0:
         raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     if args.pool and args.sequences:

@@ -10,7 +10,7 @@ from pathlib import Path
 from nighttrack.errors import NightTrackError
 
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
-from .run_options import add_run_arguments, run_on_benchmark, select_sequences
+from .run_options import add_run_arguments, check_run_arguments, run_on_benchmark, select_sequences
 
 HELP = "run a chain (enhancer -> denoiser -> tracker) over a benchmark and report OPE scores"
 DESCRIPTION = (
@@ -123,6 +123,7 @@ def chain_steps(spec, results_root: Path, benchmark_name: str) -> list[tuple[str
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    check_run_arguments(args)  # before any work
     torch.set_num_threads(max(1, args.threads))
     spec = run_spec(args)
     benchmark = load_benchmark_arg(args)

@@ -31,6 +31,17 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
 
 
+def check_run_arguments(args: argparse.Namespace) -> None:
+    """Refuse run options that contradict each other (one of them would be ignored without a word)."""
+    from nighttrack.errors import InputContractError
+
+    if getattr(args, "scheduler", None) and getattr(args, "executor", "process") != "dask":
+        raise InputContractError(
+            f"--scheduler is only used with --executor dask (got --executor {args.executor}); "
+            "add --executor dask or drop --scheduler"
+        )
+
+
 def select_sequences(benchmark, names: list[str] | None) -> list:
     """The benchmark's sequences, or those named (each checked: an unknown name lists the valid ones)."""
     if not names:
@@ -45,6 +56,7 @@ def run_on_benchmark(spec, benchmark, args: argparse.Namespace, name: str | None
     """
     from nighttrack.runner import run_benchmark
 
+    check_run_arguments(args)
     run_name = name or spec.run_name
     record = spec.describe(tracker)
     return run_benchmark(

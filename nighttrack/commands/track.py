@@ -125,10 +125,15 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from nighttrack.checks import check_box
+    from nighttrack.errors import InputContractError
     from nighttrack.io import atomic_write_text
 
     from .frame_sources import open_source, parse_init, source_label
 
+    if args.max_frames is not None and args.max_frames < 1:
+        raise InputContractError(f"--max-frames: expected an integer >= 1, got {args.max_frames}")
+    if not (math.isfinite(args.fps) and args.fps > 0):
+        raise InputContractError(f"--fps: expected a frame rate > 0 (frames per second), got {args.fps:g}")
     torch.set_num_threads(max(1, args.threads))
     init_box = parse_init(args.init)
     spec = run_spec(args)
