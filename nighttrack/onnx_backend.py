@@ -664,9 +664,12 @@ def read_manifest(folder: str | os.PathLike) -> dict[str, Any]:
         raise MissingDataError(
             f"{path}: not an export folder (no {MANIFEST}); make one with nighttrack export"
         )
+    from .io import read_input_text
+
+    text = read_input_text(path, "export manifest")
     try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except ValueError as exc:
+        manifest = json.loads(text)
+    except (ValueError, RecursionError) as exc:
         raise DataFormatError(f"{path}: not valid JSON ({exc}); export again") from None
     if manifest.get("format") != FORMAT:
         raise DataFormatError(

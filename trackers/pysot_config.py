@@ -71,11 +71,14 @@ def _check(d: dict, allowed: set[str], where: str) -> None:
 
 def read_pysot_config(path: str | Path) -> Variant:
     """The :class:`~nighttrack.trackers.presets.Variant` described by a pysot config.yaml."""
+    from nighttrack.io import read_input_text
+
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise MissingDataError(f"{path}: pysot config not found")
+    text = read_input_text(path, "pysot config")  # a regular file of a sane size, UTF-8
     try:
-        cfg: dict[str, Any] = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        cfg: dict[str, Any] = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
     src = str(path)

@@ -42,9 +42,11 @@ def current_version() -> int:
 
 def read_manifest(root: str | os.PathLike) -> dict[str, Any] | None:
     """The folder's manifest, or ``None`` when it is absent or unreadable."""
+    from nighttrack.io import read_input_text
+
     try:
-        data = json.loads((Path(root) / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_input_text(Path(root) / MANIFEST, "SynthDark manifest"))
+    except (OSError, ValueError, RecursionError):  # not there, not a regular file, not JSON
         return None
     return data if isinstance(data, dict) else None
 
@@ -90,9 +92,11 @@ def _frames_problem(folder: Path, n: int) -> str | None:
 
 
 def _lines(path: Path) -> int | None:
+    from nighttrack.io import read_input_text
+
     try:
-        return len(path.read_text(encoding="utf-8").splitlines())
-    except OSError:
+        return len(read_input_text(path, "annotation file").splitlines())
+    except (OSError, ValueError):  # not there, not a regular file, not text
         return None
 
 

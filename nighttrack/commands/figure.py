@@ -321,12 +321,14 @@ def read_bench(path: Path) -> list[tuple[str | None, dict[str, float]]]:
     import json
 
     from nighttrack.errors import DataFormatError, MissingDataError
+    from nighttrack.io import read_input_text
 
-    if not path.is_file():
+    if not path.exists():
         raise MissingDataError(f"{path}: bench JSON not found (--bench)")
+    text = read_input_text(path, "bench JSON")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except ValueError as exc:
+        data = json.loads(text)
+    except (ValueError, RecursionError) as exc:
         raise DataFormatError(f"{path}: not JSON ({exc})") from None
     shape = ("expected a `nighttrack bench --json` object (run_name, stages: {name: {search_ms}}), a list of "
              "them, or a {stage: {search_ms: ms}} object")  # fmt: skip
