@@ -113,8 +113,7 @@ def _check_stat(st: os.stat_result, path: str, what: str, max_bytes: int) -> Non
         raise DataFormatError(f"{path}: {what} is {kind}, not a regular file")
     if st.st_size > max_bytes:
         raise DataFormatError(
-            f"{path}: {what} is {_size_text(st.st_size)}, more than the {_size_text(max_bytes)} "
-            f"a {what} may be"
+            f"{path}: {what} is {_size_text(st.st_size)}, larger than the {_size_text(max_bytes)} limit"
         )
 
 
@@ -140,15 +139,16 @@ def check_input_file(path: str | os.PathLike, what: str = "file", max_bytes: int
 def read_input_bytes(path: str | os.PathLike, what: str = "file", max_bytes: int = MAX_TEXT_BYTES) -> bytes:
     """The bytes of an input file, after checking it is a regular file of at most ``max_bytes``.
 
-    The file is opened without blocking (a FIFO is refused, not waited on) and checked on the open
-    descriptor (no race with a swapped path); at most ``max_bytes`` are ever read.
+    The path is checked (:func:`check_input_file`), then opened without blocking (a FIFO swapped in
+    meanwhile is refused, not waited on) and checked again on the open descriptor; at most ``max_bytes``
+    are ever read.
 
     Raises:
         MissingDataError: nothing there.
         DataFormatError: not a regular file, or larger than ``max_bytes``.
         OSError: any other failure to open or read (permission denied, I/O error), with the path.
     """
-    text = os.fspath(path)
+    text = os.fspath(check_input_file(path, what, max_bytes))  # a device is never even opened
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0)
     try:
         fd = os.open(text, flags)
@@ -166,7 +166,7 @@ def read_input_bytes(path: str | os.PathLike, what: str = "file", max_bytes: int
             chunks.append(block)
             size += len(block)
         if size > max_bytes:  # grew while being read
-            raise DataFormatError(f"{text}: {what} is more than the {_size_text(max_bytes)} a {what} may be")
+            raise DataFormatError(f"{text}: {what} is larger than the {_size_text(max_bytes)} limit")
         return b"".join(chunks)
     except OSError as exc:
         _name_path(exc, Path(text))

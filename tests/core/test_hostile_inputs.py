@@ -85,7 +85,7 @@ def test_link_to_dev_zero_is_refused_before_reading(tmp_path):
 def test_size_cap_folder_and_missing(tmp_path, monkeypatch):
     big = tmp_path / "big.txt"
     big.write_bytes(b"1,2,3,4\n" * 100)
-    with pytest.raises(DataFormatError, match=r"big\.txt: annotation is 800 bytes, more than the 100 bytes"):
+    with pytest.raises(DataFormatError, match=r"big\.txt: annotation is 800 bytes, larger than the 100 b"):
         read_input_bytes(big, "annotation", max_bytes=100)
     assert read_input_bytes(big, "annotation", max_bytes=800) == b"1,2,3,4\n" * 100
     with pytest.raises(DataFormatError, match="is a folder"):
