@@ -211,8 +211,8 @@ def test_unsharp_sharpens_luma_only():
     assert torch.allclose(out[:, 2] - out[:, 1], x[:, 2] - x[:, 1], atol=1e-6)
     flat = torch.full((1, 3, 9, 9), 0.4)
     assert torch.allclose(stage(flat), flat) and torch.equal(build_denoiser("unsharp", amount=0.0)(x), x)
-    with pytest.raises(InputContractError, match="sigma"):
-        build_denoiser("unsharp", sigma=0)
+    with pytest.raises(ConfigError, match="denoiser unsharp: option sigma must be > 0, got 0"):
+        build_denoiser("unsharp", sigma=0)  # its documented range, checked where options are read
 
 
 @pytest.mark.parametrize("name,opts", [("dncnn", {"depth": 4, "features": 8}), ("restormer", {"dim": 8})])
