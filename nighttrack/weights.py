@@ -142,6 +142,10 @@ def resolve_weights(
     path = Path(text).expanduser()
     if path.is_file():
         return path
+    if path.exists():  # a folder named x.pth, a FIFO, a device: say what it is
+        from .io import MAX_CHECKPOINT_BYTES, check_input_file  # numpy: not imported to list the tables
+
+        check_input_file(path, f"{kind} weights file", MAX_CHECKPOINT_BYTES)
     if text in table:
         spec = table[text]
         bundled = _bundled_path(spec)
@@ -201,6 +205,11 @@ def load_state_dict_file(path: str | os.PathLike) -> Any:
     import torch
 
     path = Path(path)
+    if not path.exists():
+        raise MissingWeightsError(f"checkpoint not found: {path}")
+    from .io import MAX_CHECKPOINT_BYTES, check_input_file
+
+    check_input_file(path, "checkpoint", MAX_CHECKPOINT_BYTES)  # a FIFO, a device, a folder: refused
     try:
         if path.suffix == ".safetensors":
             from safetensors.torch import load_file
@@ -352,9 +361,36 @@ def resolve_family_weights(
     return path
 
 
+def check_finite_state(state: Mapping[str, torch.Tensor], source: str = "checkpoint") -> None:
+    """Refuse a state_dict with NaN or infinite values: a network built from it scores nonsense that looks
+    plausible (a frozen box), so the error names the file, the first bad key and how many there are.
+
+    Raises:
+        CheckpointError: naming ``source`` and the first floating tensor that is not finite.
+    """
+    import torch
+
+    bad = [
+        k
+        for k, v in state.items()
+        if isinstance(v, torch.Tensor) and v.is_floating_point() and not bool(torch.isfinite(v).all())
+    ]
+    if bad:
+        v = state[bad[0]].float()
+        what = "NaN" if bool(torch.isnan(v).any()) else "infinite"
+        more = f" (and {len(bad) - 1} more tensors)" if len(bad) > 1 else ""
+        raise CheckpointError(
+            f"{source}: {what} values in '{bad[0]}'{more}; the checkpoint is corrupt or from a diverged "
+            "training: use another one"
+        )
+
+
 def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
-    """The flat state_dict of a checkpoint file, whatever its container (:func:`unwrap_state_dict`)."""
-    return unwrap_state_dict(load_state_dict_file(path), source=str(path))
+    """The flat state_dict of a checkpoint file, whatever its container (:func:`unwrap_state_dict`),
+    checked to hold only finite values (:func:`check_finite_state`)."""
+    state = unwrap_state_dict(load_state_dict_file(path), source=str(path))
+    check_finite_state(state, str(path))
+    return state
 
 
 def load_state(
