@@ -60,6 +60,14 @@ def patch_planes(patch: np.ndarray, rgb: bool = False, device: torch.device | st
     return src if src.device == device else src.to(device)
 
 
+def run_stage(stage: nn.Module, x: torch.Tensor) -> torch.Tensor:
+    """One stage as the chain calls it: a :class:`Stage` with the default ``forward`` through
+    ``forward_trusted`` (the chain's input is u / 255 and each stage's output is in [0, 1], so the range
+    check is not repeated), any other module directly. ``x``: N x 3 x H x W, [0, 1]."""
+    trusted = isinstance(stage, Stage) and type(stage).forward is Stage.forward
+    return stage.forward_trusted(x) if trusted else stage(x)
+
+
 class StageChain(nn.Module):
     """Stages applied to tracker crops.
 
@@ -177,9 +185,7 @@ class StageChain(nn.Module):
         """The stages on ``x`` (RGB [0, 1]), back to BGR 0-255 float32."""
         with self._autocast(x.device):
             for stage in stages:
-                # the chain's input is u / 255 and each stage's output is in [0, 1]: no range check again
-                trusted = isinstance(stage, Stage) and type(stage).forward is Stage.forward
-                x = stage.forward_trusted(x) if trusted else stage(x)
+                x = run_stage(stage, x)
         return self._to_bgr(x)
 
     @torch.inference_mode()

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -44,6 +45,38 @@ COMMANDS: dict[str, str] = {
     "enhance": "enhance",
     "denoise-eval": "denoise_eval",
 }
+
+
+#: Sphinx roles (``:class:`~a.b.C```) and literals (````x````) as the docstrings write them.
+_ROLE = re.compile(r":[a-z]+:`~?([^`]+)`")
+_LITERAL = re.compile(r"``([^`]+)``")
+
+
+def plain_help(text: str | None) -> str | None:
+    """A help text without the docstrings' markup: ````x```` -> ``x``, ``:func:`~a.b.f``` -> ``f``
+    (the last dotted part after ``~``, else the whole target), ```x``` -> ``'x'``."""
+    if not text or text == argparse.SUPPRESS:
+        return text
+
+    def role(m: re.Match) -> str:
+        target = m.group(1)
+        return target.rsplit(".", 1)[-1] if m.group(0).split("`", 1)[1].startswith("~") else target
+
+    text = _ROLE.sub(role, text)
+    text = _LITERAL.sub(r"\1", text)
+    return re.sub(r"`([^`]+)`", r"'\1'", text)
+
+
+def _plain_parser(parser: argparse.ArgumentParser) -> None:
+    """:func:`plain_help` on a parser's description and every option's help, sub-parsers included."""
+    parser.description = plain_help(parser.description)
+    for action in parser._actions:
+        action.help = plain_help(action.help)
+        if isinstance(action, argparse._SubParsersAction):
+            for choice in action._choices_actions:
+                choice.help = plain_help(choice.help)
+            for sub in dict.fromkeys(action.choices.values()):
+                _plain_parser(sub)
 
 
 def _command_module(name: str):
@@ -74,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
         module.add_arguments(p)
         p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
         p.set_defaults(_run=module.run)
+    _plain_parser(parser)
     return parser
 
 

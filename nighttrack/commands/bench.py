@@ -139,6 +139,7 @@ def time_precisions(
     """
     import torch
 
+    from nighttrack.chain import run_stage
     from nighttrack.precision import EMULATED_BF16_SLOWDOWN, precisions_for
 
     out: dict[str, dict[str, Any]] = {}
@@ -165,14 +166,40 @@ def time_precisions(
         for stage in chain.search_stages if chain is not None else ():
             name = getattr(stage, "name", type(stage).__name__)
             with torch.inference_mode(), _autocast(precision, spec.device):
-                stages[name] = median_ms(lambda s=stage: s(crop), reps, min(warmup, reps))
+                stages[name] = median_ms(lambda s=stage: run_stage(s, crop), reps, min(warmup, reps))
         row.update(stages=stages, step_ms=step_ms(tracker, use, box, warmup))
     return out
 
 
-def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
-    """ms per template and per search crop for each search-chain stage and for the whole chain."""
+def interleaved_ms(fns: dict[Any, Any], repeats: int, warmup: int) -> dict[Any, float]:
+    """Median wall ms of each ``fn()`` over ``repeats`` rounds after ``warmup`` rounds; each round calls
+    every function once, in turn, so that a load drifting on a shared machine hits them all alike (timed
+    one block after the other, the parts of a chain can add up to more, or less, than the chain)."""
     import torch
+
+    sync = torch.cuda.synchronize if torch.cuda.is_available() and torch.cuda.is_initialized() else None
+    times: dict[Any, list[float]] = {name: [] for name in fns}
+    for i in range(warmup + max(1, repeats)):
+        for name, fn in fns.items():
+            if sync:
+                sync()
+            tic = time.perf_counter()
+            fn()
+            if sync:
+                sync()
+            if i >= warmup:
+                times[name].append((time.perf_counter() - tic) * 1000.0)
+    return {name: statistics.median(t) for name, t in times.items()}
+
+
+def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
+    """ms per template and per search crop for each search-chain stage and for the whole chain.
+
+    Each stage is timed as the chain calls it (:func:`nighttrack.chain.run_stage`: without the input
+    range check the chain skips), interleaved with the whole chain on the same crop size."""
+    import torch
+
+    from nighttrack.chain import run_stage
 
     out: dict[str, Any] = {"stages": {}, "chain": None}
     if chain is None:
@@ -182,18 +209,19 @@ def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, w
         kind: torch.rand(1, 3, s, s, generator=gen).to(device)
         for kind, s in zip(("template", "search"), sizes)
     }
-    for stage in chain.search_stages:
-        name = getattr(stage, "name", type(stage).__name__)
-        row = {}
-        for kind, crop in crops.items():
-            with torch.inference_mode(), _autocast(chain.precision, device):
-                row[f"{kind}_ms"] = median_ms(lambda s=stage, c=crop: s(c), repeats, warmup)
-        out["stages"][name] = row
-    bgr255 = {kind: c * 255.0 for kind, c in crops.items()}
-    out["chain"] = {
-        f"{kind}_ms": median_ms(lambda k=kind: chain(bgr255[k], k), repeats, warmup)
-        for kind in ("template", "search")
-    }
+    names = [getattr(stage, "name", type(stage).__name__) for stage in chain.search_stages]
+    out["chain"] = {}
+    for kind, crop in crops.items():
+        bgr255 = crop * 255.0
+        fns: dict[str | None, Any] = {
+            name: (lambda s=stage, c=crop: run_stage(s, c)) for name, stage in zip(names, chain.search_stages)
+        }
+        fns[None] = lambda k=kind, c=bgr255: chain(c, k)  # the whole chain (None: no stage's name)
+        with torch.inference_mode(), _autocast(chain.precision, device):
+            ms = interleaved_ms(fns, repeats, warmup)
+        for name in names:
+            out["stages"].setdefault(name, {})[f"{kind}_ms"] = ms[name]
+        out["chain"][f"{kind}_ms"] = ms[None]
     return out
 
 
@@ -312,13 +340,9 @@ def measure(
     )
     loaded = [short.frame(i) for i in range(n)]
     box = short.init_box
-    with_chain = step_ms(tracker, loaded, box, warmup)
     # an export folder holds one chain: the tracker alone under ONNX Runtime comes from the cache
-    bare_spec = spec.replace(enhancer="none", denoiser="none", onnx_dir=None)
-    bare = bare_spec.build_tracker() if chain is not None else tracker
-    without = step_ms(bare, loaded, box, warmup) if chain is not None else with_chain
-    result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
     if chain is not None:
+        bare = spec.replace(enhancer="none", denoiser="none", onnx_dir=None).build_tracker()
         names = ("tracker alone", f"chain ({'+'.join(chain.names('search'))})")
         passes = max(1, min(3, repeats))
         result["per_frame"] = per_frame(
@@ -330,10 +354,15 @@ def measure(
             result["machine"].get("cores"),
             gpu=torch_device_type(spec.device) == "cuda",
         )
-    share = {name: row["search_ms"] / with_chain for name, row in result["stages"].items()}
-    share["tracker"] = without / with_chain
-    share["other"] = max(0.0, 1.0 - sum(share.values()))
-    result["share_of_step"] = share
+        # the two steps from the same interleaved passes, so that their ratio is not a load drift
+        without, with_chain = (result["per_frame"]["parts"][n]["frame_wall_ms"] for n in names)
+    else:
+        with_chain = without = step_ms(tracker, loaded, box, warmup)
+    result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
+    result["share_of_step"] = share_of_step(result)
+    result["stage_share_of_step"] = {
+        name: row["search_ms"] / with_chain for name, row in result["stages"].items()
+    }
     known = {
         "precision": spec.resolved_precision,
         "stages": {name: row["search_ms"] for name, row in result["stages"].items()},
@@ -355,6 +384,17 @@ def measure(
         "tracker_fps": n / float(times.sum()),
     }
     return result
+
+
+def share_of_step(r: dict[str, Any]) -> dict[str, float]:
+    """The tracker step with the chain (measured) split into parts that add up to 1: ``chain`` (the whole
+    chain on a search crop, measured as one call), ``tracker`` (the step without the chain, measured)
+    and ``other``, the difference (the chain's uint8 patch conversion, and timing noise: it can be a
+    little below 0)."""
+    step = r["step_ms"]["with_chain"]
+    chain = r["chain"]["search_ms"] / step if r.get("chain") else 0.0
+    tracker = r["step_ms"]["without_chain"] / step
+    return {"chain": chain, "tracker": tracker, "other": 1.0 - chain - tracker}
 
 
 def format_header(r: dict[str, Any]) -> list[str]:
@@ -394,25 +434,36 @@ def format_result(r: dict[str, Any]) -> str:
     resolved = r.get("resolved_precision", r["precision"])
     mode = r["precision"] if resolved == r["precision"] else f"{r['precision']} ({resolved})"
     lines += [f"{r['run_name']} on {r['device']} {mode}, medians of {r['repeats']} calls"]
-    header = f"{'part':<16}{f'template {t} (ms)':>20}{f'search {s} (ms)':>18}{'share of step':>16}"
+    w = 26
+    header = f"{'part':<{w}}{f'template {t} (ms)':>20}{f'search {s} (ms)':>18}{'share of step':>16}"
     lines += [header, "-" * len(header)]
-    share = r["share_of_step"]
-    for name, row in r["stages"].items():
-        lines.append(
-            f"{name:<16}{row['template_ms']:>20.3f}{row['search_ms']:>18.3f}{share[name] * 100:>15.1f}%"
-        )
+    share, st = r["share_of_step"], r["step_ms"]
+    stage_share = r.get("stage_share_of_step", {})
     if r["chain"]:
         c = r["chain"]
-        lines.append(f"{'whole chain':<16}{c['template_ms']:>20.3f}{c['search_ms']:>18.3f}")
-    st = r["step_ms"]
+        lines.append(
+            f"{'whole chain (measured)':<{w}}{c['template_ms']:>20.3f}{c['search_ms']:>18.3f}"
+            f"{share['chain'] * 100:>15.1f}%"
+        )
+        for name, row in r["stages"].items():
+            part = f"({stage_share[name] * 100:.1f}%)" if name in stage_share else ""
+            lines.append(f"{'  ' + name:<{w}}{row['template_ms']:>20.3f}{row['search_ms']:>18.3f}{part:>16}")
     lines.append(
-        f"{'tracker network':<16}{'':>20}{st['without_chain']:>18.3f}{share['tracker'] * 100:>15.1f}%"
+        f"{'tracker without chain':<{w}}{'':>20}{st['without_chain']:>18.3f}{share['tracker'] * 100:>15.1f}%"
     )
-    lines.append(f"{'tracker step':<16}{'':>20}{st['with_chain']:>18.3f}{100.0:>15.1f}%")
+    if r["chain"]:
+        lines.append(f"{'other (the difference)':<{w}}{'':>20}{'':>18}{share['other'] * 100:>15.1f}%")
+    lines.append(f"{'tracker step (measured)':<{w}}{'':>20}{st['with_chain']:>18.3f}{100.0:>15.1f}%")
+    if r["chain"]:
+        lines.append(
+            "shares of the step with the chain: whole chain + tracker without chain + other = 100 %; "
+            "a stage's share (in brackets) is part of the chain's: stages and chain timed interleaved, "
+            "as the chain calls them"
+        )
     e = r["end_to_end"]
     lines.append(
-        f"end to end: {e['frames']} frames of {e['sequence']} at {e['fps']:.1f} fps "
-        f"(tracker calls only: {e['tracker_fps']:.1f} fps)"
+        f"end to end, 1 worker: {e['frames']} frames of {e['sequence']} at {e['fps']:.1f} fps "
+        f"(frames / wall s, frame reading included; tracker calls only: {e['tracker_fps']:.1f} fps)"
     )
     if r.get("per_frame"):
         lines += [""] + format_per_frame(r["per_frame"], r.get("machine", {}))

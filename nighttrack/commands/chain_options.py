@@ -32,8 +32,11 @@ def parse_options(items: list[str] | None, flag: str) -> dict[str, Any]:
     return out
 
 
-def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = "siamrpnpp") -> None:
-    """The chain: tracker, enhancer, denoiser, their weights and options, order, device, precision."""
+def add_chain_arguments(
+    parser: argparse.ArgumentParser, default_tracker: str = "siamrpnpp", backend: bool = True
+) -> None:
+    """The chain: tracker, enhancer, denoiser, their weights and options, order, device, precision and,
+    with ``backend``, ``--backend`` and ``--onnx-dir`` (``export`` has no use for them)."""
     g = parser.add_argument_group("chain")
     g.add_argument("--tracker", default=default_tracker, help=f"tracker name (default {default_tracker})")
     g.add_argument("--variant", default=None, help="tracker configuration, e.g. alex, mobilev2, r50")
@@ -79,6 +82,8 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
         help="auto (default): bf16 only on CPUs with native bf16 (AMX, AVX-512 BF16) and on CUDA, fp32 on "
         "other CPUs, where bf16 is emulated and about 20x slower; or fp32, bf16, fp16",
     )
+    if not backend:
+        return
     g.add_argument(
         "--backend",
         choices=("torch", "onnxruntime"),

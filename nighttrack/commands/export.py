@@ -20,7 +20,7 @@ DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_chain_arguments(parser)
+    add_chain_arguments(parser, backend=False)
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="export folder")
     parser.add_argument("--opset", type=int, default=None, help="ONNX opset (default 18)")
     parser.add_argument(

@@ -33,7 +33,19 @@ def test_bench_reports_stages_step_and_fps(tmp_path, capsys, monkeypatch):
     for row in r["stages"].values():
         assert row["template_ms"] > 0 and row["search_ms"] > 0
     assert r["step_ms"]["with_chain"] > 0 and r["step_ms"]["without_chain"] > 0
-    assert set(r["share_of_step"]) == {"gamma", "cgd", "tracker", "other"}
+    # the step's shares add up to 100 %, with the whole chain measured as one call (not its stages summed)
+    share = r["share_of_step"]
+    assert set(share) == {"chain", "tracker", "other"} and sum(share.values()) == pytest.approx(1.0)
+    assert share["chain"] == pytest.approx(r["chain"]["search_ms"] / r["step_ms"]["with_chain"])
+    assert share["tracker"] == pytest.approx(r["step_ms"]["without_chain"] / r["step_ms"]["with_chain"])
+    assert set(r["stage_share_of_step"]) == {"gamma", "cgd"}
+    steps = r["per_frame"]["parts"]  # both steps come from the same interleaved passes
+    assert r["step_ms"]["with_chain"] == steps["chain (gamma+cgd)"]["frame_wall_ms"]
+    rows = [line for line in text.splitlines() if line.rstrip().endswith("%")]
+    parts = [line for line in rows if not line.startswith(("  ", "tracker step"))]
+    top = [float(line.split()[-1].rstrip("%")) for line in parts]
+    assert len(top) == 3 and sum(top) == pytest.approx(100.0, abs=0.2)
+    assert "whole chain (measured)" in text and "frames / wall s" in text
     assert r["end_to_end"]["frames"] == 4 and r["end_to_end"]["fps"] > 0
     # the header: on an AVX2-only CPU auto is fp32 and bf16 is emulated, not timed by default
     assert "capability: AVX2" in text and "native bf16: no" in text and "torch threads: 1" in text

@@ -28,6 +28,39 @@ def test_version_and_help(capsys):
     assert "COMMAND" in capsys.readouterr().out
 
 
+def _all_help_texts(parser) -> dict[str, str]:
+    """``{command path: --help text}`` of the parser and every sub-parser (nested ones too)."""
+    import argparse
+
+    out = {"nighttrack": parser.format_help()}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                out.update({f"{name} {k}".strip(): v for k, v in _all_help_texts(sub).items()})
+    return out
+
+
+def test_help_texts_show_no_docstring_markup():
+    from nighttrack.cli import build_parser, plain_help
+
+    assert plain_help("``a --b``: :func:`~x.y.f`, :class:`x.C` and `cmd`") == "a --b: f, x.C and 'cmd'"
+    texts = _all_help_texts(build_parser())
+    assert {"eval nighttrack", "export nighttrack", "figure nighttrack"} <= set(texts)
+    for where, text in texts.items():
+        assert "``" not in text and ":func:" not in text and ":class:" not in text, (where, text)
+
+
+def test_export_help_has_no_backend_options(capsys):
+    with pytest.raises(SystemExit):
+        main(["export", "--help"])
+    text = capsys.readouterr().out
+    options = [line.split()[0] for line in text.splitlines() if line.lstrip().startswith("--")]
+    assert "--out" in options and "--tracker" in options
+    assert "--backend" not in options and "--onnx-dir" not in options
+    with pytest.raises(SystemExit):
+        main(["export", "--out", "x", "--backend", "onnxruntime"])
+
+
 def test_console_entry_point_runs():
     out = subprocess.run([sys.executable, "-m", "nighttrack", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "nighttrack" in out.stdout
