@@ -14,13 +14,13 @@ import csv
 import io
 import logging
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
-from nighttrack.results import list_trackers
+from nighttrack.results import list_result_sequences, list_trackers, tracker_dir
 
 from .audit import groundtruth_note
 from .benchmark import Benchmark, load_benchmark
@@ -244,6 +244,43 @@ def evaluate_all(
     """:func:`~nighttrack.benchmarks.evaluation.evaluate_tracker` for each tracker (all found if ``None``)."""
     names = list(trackers) if trackers else list_trackers(results_root, benchmark.name)
     return {n: evaluate_tracker(benchmark, results_root, n, rule, pad, skip_bad) for n in names}
+
+
+def missing_sequences(
+    results_root: str | os.PathLike, benchmark: Benchmark, trackers: Sequence[str] | None = None
+) -> dict[str, list[str]]:
+    """Partial runs: tracker name -> the benchmark's sequences its folder has no results file for, in the
+    benchmark's order, for each tracker (all found if ``None``) that lacks some; complete runs are absent.
+    A run made with ``eval --sequences`` on part of the benchmark is partial on the whole benchmark."""
+    names = list(trackers) if trackers else list_trackers(results_root, benchmark.name)
+    out = {}
+    for name in names:
+        have = set(list_result_sequences(tracker_dir(results_root, benchmark.name, name)))
+        missing = [seq.name for seq in benchmark.sequences if seq.name not in have]
+        if missing:
+            out[name] = missing
+    return out
+
+
+def partial_runs_message(
+    missing: Mapping[str, Sequence[str]], benchmark: Benchmark, complete: Sequence[str]
+) -> str:
+    """One line naming the partial runs of :func:`missing_sequences` and the three ways on: finish them,
+    score the complete runs only (``--trackers``), or score each run on the sequences it has
+    (``--skip-bad``)."""
+    total = len(benchmark.sequences)
+
+    def one(name: str, absent: Sequence[str]) -> str:
+        few = ", ".join(absent[:2]) + (f" and {len(absent) - 2} more" if len(absent) > 2 else "")
+        return f"{name} ({total - len(absent)} of {total}; no {few})"
+
+    runs = "; ".join(one(n, a) for n, a in missing.items())
+    only = f"--trackers {' '.join(complete)} scores the complete runs only; " if complete else ""
+    return (
+        f"{len(missing)} run(s) on {benchmark.name} have results for only some of its {total} sequences: "
+        f"{runs}. Finish them (rerun the same eval: finished sequences are kept), or: {only}--skip-bad "
+        "scores each run on the sequences it has (the table notes how many)"
+    )
 
 
 def report(

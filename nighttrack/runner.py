@@ -68,12 +68,22 @@ class RunSummary:
         """Frames per second of tracker time over the sequences run now (0 when none ran)."""
         return self.frames / self.seconds if self.seconds > 0 else 0.0
 
+    @property
+    def throughput(self) -> float:
+        """Frames per wall-clock second of the whole run, all workers together (0 when none ran)."""
+        return self.frames / self.wall_seconds if self.frames and self.wall_seconds > 0 else 0.0
+
     def text(self) -> str:
-        """A few lines for the CLI: counts, fps and every failure."""
+        """A few lines for the CLI: counts, throughput and per-worker fps, and every failure."""
+        speed = (
+            f"; {self.frames} frames in {self.wall_seconds:.1f} s wall: {self.throughput:.1f} fps throughput "
+            f"(frames / wall s), {self.fps:.1f} fps per worker (frames / tracker s)"
+            if self.frames
+            else ""
+        )
         lines = [
             f"{self.run_name} on {self.benchmark}: {len(self.done)} run, {len(self.skipped)} already done, "
-            f"{len(self.failed)} failed; {self.frames} frames at {self.fps:.1f} fps "
-            f"({self.wall_seconds:.1f} s wall); results in {self.results_dir}"
+            f"{len(self.failed)} failed{speed}; results in {self.results_dir}"
         ]
         for name, message in sorted(self.failed.items()):
             lines.append(f"  FAILED {name}: {message}")

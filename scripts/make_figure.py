@@ -11,6 +11,7 @@ with ``nighttrack track``'s ``stage_strip``. Writes one PNG (and the same as PDF
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,16 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/figures/nighttrack.png"))
     args = parser.parse_args()
     torch.set_num_threads(1)
+    from nighttrack.errors import NightTrackError
 
+    try:
+        draw(args)
+    except NightTrackError as exc:  # bad input: one line, as the nighttrack command prints it
+        sys.exit(f"make_figure.py: error: {exc}")
+
+
+def draw(args: argparse.Namespace) -> None:
+    """Score the runs, draw the figure, write PNG and PDF."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,9 +59,20 @@ def main() -> None:
         from dataclasses import replace
 
         benchmark = replace(benchmark, sequences=[benchmark[name] for name in args.sequences])
-    rep = report(
-        args.results, benchmark, trackers=args.trackers, rule=args.rule, skip_bad=bool(args.sequences)
-    )
+    trackers = args.trackers
+    if not trackers:  # every run, less those with results for only some of the sequences (named)
+        from nighttrack.benchmarks.report import missing_sequences
+
+        from nighttrack.results import list_trackers
+
+        found = list_trackers(args.results, benchmark.name)
+        partial = missing_sequences(args.results, benchmark, found)
+        if partial:
+            print(f"left out (results for only some of the sequences): {', '.join(partial)}", file=sys.stderr)
+        trackers = [name for name in found if name not in partial]
+        if not trackers:
+            sys.exit(f"make_figure.py: error: no run under {args.results} has results for every sequence")
+    rep = report(args.results, benchmark, trackers=trackers, rule=args.rule, skip_bad=bool(args.sequences))
     spec = RunSpec(tracker=args.tracker, enhancer=args.enhancer, denoiser=args.denoiser)
     chain = spec.build_chain()
     seq = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]

@@ -64,45 +64,82 @@ def companions(spec, results_root: Path, benchmark_name: str) -> list[tuple[str,
     ]
 
 
-def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> None:
-    """The OPE report of this run (table, JSON, plots) and the with/without comparisons that apply."""
-    from nighttrack.benchmarks import compare, report
+def report_runs(results_root: Path, benchmark, run_name: str) -> list[str]:
+    """The runs the report shows: ``run_name`` first, then every other run of the benchmark that has
+    results for all its sequences (a partial one is left out with a warning, which names it)."""
+    from nighttrack.benchmarks.report import missing_sequences
+    from nighttrack.results import list_trackers
 
-    reports = args.results / "reports" / benchmark.name
+    others = [n for n in list_trackers(results_root, benchmark.name) if n != run_name]
+    partial = missing_sequences(results_root, benchmark, others) if others else {}
+    if partial:
+        log.warning(
+            "not in the report (results for only some of the %d sequences; nighttrack report --skip-bad "
+            "scores them): %s", len(benchmark.sequences), ", ".join(partial),
+        )  # fmt: skip
+    return [run_name] + [n for n in others if n not in partial]
+
+
+def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> None:
+    """The OPE report of this run and every complete run of the benchmark (table, JSON, plots and
+    report.html in ``RESULTS/reports/<benchmark>/<rule>``), the with/without comparisons that apply with
+    the 95 % paired bootstrap interval of each gain (a sub-folder each), then one line per folder."""
+    from nighttrack.benchmarks import compare, report
+    from nighttrack.benchmarks.bootstrap import DEFAULT_RESAMPLES
+
+    from .report import reports_dir, write_html_report, wrote_line
+
+    out = reports_dir(args.results, benchmark.name, args.rule)
     plots = not args.no_plots
     # a --sequences subset: the results folders hold other sequences too; skip them with a warning
     skip = bool(args.skip_bad or args.sequences)
-    rep = report(args.results, benchmark, trackers=[run_name], rule=args.rule, out=reports / run_name,
-                 plots=plots, skip_bad=skip)  # fmt: skip
+    runs = report_runs(args.results, benchmark, run_name)
+    try:
+        rep = report(args.results, benchmark, trackers=runs, rule=args.rule, out=out, plots=plots,
+                     skip_bad=skip)  # fmt: skip
+    except NightTrackError as exc:  # another run is unreadable: report this one and say so
+        if runs == [run_name]:
+            raise
+        log.warning("the report of every run failed (%s); reporting %s alone", exc, run_name)
+        rep = report(args.results, benchmark, trackers=[run_name], rule=args.rule, out=out, plots=plots,
+                     skip_bad=skip)  # fmt: skip
     print(rep.table())
-    for path in rep.files:
-        print(f"wrote {path}")
+    for note in rep.sequence_notes():
+        print(f"note: {note}")
+    comparisons = []
+
+    def comparison(base: str, stages: list[str], folder: str, **kw):
+        evals = rep if all(n in rep.evals for n in [base, *stages]) else args.results
+        return compare(evals, base, stages, benchmark=benchmark, rule=args.rule, out=out / folder,
+                       plots=plots, skip_bad=skip, resamples=DEFAULT_RESAMPLES, **kw)  # fmt: skip
+
     for label, other in companions(spec, args.results, benchmark.name):
         try:
-            comp = compare(args.results, other, run_name, benchmark=benchmark, rule=args.rule,
-                           out=reports / f"{run_name}_vs_{other}", plots=plots, skip_bad=skip)  # fmt: skip
+            comp = comparison(other, [run_name], f"{run_name}_vs_{other}")
         except NightTrackError as exc:  # the other run is incomplete or stale: say so, keep this report
             log.warning("no comparison with %s: %s", other, exc)
             continue
+        comparisons.append(comp)
         print(f"\n{label}:")
         print(comp.table())
-        for path in comp.files:
-            print(f"wrote {path}")
     chain = chain_steps(spec, args.results, benchmark.name)
     if chain:
         names = [name for _label, name in chain] + [run_name]
         labels = {name: label for label, name in chain} | {run_name: "+ enhancer + denoiser"}
         try:
-            comp = compare(args.results, names[0], names[1:], benchmark=benchmark, rule=args.rule,
-                           labels=labels, out=reports / f"{run_name}_chain", plots=plots,
-                           skip_bad=skip)  # fmt: skip
+            comp = comparison(names[0], names[1:], f"{run_name}_chain", labels=labels)
         except NightTrackError as exc:
             log.warning("no chain comparison: %s", exc)
-            return
-        print("\nthe chain step by step (gains over the tracker alone):")
-        print(comp.table())
-        for path in comp.files:
-            print(f"wrote {path}")
+        else:
+            comparisons.append(comp)
+            print("\nthe chain step by step (gains over the tracker alone):")
+            print(comp.table())
+    if plots:  # the HTML report, as `nighttrack report` writes it: plots, comparisons, crop strips
+        write_html_report(rep, benchmark, args, out, comparisons)
+    print()
+    print(wrote_line(out, rep.files))
+    for comp in comparisons:
+        print(wrote_line(comp.files[0].parent, comp.files))
 
 
 def chain_steps(spec, results_root: Path, benchmark_name: str) -> list[tuple[str, str]]:

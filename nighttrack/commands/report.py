@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import sys
+from collections.abc import Iterable
 from pathlib import Path
 
 HELP = "score a results folder (pysot layout) on a benchmark: table, JSON, CSV, LaTeX, plots"
 DESCRIPTION = (
     "Score every tracker folder under RESULTS/<benchmark>/ against the benchmark's ground truth with one "
     "OPE rule set, print the ranked table (3 decimals) and write report.json, the chosen formats and "
-    "the success / precision / normalised precision plots (PNG and PDF) to --out, and (with the plots, or "
+    "the success / precision / normalised precision plots (PNG and PDF) to --out (default "
+    "RESULTS/reports/<benchmark>/<rule>, where eval writes its report too), and (with the plots, or "
     "--html) one self-contained report.html. With --base and --stage, also print and write the "
     "with/without-stage comparison with relative gains and their 95% paired bootstrap intervals over "
-    "sequences; with --pool, that comparison once more over the sequences of several benchmarks together."
+    "sequences; with --pool, that comparison once more over the sequences of several benchmarks together. "
+    "With --format json alone, stdout is that one JSON document; everything else goes to stderr."
 )
+
+#: The reports folder under a results root (``RESULTS/reports/<benchmark>/<rule>``), for every command.
+REPORTS_FOLDER = "reports"
 
 #: Report formats (see nighttrack.benchmarks.report.FORMATS).
 FORMAT_CHOICES = ("table", "csv", "json", "latex")
@@ -37,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         default=None,
-        help="output folder (default RESULTS/_reports/<benchmark>/<rule>); report.json is always written",
+        help="output folder (default RESULTS/reports/<benchmark>/<rule>); report.json is always written",
     )
     parser.add_argument(
         "--format",
@@ -45,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         default=["table"],
         choices=FORMAT_CHOICES,
-        help="what to print and write (default table)",
+        help="what to print and write (default table); json alone: stdout holds only the JSON",
     )
     parser.add_argument("--no-plots", action="store_true", help="do not write plots")
     parser.add_argument("--per-sequence", action="store_true", help="also print per-sequence AUC and P@20")
@@ -71,7 +78,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="PATH|NAME",
         help="comparison: more benchmarks whose results are under RESULTS too; the comparison is also "
-        "written pooled over all their sequences (<out>/pooled, or RESULTS/_reports/pooled-<n>/<rule>)",
+        "written pooled over all their sequences (<out>/pooled, or RESULTS/reports/pooled-<n>/<rule>)",
     )
     parser.add_argument(
         "--html",
@@ -86,6 +93,46 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def reports_dir(results: Path, benchmark_name: str, rule: str) -> Path:
+    """``RESULTS/reports/<benchmark>/<rule>``: where ``report`` and ``eval`` write a benchmark's report."""
+    return Path(results) / REPORTS_FOLDER / benchmark_name / rule
+
+
+def wrote_line(folder: Path, files: Iterable[Path]) -> str:
+    """One line for a report folder: ``wrote 14 files to DIR: report.html, report.json, plots/``, and
+    ``; open DIR/report.html`` when the HTML report is among them."""
+    folder = Path(folder)
+    files = list(dict.fromkeys(Path(f) for f in files))
+    names = []
+    for f in files:
+        try:
+            parts = f.relative_to(folder).parts
+        except ValueError:
+            parts = (str(f),)
+        names.append(parts[0] + ("/" if len(parts) > 1 else ""))
+    shown = sorted(dict.fromkeys(names), key=lambda n: (n.endswith("/"), n))
+    page = next((f for f in files if f.suffix == ".html"), None)
+    return f"wrote {len(files)} files to {folder}: {', '.join(shown)}" + (f"; open {page}" if page else "")
+
+
+def check_complete(results: Path, benchmark, trackers: list[str] | None) -> None:
+    """Refuse partial runs (results for some of the benchmark's sequences only) with one line that names
+    them and says how to include or skip them.
+
+    Raises:
+        InputContractError: at least one partial run.
+    """
+    from nighttrack.benchmarks.report import missing_sequences, partial_runs_message
+    from nighttrack.errors import InputContractError
+    from nighttrack.results import list_trackers
+
+    names = trackers or list_trackers(results, benchmark.name)
+    missing = missing_sequences(results, benchmark, names)
+    if missing:
+        complete = [n for n in names if n not in missing]
+        raise InputContractError(f"report: {partial_runs_message(missing, benchmark, complete)}")
+
+
 def run(args: argparse.Namespace) -> int:
     from nighttrack.benchmarks import compare, load_benchmark, report
     from nighttrack.errors import InputContractError
@@ -97,7 +144,9 @@ def run(args: argparse.Namespace) -> int:
     if args.bootstrap < 0:
         raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
     benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
-    out = args.out or args.results / "_reports" / benchmark.name / args.rule
+    out = args.out or reports_dir(args.results, benchmark.name, args.rule)
+    if not args.skip_bad:
+        check_complete(args.results, benchmark, args.trackers)
     rep = report(
         args.results,
         benchmark,
@@ -110,11 +159,14 @@ def run(args: argparse.Namespace) -> int:
         skip_bad=args.skip_bad,
         plots=not args.no_plots,
     )
-    for fmt in args.formats:
+    # with --format json (alone) stdout is the JSON document: every other line goes to stderr
+    json_only = list(dict.fromkeys(args.formats)) == ["json"]
+    info = sys.stderr if json_only else sys.stdout
+    for fmt in dict.fromkeys(args.formats):
         print(rep.render(fmt).rstrip("\n"))
     if args.per_sequence:
-        print()
-        print(rep.sequence_table())
+        print(file=info)
+        print(rep.sequence_table(), file=info)
     comparisons = []
     if args.base is not None:
         comp = compare(
@@ -122,23 +174,24 @@ def run(args: argparse.Namespace) -> int:
             resamples=args.bootstrap, seed=args.bootstrap_seed,
         )  # fmt: skip
         comparisons.append(comp)
-        print()
-        print(comp.table())
+        print(file=info)
+        print(comp.table(), file=info)
     if args.pool:
         pooled = pooled_comparison(args, benchmark)
-        print()
-        print(pooled.table())
-        print(f"wrote the pooled comparison to {pooled.files[0].parent}")
+        print(file=info)
+        print(pooled.table(), file=info)
+        print(wrote_line(pooled.files[0].parent, pooled.files), file=info)
     if args.html if args.html is not None else not args.no_plots:
         write_html_report(rep, benchmark, args, out, comparisons)
-    print(f"\nwrote {len(rep.files)} files to {out}")
+    files = rep.files + [f for comp in comparisons for f in comp.files]
+    print(f"\n{wrote_line(out, files)}", file=info)
     return 0
 
 
 def pooled_comparison(args: argparse.Namespace, benchmark):
     """``--base`` against ``--stage`` over the sequences of ``--benchmark`` and every ``--pool`` benchmark
     together (``nighttrack.benchmarks.pool_evals``: equal weight per sequence), written to
-    ``<out>/pooled`` or ``RESULTS/_reports/pooled-<n>/<rule>``."""
+    ``<out>/pooled`` or ``RESULTS/reports/pooled-<n>/<rule>``."""
     from nighttrack.benchmarks import compare, evaluate_tracker, pool_evals
 
     from .chain_options import load_pooled
@@ -153,7 +206,7 @@ def pooled_comparison(args: argparse.Namespace, benchmark):
     if args.out:
         out = args.out / "pooled"
     else:
-        out = args.results / "_reports" / f"pooled-{len(benchmarks)}" / args.rule
+        out = Path(args.results) / REPORTS_FOLDER / f"pooled-{len(benchmarks)}" / args.rule
     return compare(
         evals, args.base, args.stage, out=out, plots=not args.no_plots,
         resamples=args.bootstrap, seed=args.bootstrap_seed,
@@ -162,11 +215,10 @@ def pooled_comparison(args: argparse.Namespace, benchmark):
 
 def write_html_report(rep, benchmark, args: argparse.Namespace, out: Path, comparisons: list) -> Path:
     """``<out>/report.html``: the given comparisons, else those found from the run names; thumbnails
-    unless ``--no-thumbnails``; plots unless ``--no-plots``. Prints its path."""
+    unless ``--no-thumbnails``; plots unless ``--no-plots``."""
     from nighttrack.benchmarks.html import auto_comparisons, recompute_thumbnails, write_html
 
     comparisons = comparisons or auto_comparisons(rep)
-    thumbs = None if args.no_thumbnails else recompute_thumbnails(args.results, benchmark, rep.evals)
-    path = write_html(rep, out, benchmark, comparisons, thumbs, plots=not args.no_plots)
-    print(f"html report: {path}")
-    return path
+    skip_thumbs = getattr(args, "no_thumbnails", False)  # eval has no such option: always with them
+    thumbs = None if skip_thumbs else recompute_thumbnails(args.results, benchmark, rep.evals)
+    return write_html(rep, out, benchmark, comparisons, thumbs, plots=not args.no_plots)

@@ -78,7 +78,7 @@ def test_report_command(tmp_path, dirty, capsys):
     assert (out / "compare.txt").is_file()
     # default output folder, no --out
     assert main(["report", "--results", str(res), "--benchmark", str(dirty), "--no-plots"]) == 0
-    assert (res / "_reports" / "DarkTrack2021" / "pysot" / "report.json").is_file()
+    assert (res / "reports" / "DarkTrack2021" / "pysot" / "report.json").is_file()
 
 
 def test_report_pools_the_comparison_over_benchmarks(tmp_path, capsys):
@@ -100,7 +100,7 @@ def test_report_pools_the_comparison_over_benchmarks(tmp_path, capsys):
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "on splitA+splitB" in printed and "5 sequences, 95% paired bootstrap CI" in printed
-    data = json.loads((res / "_reports" / "pooled-2" / "pysot" / "compare.json").read_text())
+    data = json.loads((res / "reports" / "pooled-2" / "pysot" / "compare.json").read_text())
     pooled = pool_evals([evaluate_tracker(b, res, "trk+cgd") for b in benches])
     assert data["rows"][1]["success_auc"] == pytest.approx(pooled.success_auc)
     assert data["rows"][1]["ci_success_auc"]["n"] == 5 and data["bootstrap"]["resamples"] == 200

@@ -66,7 +66,7 @@ def test_report_command_writes_html_by_default_and_on_request(tmp_path, capsys):
     bench, results = build(tmp_path)
     out = tmp_path / "rep"
     assert main(["report", "--results", str(results), "--benchmark", str(bench.root), "--out", str(out)]) == 0
-    assert f"html report: {out / 'report.html'}" in capsys.readouterr().out
+    assert f"; open {out / 'report.html'}" in capsys.readouterr().out
     page = (out / "report.html").read_text()
     assert "data:image/png" in page and "data:image/jpeg" in page
     out2 = tmp_path / "rep2"

@@ -33,10 +33,17 @@ def test_eval_identity_writes_results_report_and_resumes(tmp_path, capsys):
         assert (res / "toybench" / "identity" / f"{seq}_time.txt").is_file()
     manifest = json.loads((res / "toybench" / "identity" / "manifest.json").read_text())
     assert manifest["chain"]["tracker"] == "identity" and manifest["software"]["torch"]
-    report_json = res / "reports" / "toybench" / "identity" / "report.json"
-    scores = json.loads(report_json.read_text())["identity"]
+    folder = res / "reports" / "toybench" / "pysot"  # the one reports folder, as `nighttrack report`'s
+    scores = json.loads((folder / "report.json").read_text())["identity"]
     assert 0.0 <= scores["success_auc"] <= 1.0 and len(scores["success_curve"]) == 21
-    assert str(report_json) in out  # the report's files are listed
+    assert (folder / "report.html").is_file() and (folder / "plots" / "scatter_ALL.png").is_file()
+    # one line per report folder, not one per file
+    wrote = [line for line in out.splitlines() if line.startswith("wrote ")]
+    assert len(wrote) == 1 and wrote[0].startswith(
+        f"wrote {len(list(folder.rglob('*.*')))} files to {folder}:"
+    )
+    assert "report.html" in wrote[0] and "plots/" in wrote[0]
+    assert "fps throughput (frames / wall s)" in out and "fps per worker (frames / tracker s)" in out
     # seq0's square moves 1 px/frame, seq1's 2 px/frame: a static box loses more on seq1
     seqs = scores["sequences"]
     assert seqs["seq0"]["success_auc"] > seqs["seq1"]["success_auc"]
@@ -113,14 +120,27 @@ def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
     assert rc == 0, err
     for run in ("siamrpnpp-alex-narrow", "siamrpnpp-alex-narrow+gamma", "siamrpnpp-alex-narrow+cgd"):
         assert f"{run} on toybench: 2 run" in out
-    assert "without denoiser:" in out and "without stages:" in out and "%)" in out  # Δ% cells
-    comp = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_vs_siamrpnpp-alex-narrow+gamma"
+    assert "without denoiser:" in out and "without stages:" in out and "%) |" not in out  # Δ% cells ...
+    assert "% [" in out  # ... each with its interval
+    folder = res / "reports" / "toybench" / "pysot"
+    comp = folder / "siamrpnpp-alex-narrow+gamma+cgd_vs_siamrpnpp-alex-narrow+gamma"
     assert (comp / "compare.json").is_file()
-    # the three steps in one table: tracker alone, + enhancer, + enhancer + denoiser
+    # every run of the benchmark in the one report (its table and plots), each once
+    report = json.loads((folder / "report.json").read_text())
+    runs = ("siamrpnpp-alex-narrow", "siamrpnpp-alex-narrow+gamma", "siamrpnpp-alex-narrow+cgd")
+    assert set(report) == {*runs, "siamrpnpp-alex-narrow+gamma+cgd"}
+    # the three steps in one table: tracker alone, + enhancer, + enhancer + denoiser, each gain with its
+    # 95 % paired bootstrap interval
     assert "the chain step by step" in out and "+ enhancer + denoiser" in out
-    chain_dir = res / "reports" / "toybench" / "siamrpnpp-alex-narrow+gamma+cgd_chain"
+    chain_dir = folder / "siamrpnpp-alex-narrow+gamma+cgd_chain"
     chain = json.loads((chain_dir / "compare.json").read_text())
     assert chain["base"] == "siamrpnpp-alex-narrow" and len(chain["stages"]) == 2
+    assert chain["bootstrap"]["resamples"] == 10_000 and chain["rows"][1]["ci_success_auc"]["n"] == 2
+    step_table = out.split("the chain step by step")[1]
+    assert "95% paired bootstrap CI" in step_table
+    # one line per folder: the report, three comparisons, the chain
+    wrote = [line for line in out.splitlines() if line.startswith("wrote ")]
+    assert len(wrote) == 5 and all(" files to " in line for line in wrote)
     # the manifest guard: other denoiser weights under the same run name are refused
     rc, _, err = _eval(capsys, *argv[:-1], "--denoiser-option", "latent=sample")
     assert rc == 2 and "another chain" in err and "denoiser_options" in err
@@ -134,3 +154,28 @@ def test_eval_without_benchmark_uses_synthdark_default(tmp_path, capsys, monkeyp
     rc, out, err = _eval(capsys, "--tracker", "identity", "--results", str(tmp_path / "r"), "--no-plots")
     assert rc == 0, err
     assert calls == [1] and "identity on synthdark-mini: 1 run" in out
+
+
+def test_eval_then_report_one_folder_json_stdout_and_partial_runs(tmp_path, capsys):
+    bench = make_benchmark(tmp_path, sequences=3)
+    res = tmp_path / "res"
+    common = ["--benchmark", str(bench), "--results", str(res), "--workers", "1", "--no-plots"]
+    assert _eval(capsys, "--tracker", "identity", *common)[0] == 0
+    # a second run on one sequence only: partial on the benchmark
+    rc, out, err = _eval(capsys, "--tracker", "identity", "--name", "part", "--sequences", "seq2", *common)
+    assert rc == 0, err
+    report_argv = ["report", "--results", str(res), "--benchmark", str(bench), "--no-plots"]
+    rc = main(report_argv)
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "part (1 of 3; no seq0, seq1)" in err and "--skip-bad" in err and "--trackers identity" in err
+    # --format json alone: stdout is one JSON document, the other lines go to stderr
+    assert main([*report_argv, "--trackers", "identity", "--format", "json"]) == 0
+    printed = capsys.readouterr()
+    assert set(json.loads(printed.out)) == {"identity"} and "wrote " in printed.err
+    # eval and report write to the same reports folder
+    folder = res / "reports" / "toybench" / "pysot"
+    assert f"to {folder}:" in printed.err
+    assert main([*report_argv, "--skip-bad"]) == 0
+    printed = capsys.readouterr().out
+    assert "part is scored on 1 of 3 sequences" in printed and f"to {folder}:" in printed

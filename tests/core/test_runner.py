@@ -68,6 +68,10 @@ def test_benchmark_writes_results_then_resumes(tmp_path):
     assert isinstance(summary, RunSummary)
     assert sorted(summary.done) == ["seq0", "seq1", "seq2"] and not summary.failed
     assert summary.frames == 24 and summary.fps > 0
+    assert summary.throughput == pytest.approx(24 / summary.wall_seconds)
+    text = summary.text()  # both speeds, each labelled with what it divides
+    assert f"{summary.throughput:.1f} fps throughput (frames / wall s)" in text
+    assert f"{summary.fps:.1f} fps per worker (frames / tracker s)" in text
     for seq in seqs:
         path = result_path(tmp_path, "toy", "centroid", seq.name)
         rows = read_results(path)
