@@ -61,6 +61,19 @@ def known_kinds() -> dict[str, BenchmarkKind]:
     }
 
 
+def attribute_long_names(kind: str | None = None) -> dict[str, str]:
+    """Attribute code -> full name, from ``datasets.json`` (the one home of these names): the names of
+    ``kind`` (e.g. ``"UAVDark135"``) first, then any other kind's for the codes it lacks (a benchmark of
+    no known kind, such as SynthDark, writes UAVDark135's codes)."""
+    kinds = known_kinds()
+    order = ([kinds[kind]] if kind in kinds else []) + [k for name, k in kinds.items() if name != kind]
+    out: dict[str, str] = {}
+    for k in order:
+        for code, full in k.attribute_names.items():
+            out.setdefault(code, full)
+    return out
+
+
 def normalise(name: str) -> str:
     """Lower case, letters and digits only: ``"UAVDark135_TSP_out"`` -> ``"uavdark135tspout"``."""
     return re.sub(r"[^a-z0-9]", "", name.lower())

@@ -1,9 +1,11 @@
 """The self-contained HTML report: one file per benchmark that opens from disk (no server, no assets).
 
 Sections: the overall table; the success, precision and normalised precision plots; per-attribute
-tables and plots; the with/without comparisons with Δ%; a per-sequence table (sortable by any column:
-click a header; a second click reverses); and, per sequence, thumbnail strips of the search crop raw
-and after each stage (:mod:`nighttrack.stage_tiles`, the tiles of ``track --show-stages``).
+tables and plots (attributes by their full names); the with/without comparisons with Δ%; a
+per-sequence table (sortable by any column: click a header; a second click reverses; folded when
+large); and, per sequence, one strip of the search crop raw and after each run's stages
+(:mod:`nighttrack.stage_tiles`, the tiles of ``track --show-stages``), dark tiles brightened for display
+(their label gives the gain).
 
 Plots are PNGs and thumbnails JPEGs, both base64 ``data:`` URIs; CSS and the sorting script are inline.
 Tables print 3 decimals; each numeric cell keeps its full-precision value in ``data-v`` for sorting.
@@ -35,15 +37,25 @@ log = logging.getLogger(__name__)
 
 #: File name of the report under the report folder.
 HTML_NAME = "report.html"
-#: Resolution of the embedded plots (dots per inch) and thumbnail tile side (px).
+#: Resolution of the embedded plots (dots per inch: shown at their own size) and thumbnail tile side (px).
 HTML_DPI = 100
-THUMB_SIDE = 96
+THUMB_SIDE = 176
+#: A tile is brightened for display when its 99th-percentile value is below DARK_P99 (0-255): by the gain
+#: that brings that percentile to DISPLAY_P99, at most MAX_DISPLAY_GAIN.
+DARK_P99, DISPLAY_P99, MAX_DISPLAY_GAIN = 96.0, 220.0, 12.0
+#: What the thumbnail strips show.
+THUMBS_NOTE = (
+    '<p class="note">The ground-truth box in green. A label with a gain (x4.0) marks a tile brightened '
+    "for display only: the crop itself is that much darker.</p>"
+)
+#: The per-sequence table is folded (a click opens it) above this many runs or sequences.
+FOLD_RUNS, FOLD_SEQUENCES = 4, 40
 #: JPEG quality of the thumbnails.
 JPEG_QUALITY = 88
 
 CSS = """
-body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:1.5em auto;max-width:1200px;
-color:#222;padding:0 1em}
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:1.5em auto;max-width:1360px;
+color:#222;padding:0 1em;font-size:15px}
 h1{font-size:1.5em}h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.9em}
 th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right;white-space:nowrap}
@@ -53,10 +65,16 @@ table.sortable th{cursor:pointer;user-select:none}
 table.sortable th[aria-sort=ascending]::after{content:" \\25B2"}
 table.sortable th[aria-sort=descending]::after{content:" \\25BC"}
 tbody tr:nth-child(even){background:#fafafa}
-.plots img{width:32%;min-width:300px;margin:.2em}
-.note{color:#555;font-size:.85em}
-.strip{margin:.3em 0}.strip img{display:block;image-rendering:auto}
-.strip span{font-size:.8em;color:#555}
+.plots{display:flex;flex-wrap:wrap;gap:.4em;align-items:flex-start}
+.plots img{max-width:100%;height:auto}
+.wide{overflow-x:auto;max-width:100%}
+#sequences th.group{white-space:normal;border-bottom:2px solid #999;font-size:.9em}
+details summary{cursor:pointer;color:#235;margin:.4em 0}
+abbr{text-decoration:underline dotted}
+.note{color:#555;font-size:.9em}
+.strips{display:flex;flex-wrap:wrap;gap:1em}
+.strip{margin:.3em 0}.strip img{display:block;max-width:100%;height:auto}
+.strip span{font-size:.9em;color:#333;font-weight:600}
 .gain-pos{color:#070}.gain-neg{color:#a00}
 """.strip()
 
@@ -76,7 +94,7 @@ function cmp(a, b){
 function sortBy(table, index, th){
   var body = table.tBodies[0], rows = Array.prototype.slice.call(body.rows);
   var asc = th.getAttribute('aria-sort') !== 'ascending';
-  Array.prototype.forEach.call(table.tHead.rows[0].cells, function(h){ h.removeAttribute('aria-sort'); });
+  Array.prototype.forEach.call(last(table).cells, function(h){ h.removeAttribute('aria-sort'); });
   th.setAttribute('aria-sort', asc ? 'ascending' : 'descending');
   rows.sort(function(r1, r2){
     var c = cmp(key(r1.cells[index]), key(r2.cells[index]));
@@ -84,8 +102,9 @@ function sortBy(table, index, th){
   });
   rows.forEach(function(r){ body.appendChild(r); });
 }
+function last(table){ return table.tHead.rows[table.tHead.rows.length - 1]; }
 Array.prototype.forEach.call(document.querySelectorAll('table.sortable'), function(table){
-  Array.prototype.forEach.call(table.tHead.rows[0].cells, function(th, i){
+  Array.prototype.forEach.call(last(table).cells, function(th, i){
     th.addEventListener('click', function(){ sortBy(table, i, th); });
   });
 });
@@ -134,14 +153,24 @@ def _cell(value: float | None, tag: str = "td") -> str:
 
 
 def html_table(
-    headers: Sequence[str], rows: Iterable[Sequence[str]], sortable: bool = False, id: str = ""
+    headers: Sequence[str],
+    rows: Iterable[Sequence[str]],
+    sortable: bool = False,
+    id: str = "",
+    groups: Sequence[tuple[str, int]] = (),
 ) -> str:
-    """A table from header texts and rows of ready ``<td>`` cells."""
+    """A table from header texts and rows of ready ``<td>`` cells; ``groups`` (``(text, columns)``) adds a
+    header row above, each text over that many columns (sorting uses the last header row)."""
     cls = ' class="sortable"' if sortable else ""
     ident = f' id="{html.escape(id)}"' if id else ""
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    top = "".join(f'<th colspan="{n}" class="group">{html.escape(t)}</th>' for t, n in groups)
+    head = (
+        (f"<tr>{top}</tr>" if groups else "")
+        + "<tr>"
+        + "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    )
     body = "".join("<tr>" + "".join(r) + "</tr>" for r in rows)
-    return f"<table{cls}{ident}><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return f"<table{cls}{ident}><thead>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
 def score_table(rep: Report, attribute: str = ALL, id: str = "") -> str:
@@ -180,7 +209,9 @@ def comparison_table(comp: Comparison) -> str:
 
 
 def sequence_table(rep: Report, benchmark: Benchmark | None = None) -> str:
-    """Per sequence: frames, attributes, and each tracker's AUC, P@20 and norm. P@20; sortable."""
+    """Per sequence: frames, attributes (codes, their full names on hover and in a key under the table),
+    and each tracker's AUC, P@20 and norm. P@20; sortable; in a box that scrolls sideways, never the
+    page."""
     names = list(rep.evals)
     scores = {n: ev.sequence_scores() for n, ev in rep.evals.items()}
     seqs = list(dict.fromkeys(s for ev in rep.evals.values() for s in ev.sequences))
@@ -191,20 +222,36 @@ def sequence_table(rep: Report, benchmark: Benchmark | None = None) -> str:
             attrs[seq.name] = " ".join(a for a, on in seq.attributes.items() if on)
             frames[seq.name] = len(seq.groundtruth)
     headers = ["Sequence", "Frames"] + (["Attributes"] if any(attrs.values()) else [])
-    headers += [f"{n} {h}" for n in names for h in ("AUC", "P@20", "NP@20")]
+    # each run's name once, over its three columns; it may wrap after each - and + (zero-width spaces)
+    groups = [("", len(headers))] + [(n.replace("-", "-\u200b").replace("+", "+\u200b"), 3) for n in names]
+    headers += [h for _ in names for h in ("AUC", "P@20", "NP@20")]
     rows = []
     for seq in seqs:
         n_frames = frames.get(seq) or next((s[seq]["frames"] for s in scores.values() if seq in s), 0)
         row = [f'<td><a href="#crops-{html.escape(seq)}">{html.escape(seq)}</a></td>',
                f'<td data-v="{n_frames}">{n_frames}</td>']  # fmt: skip
         if "Attributes" in headers:
-            row.append(f"<td>{html.escape(attrs.get(seq, ''))}</td>")
+            codes = attrs.get(seq, "").split()
+            long = rep.attribute_long_names
+            cell = " ".join(
+                f'<abbr title="{html.escape(long.get(c, c))}">{html.escape(c)}</abbr>' for c in codes
+            )
+            row.append(f'<td data-v="{html.escape(" ".join(codes))}">{cell}</td>')
         for n in names:
             sc = scores[n].get(seq)
             keys = ("success_auc", "precision_20", "norm_precision_20")
             row += [_cell(None if sc is None else sc[k]) for k in keys]
         rows.append(row)
-    return html_table(headers, rows, sortable=True, id="sequences")
+    table = (
+        f'<div class="wide">{html_table(headers, rows, sortable=True, id="sequences", groups=groups)}</div>'
+    )
+    shown = list(dict.fromkeys(c for seq in seqs for c in attrs.get(seq, "").split()))
+    if shown:
+        key = ", ".join(
+            f"<b>{html.escape(c)}</b> {html.escape(rep.attribute_long_names.get(c, c))}" for c in shown
+        )
+        table += f'<p class="note">Attributes: {key}.</p>'
+    return table
 
 
 def _img(data: bytes, alt: str, mime: str = "image/png") -> str:
@@ -220,7 +267,7 @@ def report_figures(rep: Report, attribute: str = ALL, dpi: int = HTML_DPI) -> di
     from .plots import KINDS, curves_figure, figure_png
 
     view = rep.view(attribute)
-    title = f"on {rep.benchmark}" if attribute == ALL else f"- {attribute}"
+    title = f"on {rep.benchmark}" if attribute == ALL else f"- {rep.attribute_title(attribute)}"
     return {f"{kind} {attribute}": figure_png(curves_figure(view, kind, title), dpi) for kind in KINDS}
 
 
@@ -261,23 +308,30 @@ def render_html(
     if shown:
         parts.append("<h2>Per attribute</h2>")
         for attr in shown:
-            parts += [f"<h3>{esc(attr)}</h3>", score_table(rep, attr, id=f"attr-{attr}")]
+            parts += [f"<h3>{esc(rep.attribute_title(attr))}</h3>", score_table(rep, attr, id=f"attr-{attr}")]
             if plots:
                 parts.append(_plots(report_figures(rep, attr)))
     if comparisons:
         parts.append("<h2>With and without a stage</h2>")
         for comp in comparisons:
-            parts += [f"<h3>{esc(comp.label(comp.base))}</h3>", comparison_table(comp)]
+            versus = ", ".join(comp.label(n) for n in comp.stages)
+            parts += [f"<h3>{esc(versus)} against {esc(comp.label(comp.base))}</h3>", comparison_table(comp)]
             if plots:
                 parts.append(_plots(comparison_figures(comp)))
-    parts += ["<h2>Per sequence</h2>", sequence_table(rep, benchmark)]
+    parts.append("<h2>Per sequence</h2>")
+    fold = len(rep.evals) > FOLD_RUNS or n_seq > FOLD_SEQUENCES
+    parts.append(f"<details{'' if fold else ' open'}><summary>{n_seq} sequences x {len(rep.evals)} runs: "
+                 "AUC, P@20 and norm. P@20 of each (click to fold or unfold)</summary>"
+                 f"{sequence_table(rep, benchmark)}</details>")  # fmt: skip
     if thumbnails:
-        parts.append("<h2>Search crops, raw and after each stage (first frame)</h2>")
+        parts.append("<h2>Search crops on the first frame: raw, then after each run's stages</h2>")
+        parts.append(THUMBS_NOTE)
+        parts.append('<div class="strips">')
         for seq, strips in thumbnails.items():
-            parts.append(f'<h3 id="crops-{esc(seq)}">{esc(seq)}</h3>')
             for strip in strips:
                 img = _img(jpeg_bytes(strip.image), f"{seq} {strip.title}", "image/jpeg")
-                parts.append(f'<div class="strip"><span>{esc(strip.title)}</span>{img}</div>')
+                parts.append(f'<div class="strip" id="crops-{esc(seq)}"><span>{esc(seq)}</span>{img}</div>')
+        parts.append("</div>")
     parts += [f"<script>{SCRIPT}</script>", "</body></html>"]
     return "\n".join(parts) + "\n"
 
@@ -358,19 +412,75 @@ def first_valid_frame(groundtruth: np.ndarray) -> int | None:
     return int(np.argmax(ok)) if ok.any() else None
 
 
+def brighten_for_display(image: np.ndarray) -> tuple[np.ndarray, float]:
+    """``(image, gain)``: a dark tile (99th percentile below :data:`DARK_P99`) scaled so that percentile
+    reaches :data:`DISPLAY_P99` (gain at most :data:`MAX_DISPLAY_GAIN`), else ``(image, 1.0)``. For the
+    eye only: scores never see it. ``image``: H x W x 3 uint8."""
+    p99 = float(np.percentile(image, 99))
+    if p99 >= DARK_P99:
+        return image, 1.0
+    gain = min(MAX_DISPLAY_GAIN, DISPLAY_P99 / max(p99, 1.0))
+    return np.clip(image.astype(np.float32) * gain + 0.5, 0, 255).astype(np.uint8), gain
+
+
+def outline_target(image: np.ndarray, box: Sequence[float]) -> np.ndarray:
+    """A copy of the search crop ``image`` (S x S, centred on the box, pysot geometry) with the box
+    ``(x, y, w, h)`` drawn in green where the tracker sees it."""
+    import cv2
+
+    from nighttrack.crop import context_size
+    from nighttrack.stage_tiles import CONTEXT_AMOUNT, EXEMPLAR_SIZE
+
+    side = image.shape[0]
+    w, h = max(float(box[2]), 1.0), max(float(box[3]), 1.0)
+    scale = EXEMPLAR_SIZE / context_size(w, h, CONTEXT_AMOUNT)  # crop px per frame px
+    cx = cy = (side - 1) / 2
+    p1 = (round(cx - w * scale / 2), round(cy - h * scale / 2))
+    p2 = (round(cx + w * scale / 2), round(cy + h * scale / 2))
+    out = image.copy()
+    cv2.rectangle(out, p1, p2, (0, 200, 0), 2, cv2.LINE_AA)
+    return out
+
+
+def display_tiles(crop: np.ndarray, box: Sequence[float], chains: Mapping[str, object]) -> list[tuple]:
+    """The labelled tiles of one sequence's strip: the raw crop, the raw crop brightened when it is dark,
+    then each stage output of each run (cumulative: ``+dce``, ``+dce+cgd``; a run name's mode suffix
+    kept), each once, dark ones brightened (the label gives the gain); the target outlined in each."""
+    from nighttrack.stage_tiles import stage_crops
+
+    tiles = [("raw", outline_target(crop, box))]
+    bright, gain = brighten_for_display(crop)
+    if gain > 1.0:
+        tiles.append((f"raw x{gain:.1f}", outline_target(bright, box)))
+    seen = set()
+    for name, chain in chains.items():
+        _, _, suffix = split_run_name(name)
+        path = ""
+        for stage, image in stage_crops(crop, chain)[1:]:
+            path += f"+{stage}"
+            label = path + suffix
+            if label in seen:
+                continue
+            seen.add(label)
+            shown, g = brighten_for_display(image)
+            tiles.append((label + (f" x{g:.1f}" if g > 1.0 else ""), outline_target(shown, box)))
+    return tiles
+
+
 def recompute_thumbnails(
     results_root: str | os.PathLike,
     benchmark: Benchmark,
     trackers: Iterable[str],
     side: int = THUMB_SIDE,
 ) -> dict[str, list[Strip]]:
-    """Per sequence, one strip per run with stages (raw crop, then each stage's output), recomputed on
-    the first frame with a valid box: the search crop around that ground-truth box (pysot geometry) run
-    through the chain rebuilt from the run's ``manifest.json``. With no run having stages, the raw crop
-    alone. Runs whose chain cannot be rebuilt are left out with a warning; unreadable frames too."""
+    """Per sequence, one strip (:func:`display_tiles`): the raw search crop and each run's stage outputs,
+    recomputed on the first frame with a valid box: the search crop around that ground-truth box (pysot
+    geometry) run through each chain rebuilt from the run's ``manifest.json``. With no run having stages,
+    the raw crop alone. Runs whose chain cannot be rebuilt are left out with a warning; unreadable frames
+    too."""
     from nighttrack.errors import NightTrackError
     from nighttrack.results import tracker_dir
-    from nighttrack.stage_tiles import compose_strip, search_crop, stage_crops
+    from nighttrack.stage_tiles import compose_strip, search_crop
 
     chains = {}
     for name in trackers:
@@ -386,13 +496,12 @@ def recompute_thumbnails(
         index = first_valid_frame(seq.groundtruth)
         if index is None or index >= len(seq.frames):
             continue
+        box = seq.groundtruth[index]
         try:
-            crop = search_crop(seq.frame(index), seq.groundtruth[index])
+            crop = search_crop(seq.frame(index), box)
         except (NightTrackError, OSError) as exc:
             log.warning("thumbnails: %s frame %d unreadable (%s)", seq.name, index, exc)
             continue
-        strips = [
-            Strip(name, compose_strip(stage_crops(crop, chain), side)) for name, chain in chains.items()
-        ]
-        out[seq.name] = strips or [Strip("raw", compose_strip(stage_crops(crop), side))]
+        title = "raw and after each run's stages" if chains else "raw"
+        out[seq.name] = [Strip(title, compose_strip(display_tiles(crop, box, chains), side))]
     return out

@@ -5,6 +5,10 @@ precision plot over 0..50 px with legend ``[P@20] name``; normalised precision o
 value at 0.20; legends sorted by that value, descending; y limit = data max + 0.03. Any number of
 trackers (colours and line styles cycle). The comparison plot draws the base tracker dashed and its
 with-stage variants solid, one colour per pair.
+
+Unlike pysot, the legend sits under the axes, never over a curve, and every text is at least
+:data:`LEGEND_PT` points: a figure of :data:`FIGSIZE` shown at 100 dpi (as the HTML report embeds it)
+is legible at 100 % zoom.
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ class ReportLike(Protocol):
 
     def view(self, attribute: str = ALL) -> dict[str, TrackerEval]: ...
 
+    def attribute_title(self, attribute: str) -> str: ...
+
 
 class ComparisonLike(Protocol):
     """What :func:`comparison_figure` reads of a :class:`~nighttrack.benchmarks.compare.Comparison`."""
@@ -47,9 +53,13 @@ class ComparisonLike(Protocol):
 
 #: Image formats written for every plot.
 PLOT_FORMATS = ("png", "pdf")
-#: Figure size in inches and PNG resolution.
-FIGSIZE = (6.0, 4.5)
+#: Figure size in inches (the axes; a legend under them adds its height) and PNG resolution.
+FIGSIZE = (4.4, 3.3)
 DPI = 150
+#: Text sizes (points): title, axis labels, tick labels, legend (and point labels).
+TITLE_PT, LABEL_PT, TICK_PT, LEGEND_PT = 10.0, 9.5, 9.0, 9.0
+#: Legend entries per column under the axes (more entries: a second column).
+LEGEND_ROWS = 8
 #: Line styles cycled after the 10 colours of matplotlib's ``tab10``.
 LINESTYLES = ("-", "--", "-.", ":")
 #: Headroom above the highest curve (pysot: +0.03).
@@ -105,13 +115,23 @@ def _axes(kind: str, title: str):
     xs, xlabel, word, step, _ = _KINDS[kind]
     fig = Figure(figsize=FIGSIZE)
     ax = fig.add_subplot(1, 1, 1)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel("Success rate" if kind == "success" else word)
-    ax.set_title(f"{word} plots of OPE {title}")
+    ax.set_xlabel(xlabel, fontsize=LABEL_PT)
+    ax.set_ylabel("Success rate" if kind == "success" else word, fontsize=LABEL_PT)
+    ax.set_title(f"{word} plots of OPE {title}", fontsize=TITLE_PT)
     ax.set_xlim(float(xs[0]), float(xs[-1]))
-    ax.set_xticks(np.arange(float(xs[0]), float(xs[-1]) + step / 2, step))
+    ticks = np.arange(float(xs[0]), float(xs[-1]) + step / 2, step)
+    ax.set_xticks(ticks[::2] if len(ticks) > 6 else ticks)  # every other tick: legible at this width
+    ax.tick_params(labelsize=TICK_PT)
     ax.grid(visible=True, alpha=0.4)
     return fig, ax
+
+
+def legend_under(ax, entries: int | None = None) -> None:
+    """The axes' legend under them (outside the curves), one column per :data:`LEGEND_ROWS` entries,
+    at :data:`LEGEND_PT` points; ``bbox_inches="tight"`` makes room for it when saving."""
+    n = len(ax.get_legend_handles_labels()[1]) if entries is None else entries
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), fontsize=LEGEND_PT, frameon=False,
+              ncol=max(1, -(-n // LEGEND_ROWS)), borderaxespad=0.0, handlelength=2.2)  # fmt: skip
 
 
 def legend_labels(evals: Mapping[str, TrackerEval], kind: str) -> list[str]:
@@ -127,7 +147,7 @@ def _ranked(evals: Mapping[str, TrackerEval], kind: str) -> list[tuple[str, str,
 
 def curves_figure(evals: Mapping[str, TrackerEval], kind: str, title: str):
     """The matplotlib ``Figure`` of one plot of ``kind`` for several trackers (see :func:`plot_curves`)."""
-    xs, _, _, _, loc = _KINDS[kind]
+    xs = _KINDS[kind][0]
     fig, ax = _axes(kind, title)
     ymax = 0.0
     for i, (label, _, curve) in enumerate(_ranked(evals, kind)):
@@ -135,7 +155,7 @@ def curves_figure(evals: Mapping[str, TrackerEval], kind: str, title: str):
         ax.plot(xs, curve, color=colour, linestyle=ls, linewidth=2, label=label)
         ymax = max(ymax, float(np.nanmax(curve)) if len(curve) else 0.0)
     ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
-    ax.legend(loc=loc, fontsize="small")
+    legend_under(ax)
     return fig
 
 
@@ -180,7 +200,7 @@ def plot_report(report: ReportLike, out_dir: Path, formats: Iterable[str] = PLOT
         if not any(ev.sequences for ev in view.values()):
             log.info("attribute %s: no sequences; no plot", attr)
             continue
-        title = f"on {report.benchmark}" if attr == ALL else f"- {attr}"
+        title = f"on {report.benchmark}" if attr == ALL else f"- {report.attribute_title(attr)}"
         for kind in _KINDS:
             written += plot_curves(view, kind, Path(out_dir) / f"{kind}_{attr}", title, formats)
         if attr == ALL:
@@ -190,27 +210,37 @@ def plot_report(report: ReportLike, out_dir: Path, formats: Iterable[str] = PLOT
 
 def plot_scatter(evals: Mapping[str, TrackerEval], out_stem: Path, title: str,
                  formats: Iterable[str] = PLOT_FORMATS) -> list[Path]:  # fmt: skip
-    """Success (AUC) against precision (P@20), one labelled point per tracker (the vision4robotics view)."""
+    """Success (AUC) against precision (P@20), one point per tracker (the vision4robotics view), numbered
+    by rank; the legend under the axes gives each number's run and its two scores."""
+    return save_figure(scatter_figure(evals, title), out_stem, formats)
+
+
+def scatter_figure(evals: Mapping[str, TrackerEval], title: str):
+    """The ``Figure`` of :func:`plot_scatter`."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=FIGSIZE)
     ax = fig.add_subplot(1, 1, 1)
-    for i, (name, ev) in enumerate(sorted(evals.items(), key=lambda kv: (-kv[1].success_auc, kv[0]))):
+    ranked = sorted(evals.items(), key=lambda kv: (-kv[1].success_auc, kv[0]))
+    for i, (name, ev) in enumerate(ranked):
         colour, _ = _style(i)
-        ax.scatter([ev.precision_20], [ev.success_auc], color=colour, s=40, zorder=3)
-        ax.annotate(name, (ev.precision_20, ev.success_auc), textcoords="offset points", xytext=(4, 4),
-                    fontsize="small")  # fmt: skip
-    ax.set_xlabel("Precision (P@20)")
-    ax.set_ylabel("Success (AUC)")
-    ax.set_title(f"Success vs precision {title}")
+        label = f"{i + 1}  [{ev.success_auc:.3f} / {ev.precision_20:.3f}] {name}"
+        ax.scatter([ev.precision_20], [ev.success_auc], color=colour, s=40, zorder=3, label=label)
+        ax.annotate(str(i + 1), (ev.precision_20, ev.success_auc), textcoords="offset points", xytext=(5, 4),
+                    fontsize=LEGEND_PT, color=colour)  # fmt: skip
+    ax.set_xlabel("Precision (P@20)", fontsize=LABEL_PT)
+    ax.set_ylabel("Success (AUC)", fontsize=LABEL_PT)
+    ax.set_title(f"Success vs precision {title}", fontsize=TITLE_PT)
+    ax.tick_params(labelsize=TICK_PT)
     ax.grid(visible=True, alpha=0.4)
     ax.margins(0.15)
-    return save_figure(fig, out_stem, formats)
+    legend_under(ax)
+    return fig
 
 
 def comparison_figure(comp: ComparisonLike, kind: str):
     """The ``Figure`` of one comparison plot: base tracker dashed, each with-stage variant solid."""
-    xs, _, _, _, loc = _KINDS[kind]
+    xs = _KINDS[kind][0]
     base_ev = comp.evals[comp.base]
     fig, ax = _axes(kind, f"on {base_ev.benchmark}")
     curve, value = _curve(base_ev, kind)
@@ -226,7 +256,7 @@ def comparison_figure(comp: ComparisonLike, kind: str):
         )
         ymax = max(ymax, float(np.nanmax(curve)))
     ax.set_ylim(0.0, min(1.0, ymax) + Y_MARGIN)
-    ax.legend(loc=loc, fontsize="small")
+    legend_under(ax)
     return fig
 
 

@@ -24,6 +24,7 @@ from nighttrack.results import list_result_sequences, list_trackers, tracker_dir
 
 from .audit import groundtruth_note
 from .benchmark import Benchmark, load_benchmark
+from .catalog import attribute_long_names
 from .evaluation import ALL, TrackerEval, evaluate_tracker
 from .rules import Rule, get_rule
 from .tables import DECIMALS, text_table
@@ -68,6 +69,7 @@ class Report:
         files: files written by :func:`report`.
         notes: lines printed under the table (ground-truth rows the rule sets disagree on; trackers scored
             on different sequence sets).
+        attribute_long_names: attribute code -> full name (``Viewpoint change`` for ``VC``), for titles.
     """
 
     benchmark: str
@@ -76,10 +78,16 @@ class Report:
     attribute_names: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    attribute_long_names: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         ranked = sorted(self.evals.values(), key=lambda e: (-e.success_auc, e.tracker))
         self.evals = {e.tracker: e for e in ranked}
+
+    def attribute_title(self, attribute: str) -> str:
+        """``Viewpoint change (VC)``; the code alone when its full name is unknown."""
+        full = self.attribute_long_names.get(attribute)
+        return f"{full} ({attribute})" if full else attribute
 
     def view(self, attribute: str = ALL) -> dict[str, TrackerEval]:
         """Tracker -> scores over the whole benchmark (``ALL``) or one attribute, ranked by AUC."""
@@ -102,7 +110,9 @@ class Report:
                 row.append("-" if ev.fps is None else f"{ev.fps:.1f}")
             rows.append(row)
         n_seq = len(next(iter(self.view(attribute).values())).sequences) if self.evals else 0
-        where = self.benchmark if attribute == ALL else f"{self.benchmark} - {attribute}"
+        where = (
+            self.benchmark if attribute == ALL else f"{self.benchmark} - {self.attribute_title(attribute)}"
+        )
         return text_table(headers, rows, title=f"OPE on {where} ({n_seq} seq., rule {self.rule})")
 
     @property
@@ -320,6 +330,7 @@ def report(
         raise InputContractError("report: empty tracker list")
     evals = evaluate_all(results_root, benchmark, trackers, rule, pad, skip_bad)
     rep = Report(benchmark.name, rule.name, evals, list(benchmark.attribute_names) if attributes else [])
+    rep.attribute_long_names = attribute_long_names(benchmark.kind)
     rep.notes.append(groundtruth_note(benchmark))
     if out is not None:
         rep.write(out, formats=[*formats, "json"], plots=plots)

@@ -24,7 +24,7 @@ from .html_fixture import build
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable", "chrome")
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-dev-shm-usage", "--remote-debugging-port=0", "--window-size=1280,900")  # fmt: skip
+         "--disable-dev-shm-usage", "--remote-debugging-port=0", "--window-size=1400,900")  # fmt: skip
 
 
 def _browser() -> str:
@@ -127,11 +127,10 @@ def test_report_renders_sorts_and_screenshots_in_chromium(tmp_path):
         assert cdp.js("document.images.length") == cdp.js(loaded) > 0
 
         rows = "Array.from(document.querySelectorAll('#sequences tbody tr'))"
-        header = cdp.js(
-            "Array.from(document.querySelectorAll('#sequences thead th')).map(h => h.textContent)"
-        )
-        index = next(i for i, h in enumerate(header) if h.endswith(" AUC"))  # the first run's AUC
-        th = f"#sequences thead th:nth-child({index + 1})"
+        heads = "#sequences thead tr:last-child th"
+        header = cdp.js(f"Array.from(document.querySelectorAll('{heads}')).map(h => h.textContent)")
+        index = header.index("AUC")  # the first run's AUC (its name is in the row above)
+        th = f"#sequences thead tr:last-child th:nth-child({index + 1})"
         cdp.click(th)
         up = [float(v) for v in cdp.js(f"{rows}.map(r => r.cells[{index}].getAttribute('data-v'))")]
         assert up == sorted(up) and len(set(up)) > 1
@@ -139,7 +138,7 @@ def test_report_renders_sorts_and_screenshots_in_chromium(tmp_path):
         cdp.click(th)
         down = [float(v) for v in cdp.js(f"{rows}.map(r => r.cells[{index}].getAttribute('data-v'))")]
         assert down == sorted(up, reverse=True)
-        cdp.click("#sequences thead th:nth-child(1)")  # a text column
+        cdp.click("#sequences thead tr:last-child th:nth-child(1)")  # a text column
         names = cdp.js(f"{rows}.map(r => r.cells[0].textContent)")
         assert names == sorted(names)
 
@@ -154,8 +153,13 @@ def test_report_renders_sorts_and_screenshots_in_chromium(tmp_path):
         errors = [e for e in cdp.events if is_error(e)]
         assert not errors, errors
 
+        # at 1400 px the page never scrolls sideways (the per-sequence table fits; wider ones scroll in
+        # their own box), and every plot is shown at its own size (legends legible at 100 %)
+        assert cdp.js("document.documentElement.scrollWidth") <= cdp.js("window.innerWidth")
+        shown = "Array.from(document.querySelectorAll('.plots img')).map(i => i.width === i.naturalWidth)"
+        assert all(cdp.js(shown))
         height = cdp.js("document.documentElement.scrollHeight")
-        clip = {"x": 0, "y": 0, "width": 1280, "height": min(height, 4000), "scale": 1}
+        clip = {"x": 0, "y": 0, "width": 1400, "height": min(height, 4000), "scale": 1}
         shot = cdp.call("Page.captureScreenshot", format="png", captureBeyondViewport=True, clip=clip)
         data = base64.b64decode(shot["data"])
         assert data[:8] == b"\x89PNG\r\n\x1a\n"

@@ -167,7 +167,7 @@ def test_report_table_json_csv_latex_and_plots(tmp_path, bench):
     tex = (out / "report.tex").read_text()
     assert r"\begin{tabular}" in tex and r"bad\_one" in tex and r"\textbf{" in tex
     assert "(IV)" in tex and "(OCC)" not in tex  # one tabular per attribute that has sequences
-    assert "OPE on UAVDark135 - IV" in (out / "report.txt").read_text()
+    assert "OPE on UAVDark135 - Illumination variation (IV)" in (out / "report.txt").read_text()
     assert "- OCC" not in rep.text  # attributes with no sequence print no table
     for kind in ("success", "precision", "norm_precision"):
         for attr in ("ALL", "IV", "FM"):
