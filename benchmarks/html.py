@@ -30,7 +30,7 @@ from .benchmark import Benchmark
 from .bootstrap import record_interval_text
 from .compare import SCORES, Comparison
 from .evaluation import ALL
-from .report import Report
+from .report import FPS_HEADER, Report
 from .tables import DECIMALS
 
 log = logging.getLogger(__name__)
@@ -176,7 +176,7 @@ def html_table(
 def score_table(rep: Report, attribute: str = ALL, id: str = "") -> str:
     """The ranked table of ``rep`` (ALL or one attribute): tracker, success, P@20, norm. P@20, frames, fps."""
     headers = ["Tracker", "Success", "Prec@20", "NormP@20", "Sequences", "Frames"]
-    headers += ["FPS"] if rep.has_fps and attribute == ALL else []
+    headers += [FPS_HEADER] if rep.has_fps and attribute == ALL else []
     rows = []
     for name, ev in rep.view(attribute).items():
         row = [f"<td>{html.escape(name)}</td>", _cell(ev.success_auc), _cell(ev.precision_20),

@@ -31,6 +31,9 @@ from .tables import DECIMALS, text_table
 
 log = logging.getLogger(__name__)
 
+#: The fps column: frames over the summed per-frame tracker time of the time files, i.e. the speed of one
+#: worker (not the throughput of a run with several workers).
+FPS_HEADER = "FPS/worker"
 #: Output formats of :func:`report` and their file names under ``out``.
 FORMATS = {"table": "report.txt", "csv": "report.csv", "json": "report.json", "latex": "report.tex"}
 
@@ -102,7 +105,9 @@ class Report:
 
     def table(self, attribute: str = ALL) -> str:
         """The ranked text table (3 decimals): tracker, success AUC, P@20, norm. P@20, frames[, FPS]."""
-        headers = ["Tracker", "Success", "Prec@20", "NormP@20", "Frames"] + (["FPS"] if self.has_fps else [])
+        headers = ["Tracker", "Success", "Prec@20", "NormP@20", "Frames"] + (
+            [FPS_HEADER] if self.has_fps else []
+        )
         rows = []
         for name, ev in self.view(attribute).items():
             row = [name, _f(ev.success_auc), _f(ev.precision_20), _f(ev.norm_precision_20), str(ev.frames)]

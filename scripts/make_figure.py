@@ -82,12 +82,12 @@ def draw(args: argparse.Namespace) -> None:
         box = seq.groundtruth[0]
     strip = stage_strip(seq.frame(index), tuple(float(v) for v in box), chain)
 
-    fig, (ax_plot, ax_strip) = plt.subplots(1, 2, figsize=(11, 3.8), gridspec_kw={"width_ratios": [1, 1.6]})
+    fig, (ax_plot, ax_strip) = plt.subplots(1, 2, figsize=(11, 4.4), gridspec_kw={"width_ratios": [1, 1.6]})
     for name, ev in rep.evals.items():
         ax_plot.plot(SUCCESS_THRESHOLDS, ev.success_curve, label=f"[{ev.success_auc:.3f}] {name}")
     ax_plot.set(xlabel="overlap threshold", ylabel="success rate", xlim=(0, 1), ylim=(0, 1))
     ax_plot.set_title(f"Success plot on {benchmark.name}")
-    ax_plot.legend(fontsize=7, loc="lower left")
+    ax_plot.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False)  # under the axes
     ax_plot.grid(alpha=0.3)
     ax_strip.imshow(cv2.cvtColor(strip, cv2.COLOR_BGR2RGB))
     ax_strip.set_title(f"search region of {seq.name} frame {index}: raw, then each stage")
@@ -98,7 +98,7 @@ def draw(args: argparse.Namespace) -> None:
 
     for path in (args.out, args.out.with_suffix(".pdf")):
         with atomic_open(path, "wb") as f:
-            fig.savefig(f, format=path.suffix[1:], dpi=130)
+            fig.savefig(f, format=path.suffix[1:], dpi=130, bbox_inches="tight")
         print(f"wrote {path}")
 
 

@@ -123,6 +123,7 @@ def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> No
         print(f"\n{label}:")
         print(comp.table())
     chain = chain_steps(spec, args.results, benchmark.name)
+    html_order = list(comparisons)
     if chain:
         names = [name for _label, name in chain] + [run_name]
         labels = {name: label for label, name in chain} | {run_name: "+ enhancer + denoiser"}
@@ -132,10 +133,11 @@ def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> No
             log.warning("no chain comparison: %s", exc)
         else:
             comparisons.append(comp)
+            html_order.insert(0, comp)  # the chain step by step first in the HTML report
             print("\nthe chain step by step (gains over the tracker alone):")
             print(comp.table())
     if plots:  # the HTML report, as `nighttrack report` writes it: plots, comparisons, crop strips
-        write_html_report(rep, benchmark, args, out, comparisons)
+        write_html_report(rep, benchmark, args, out, html_order)
     print()
     print(wrote_line(out, rep.files))
     for comp in comparisons:
