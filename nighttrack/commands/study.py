@@ -20,6 +20,9 @@ from typing import Any
 
 from .chain_options import add_chain_arguments, run_spec
 
+#: Size (inches) of the light-level figure: two plots side by side.
+LIGHT_FIGSIZE = (12.0, 4.5)
+
 HELP = "studies on SynthDark: 'study light' (AUC and P@20 against the light level, raw / enhanced / denoised)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
 
@@ -221,11 +224,11 @@ def plot_light_study(rows: list[dict], labels: dict[str, str], out_stem: Path, t
     from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 
-    from nighttrack.benchmarks.plots import FIGSIZE, save_figure
+    from nighttrack.benchmarks.plots import save_figure
 
     colours = colormaps["tab10"].colors
     lights = [r["light"] for r in rows]
-    fig = Figure(figsize=(2 * FIGSIZE[0], FIGSIZE[1]))
+    fig = Figure(figsize=LIGHT_FIGSIZE)
     FigureCanvasAgg(fig)
     for i, (s, (_, score)) in enumerate(SCORES.items()):
         ax = fig.add_subplot(1, 2, i + 1)
