@@ -171,29 +171,36 @@ def time_precisions(
     return out
 
 
-def interleaved_ms(fns: dict[Any, Any], repeats: int, warmup: int) -> dict[Any, float]:
-    """Median wall ms of each ``fn()`` over ``repeats`` rounds after ``warmup`` rounds; each round calls
-    every function once, in turn, so that a load drifting on a shared machine hits them all alike (timed
-    one block after the other, the parts of a chain can add up to more, or less, than the chain)."""
+def interleaved_ms(fns: dict[Any, Any], repeats: int, warmup: int) -> dict[Any, tuple[float, float]]:
+    """Median wall ms and median process CPU ms (``time.process_time``) of each ``fn()`` over ``repeats``
+    rounds after ``warmup`` rounds: ``{name: (wall, cpu)}``. Each round calls every function once, in
+    turn, so that a load drifting on a shared machine hits them all alike (timed one block after the
+    other, the parts of a chain can add up to more, or less, than the chain)."""
     import torch
 
     sync = torch.cuda.synchronize if torch.cuda.is_available() and torch.cuda.is_initialized() else None
-    times: dict[Any, list[float]] = {name: [] for name in fns}
+    times: dict[Any, list[tuple[float, float]]] = {name: [] for name in fns}
     for i in range(warmup + max(1, repeats)):
         for name, fn in fns.items():
             if sync:
                 sync()
-            tic = time.perf_counter()
+            tic, cpu = time.perf_counter(), time.process_time()
             fn()
             if sync:
                 sync()
             if i >= warmup:
-                times[name].append((time.perf_counter() - tic) * 1000.0)
-    return {name: statistics.median(t) for name, t in times.items()}
+                times[name].append(
+                    ((time.perf_counter() - tic) * 1000.0, (time.process_time() - cpu) * 1000.0)
+                )
+    return {
+        name: (statistics.median(w for w, _ in t), statistics.median(c for _, c in t))
+        for name, t in times.items()
+    }
 
 
 def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
-    """ms per template and per search crop for each search-chain stage and for the whole chain.
+    """ms per template and per search crop for each search-chain stage and for the whole chain (wall:
+    ``template_ms``, ``search_ms``; process CPU time: ``template_cpu_ms``, ``search_cpu_ms``).
 
     Each stage is timed as the chain calls it (:func:`nighttrack.chain.run_stage`: without the input
     range check the chain skips), interleaved with the whole chain on the same crop size."""
@@ -220,8 +227,9 @@ def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, w
         with torch.inference_mode(), _autocast(chain.precision, device):
             ms = interleaved_ms(fns, repeats, warmup)
         for name in names:
-            out["stages"].setdefault(name, {})[f"{kind}_ms"] = ms[name]
-        out["chain"][f"{kind}_ms"] = ms[None]
+            row = out["stages"].setdefault(name, {})
+            row[f"{kind}_ms"], row[f"{kind}_cpu_ms"] = ms[name]
+        out["chain"][f"{kind}_ms"], out["chain"][f"{kind}_cpu_ms"] = ms[None]
     return out
 
 
@@ -359,10 +367,7 @@ def measure(
     else:
         with_chain = without = step_ms(tracker, loaded, box, warmup)
     result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
-    result["share_of_step"] = share_of_step(result)
-    result["stage_share_of_step"] = {
-        name: row["search_ms"] / with_chain for name, row in result["stages"].items()
-    }
+    result["share_of_step"], result["stage_share_of_step"], result["share_basis"] = share_of_step(result)
     known = {
         "precision": spec.resolved_precision,
         "stages": {name: row["search_ms"] for name, row in result["stages"].items()},
@@ -386,15 +391,32 @@ def measure(
     return result
 
 
-def share_of_step(r: dict[str, Any]) -> dict[str, float]:
-    """The tracker step with the chain (measured) split into parts that add up to 1: ``chain`` (the whole
-    chain on a search crop, measured as one call), ``tracker`` (the step without the chain, measured)
-    and ``other``, the difference (the chain's uint8 patch conversion, and timing noise: it can be a
-    little below 0)."""
-    step = r["step_ms"]["with_chain"]
-    chain = r["chain"]["search_ms"] / step if r.get("chain") else 0.0
-    tracker = r["step_ms"]["without_chain"] / step
-    return {"chain": chain, "tracker": tracker, "other": 1.0 - chain - tracker}
+def share_of_step(r: dict[str, Any]) -> tuple[dict[str, float], dict[str, float], str]:
+    """The tracker step with the chain split into parts that add up to 1: ``chain`` (the whole chain on a
+    search crop, measured as one call), ``tracker`` (the step without the chain, measured) and ``other``,
+    the difference (the chain's uint8 patch conversion, and timing noise: it can be a little below 0);
+    then each stage's own share of the step (part of the chain's), and the basis: ``cpu`` (process CPU
+    times, which other jobs on a shared machine barely change) on the CPU, ``wall`` on a GPU or without
+    a chain."""
+    per_frame = r.get("per_frame")
+    if r.get("chain") and per_frame and not per_frame.get("gpu"):
+        with_part, without_part = (per_frame["parts"][n] for n in reversed(list(per_frame["parts"])))
+        step, without, key, basis = (
+            with_part["frame_cpu_ms"],
+            without_part["frame_cpu_ms"],
+            "search_cpu_ms",
+            "cpu",
+        )
+    else:
+        step, without, key, basis = (
+            r["step_ms"]["with_chain"],
+            r["step_ms"]["without_chain"],
+            "search_ms",
+            "wall",
+        )
+    chain = r["chain"][key] / step if r.get("chain") else 0.0
+    shares = {"chain": chain, "tracker": without / step, "other": 1.0 - chain - without / step}
+    return shares, {name: row[key] / step for name, row in r["stages"].items()}, basis
 
 
 def format_header(r: dict[str, Any]) -> list[str]:
@@ -455,10 +477,11 @@ def format_result(r: dict[str, Any]) -> str:
         lines.append(f"{'other (the difference)':<{w}}{'':>20}{'':>18}{share['other'] * 100:>15.1f}%")
     lines.append(f"{'tracker step (measured)':<{w}}{'':>20}{st['with_chain']:>18.3f}{100.0:>15.1f}%")
     if r["chain"]:
+        basis = "process CPU times" if r.get("share_basis") == "cpu" else "wall times"
         lines.append(
-            "shares of the step with the chain: whole chain + tracker without chain + other = 100 %; "
-            "a stage's share (in brackets) is part of the chain's: stages and chain timed interleaved, "
-            "as the chain calls them"
+            f"shares of the step with the chain, from {basis}: whole chain + tracker without chain + other "
+            "= 100 %; a stage's share (in brackets) is part of the chain's; stages and chain timed "
+            "interleaved, as the chain calls them"
         )
     e = r["end_to_end"]
     lines.append(

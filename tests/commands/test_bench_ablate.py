@@ -36,10 +36,12 @@ def test_bench_reports_stages_step_and_fps(tmp_path, capsys, monkeypatch):
     # the step's shares add up to 100 %, with the whole chain measured as one call (not its stages summed)
     share = r["share_of_step"]
     assert set(share) == {"chain", "tracker", "other"} and sum(share.values()) == pytest.approx(1.0)
-    assert share["chain"] == pytest.approx(r["chain"]["search_ms"] / r["step_ms"]["with_chain"])
-    assert share["tracker"] == pytest.approx(r["step_ms"]["without_chain"] / r["step_ms"]["with_chain"])
-    assert set(r["stage_share_of_step"]) == {"gamma", "cgd"}
     steps = r["per_frame"]["parts"]  # both steps come from the same interleaved passes
+    step_cpu = steps["chain (gamma+cgd)"]["frame_cpu_ms"]  # on the CPU the shares are of CPU times
+    assert r["share_basis"] == "cpu" and r["chain"]["search_cpu_ms"] > 0
+    assert share["chain"] == pytest.approx(r["chain"]["search_cpu_ms"] / step_cpu)
+    assert share["tracker"] == pytest.approx(steps["tracker alone"]["frame_cpu_ms"] / step_cpu)
+    assert set(r["stage_share_of_step"]) == {"gamma", "cgd"}
     assert r["step_ms"]["with_chain"] == steps["chain (gamma+cgd)"]["frame_wall_ms"]
     rows = [line for line in text.splitlines() if line.rstrip().endswith("%")]
     parts = [line for line in rows if not line.startswith(("  ", "tracker step"))]
