@@ -381,11 +381,21 @@ def stage_pairs(names: Iterable[str]) -> dict[str, list[str]]:
     return pairs
 
 
-def auto_comparisons(rep: Report) -> list[Comparison]:
-    """A :class:`Comparison` per base run with a with-stage run in ``rep`` (see :func:`stage_pairs`)."""
+def auto_comparisons(rep: Report, resamples: int = 0, seed: int = 0) -> list[Comparison]:
+    """A :class:`Comparison` per base run with a with-stage run in ``rep`` (see :func:`stage_pairs`), with
+    the paired bootstrap intervals of ``resamples`` (0: none; a pair scored on different sequences gets
+    none)."""
+    from nighttrack.errors import InputContractError
+
     from .compare import compare
 
-    return [compare(rep, base, stages) for base, stages in stage_pairs(rep.evals).items()]
+    out = []
+    for base, stages in stage_pairs(rep.evals).items():
+        try:
+            out.append(compare(rep, base, stages, resamples=resamples, seed=seed))
+        except InputContractError:  # different sequence sets (--skip-bad): the gains without intervals
+            out.append(compare(rep, base, stages))
+    return out
 
 
 # -- thumbnails recomputed from the manifests ---------------------------------------------------------

@@ -218,7 +218,8 @@ def write_html_report(rep, benchmark, args: argparse.Namespace, out: Path, compa
     unless ``--no-thumbnails``; plots unless ``--no-plots``."""
     from nighttrack.benchmarks.html import auto_comparisons, recompute_thumbnails, write_html
 
-    comparisons = comparisons or auto_comparisons(rep)
+    resamples, seed = getattr(args, "bootstrap", 0), getattr(args, "bootstrap_seed", 0)
+    comparisons = comparisons or auto_comparisons(rep, resamples, seed)
     skip_thumbs = getattr(args, "no_thumbnails", False)  # eval has no such option: always with them
     thumbs = None if skip_thumbs else recompute_thumbnails(args.results, benchmark, rep.evals)
     return write_html(rep, out, benchmark, comparisons, thumbs, plots=not args.no_plots)

@@ -111,6 +111,8 @@ def test_report_command_writes_html_by_default_and_on_request(tmp_path, capsys):
     assert f"; open {out / 'report.html'}" in capsys.readouterr().out
     page = (out / "report.html").read_text()
     assert "data:image/png" in page and "data:image/jpeg" in page
+    # the comparisons found from the run names carry their intervals too (--bootstrap, default 10,000)
+    assert re.search(r"\([+-]\d+\.\d{2}% \[[+-]\d+\.\d, [+-]\d+\.\d\]\)", page)
     out2 = tmp_path / "rep2"
     args = ["report", "--results", str(results), "--benchmark", str(bench.root), "--out", str(out2)]
     assert main([*args, "--no-plots"]) == 0 and not (out2 / "report.html").exists()
