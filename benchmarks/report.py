@@ -14,22 +14,26 @@ import csv
 import io
 import logging
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
-from nighttrack.results import list_trackers
+from nighttrack.results import list_result_sequences, list_trackers, tracker_dir
 
 from .audit import groundtruth_note
 from .benchmark import Benchmark, load_benchmark
+from .catalog import attribute_long_names
 from .evaluation import ALL, TrackerEval, evaluate_tracker
 from .rules import Rule, get_rule
 from .tables import DECIMALS, latex_escape, text_table
 
 log = logging.getLogger(__name__)
 
+#: The fps column: frames over the summed per-frame tracker time of the time files, i.e. the speed of one
+#: worker (not the throughput of a run with several workers).
+FPS_HEADER = "FPS/worker"
 #: Output formats of :func:`report` and their file names under ``out``.
 FORMATS = {"table": "report.txt", "csv": "report.csv", "json": "report.json", "latex": "report.tex"}
 
@@ -62,6 +66,7 @@ class Report:
         files: files written by :func:`report`.
         notes: lines printed under the table (ground-truth rows the rule sets disagree on; trackers scored
             on different sequence sets).
+        attribute_long_names: attribute code -> full name (``Viewpoint change`` for ``VC``), for titles.
     """
 
     benchmark: str
@@ -70,10 +75,16 @@ class Report:
     attribute_names: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    attribute_long_names: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         ranked = sorted(self.evals.values(), key=lambda e: (-e.success_auc, e.tracker))
         self.evals = {e.tracker: e for e in ranked}
+
+    def attribute_title(self, attribute: str) -> str:
+        """``Viewpoint change (VC)``; the code alone when its full name is unknown."""
+        full = self.attribute_long_names.get(attribute)
+        return f"{full} ({attribute})" if full else attribute
 
     def view(self, attribute: str = ALL) -> dict[str, TrackerEval]:
         """Tracker -> scores over the whole benchmark (``ALL``) or one attribute, ranked by AUC."""
@@ -88,7 +99,9 @@ class Report:
 
     def table(self, attribute: str = ALL) -> str:
         """The ranked text table (3 decimals): tracker, success AUC, P@20, norm. P@20, frames[, FPS]."""
-        headers = ["Tracker", "Success", "Prec@20", "NormP@20", "Frames"] + (["FPS"] if self.has_fps else [])
+        headers = ["Tracker", "Success", "Prec@20", "NormP@20", "Frames"] + (
+            [FPS_HEADER] if self.has_fps else []
+        )
         rows = []
         for name, ev in self.view(attribute).items():
             row = [name, _f(ev.success_auc), _f(ev.precision_20), _f(ev.norm_precision_20), str(ev.frames)]
@@ -96,7 +109,9 @@ class Report:
                 row.append("-" if ev.fps is None else f"{ev.fps:.1f}")
             rows.append(row)
         n_seq = len(next(iter(self.view(attribute).values())).sequences) if self.evals else 0
-        where = self.benchmark if attribute == ALL else f"{self.benchmark} - {attribute}"
+        where = (
+            self.benchmark if attribute == ALL else f"{self.benchmark} - {self.attribute_title(attribute)}"
+        )
         return text_table(headers, rows, title=f"OPE on {where} ({n_seq} seq., rule {self.rule})")
 
     @property
@@ -241,6 +256,43 @@ def evaluate_all(
     return {n: evaluate_tracker(benchmark, results_root, n, rule, pad, skip_bad) for n in names}
 
 
+def missing_sequences(
+    results_root: str | os.PathLike, benchmark: Benchmark, trackers: Sequence[str] | None = None
+) -> dict[str, list[str]]:
+    """Partial runs: tracker name -> the benchmark's sequences its folder has no results file for, in the
+    benchmark's order, for each tracker (all found if ``None``) that lacks some; complete runs are absent.
+    A run made with ``eval --sequences`` on part of the benchmark is partial on the whole benchmark."""
+    names = list(trackers) if trackers else list_trackers(results_root, benchmark.name)
+    out = {}
+    for name in names:
+        have = set(list_result_sequences(tracker_dir(results_root, benchmark.name, name)))
+        missing = [seq.name for seq in benchmark.sequences if seq.name not in have]
+        if missing:
+            out[name] = missing
+    return out
+
+
+def partial_runs_message(
+    missing: Mapping[str, Sequence[str]], benchmark: Benchmark, complete: Sequence[str]
+) -> str:
+    """One line naming the partial runs of :func:`missing_sequences` and the three ways on: finish them,
+    score the complete runs only (``--trackers``), or score each run on the sequences it has
+    (``--skip-bad``)."""
+    total = len(benchmark.sequences)
+
+    def one(name: str, absent: Sequence[str]) -> str:
+        few = ", ".join(absent[:2]) + (f" and {len(absent) - 2} more" if len(absent) > 2 else "")
+        return f"{name} ({total - len(absent)} of {total}; no {few})"
+
+    runs = "; ".join(one(n, a) for n, a in missing.items())
+    only = f"--trackers {' '.join(complete)} scores the complete runs only; " if complete else ""
+    return (
+        f"{len(missing)} run(s) on {benchmark.name} have results for only some of its {total} sequences: "
+        f"{runs}. Finish them (rerun the same eval: finished sequences are kept), or: {only}--skip-bad "
+        "scores each run on the sequences it has (the table notes how many)"
+    )
+
+
 def report(
     results_root: str | os.PathLike,
     benchmark: Benchmark | str | os.PathLike,
@@ -278,6 +330,7 @@ def report(
         raise InputContractError("report: empty tracker list")
     evals = evaluate_all(results_root, benchmark, trackers, rule, pad, skip_bad)
     rep = Report(benchmark.name, rule.name, evals, list(benchmark.attribute_names) if attributes else [])
+    rep.attribute_long_names = attribute_long_names(benchmark.kind)
     rep.notes.append(groundtruth_note(benchmark))
     if out is not None:
         rep.write(out, formats=[*formats, "json"], plots=plots)

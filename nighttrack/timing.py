@@ -24,32 +24,52 @@ def _sync() -> Callable[[], None] | None:
     return None
 
 
-def interleaved_ms(
-    fns: Mapping[str, Callable[[], Any]], repeats: int, warmup: int = 1, clock: Clock = time.perf_counter
-) -> dict[str, float]:
-    """Median milliseconds per call of each function, the calls interleaved (one round calls each once).
+def interleaved_clocks_ms(
+    fns: Mapping[Any, Callable[[], Any]],
+    repeats: int,
+    warmup: int = 1,
+    clocks: tuple[Clock, ...] = (time.perf_counter,),
+) -> dict[Any, tuple[float, ...]]:
+    """Median milliseconds per call of each function on each clock, the calls interleaved.
+
+    One round calls each function once, in turn, so that a load drifting on a shared machine hits them
+    all alike (timed one block after the other, the parts of a chain can add up to more, or less, than
+    the chain). Every clock reads the same calls: ``(time.perf_counter, time.process_time)`` gives the
+    wall and the process CPU time of each call.
 
     Args:
         fns: name -> a function of no arguments.
         repeats: timed rounds (at least 1).
         warmup: untimed calls of each function first (compilation, caches, allocator).
-        clock: seconds; ``time.perf_counter`` (wall, default) or ``time.thread_time`` (this thread's CPU).
+        clocks: seconds; e.g. ``time.perf_counter`` (wall), ``time.thread_time`` (this thread's CPU).
+
+    Returns:
+        name -> one median per clock, in the order of ``clocks``.
     """
     sync = _sync()
     for fn in fns.values():
         for _ in range(warmup):
             fn()
-    times: dict[str, list[float]] = {name: [] for name in fns}
+    times: dict[Any, list[list[float]]] = {name: [[] for _ in clocks] for name in fns}
     for _ in range(max(1, repeats)):
         for name, fn in fns.items():
             if sync:
                 sync()
-            tic = clock()
+            tics = [clock() for clock in clocks]
             fn()
             if sync:
                 sync()
-            times[name].append((clock() - tic) * 1000.0)
-    return {name: statistics.median(t) for name, t in times.items()}
+            for t, clock, tic in zip(times[name], clocks, tics):
+                t.append((clock() - tic) * 1000.0)
+    return {name: tuple(statistics.median(t) for t in ts) for name, ts in times.items()}
+
+
+def interleaved_ms(
+    fns: Mapping[str, Callable[[], Any]], repeats: int, warmup: int = 1, clock: Clock = time.perf_counter
+) -> dict[str, float]:
+    """Median milliseconds per call of each function on one clock, the calls interleaved
+    (:func:`interleaved_clocks_ms`)."""
+    return {name: ms[0] for name, ms in interleaved_clocks_ms(fns, repeats, warmup, (clock,)).items()}
 
 
 def median_ms(
@@ -59,4 +79,4 @@ def median_ms(
     return interleaved_ms({"fn": fn}, repeats, warmup, clock)["fn"]
 
 
-__all__ = ["interleaved_ms", "median_ms"]
+__all__ = ["interleaved_clocks_ms", "interleaved_ms", "median_ms"]

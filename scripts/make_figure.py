@@ -11,6 +11,7 @@ with ``nighttrack track``'s ``stage_strip``. Writes one PNG (and the same as PDF
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,16 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/figures/nighttrack.png"))
     args = parser.parse_args()
     torch.set_num_threads(1)
+    from nighttrack.errors import NightTrackError
 
+    try:
+        draw(args)
+    except NightTrackError as exc:  # bad input: one line, as the nighttrack command prints it
+        sys.exit(f"make_figure.py: error: {exc}")
+
+
+def draw(args: argparse.Namespace) -> None:
+    """Score the runs, draw the figure, write PNG and PDF."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,9 +59,20 @@ def main() -> None:
         from dataclasses import replace
 
         benchmark = replace(benchmark, sequences=[benchmark[name] for name in args.sequences])
-    rep = report(
-        args.results, benchmark, trackers=args.trackers, rule=args.rule, skip_bad=bool(args.sequences)
-    )
+    trackers = args.trackers
+    if not trackers:  # every run, less those with results for only some of the sequences (named)
+        from nighttrack.benchmarks.report import missing_sequences
+
+        from nighttrack.results import list_trackers
+
+        found = list_trackers(args.results, benchmark.name)
+        partial = missing_sequences(args.results, benchmark, found)
+        if partial:
+            print(f"left out (results for only some of the sequences): {', '.join(partial)}", file=sys.stderr)
+        trackers = [name for name in found if name not in partial]
+        if not trackers:
+            sys.exit(f"make_figure.py: error: no run under {args.results} has results for every sequence")
+    rep = report(args.results, benchmark, trackers=trackers, rule=args.rule, skip_bad=bool(args.sequences))
     spec = RunSpec(tracker=args.tracker, enhancer=args.enhancer, denoiser=args.denoiser)
     chain = spec.build_chain()
     seq = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]
@@ -61,12 +82,12 @@ def main() -> None:
         box = seq.groundtruth[0]
     strip = stage_strip(seq.frame(index), tuple(float(v) for v in box), chain)
 
-    fig, (ax_plot, ax_strip) = plt.subplots(1, 2, figsize=(11, 3.8), gridspec_kw={"width_ratios": [1, 1.6]})
+    fig, (ax_plot, ax_strip) = plt.subplots(1, 2, figsize=(11, 4.4), gridspec_kw={"width_ratios": [1, 1.6]})
     for name, ev in rep.evals.items():
         ax_plot.plot(SUCCESS_THRESHOLDS, ev.success_curve, label=f"[{ev.success_auc:.3f}] {name}")
     ax_plot.set(xlabel="overlap threshold", ylabel="success rate", xlim=(0, 1), ylim=(0, 1))
     ax_plot.set_title(f"Success plot on {benchmark.name}")
-    ax_plot.legend(fontsize=7, loc="lower left")
+    ax_plot.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False)  # under the axes
     ax_plot.grid(alpha=0.3)
     ax_strip.imshow(cv2.cvtColor(strip, cv2.COLOR_BGR2RGB))
     ax_strip.set_title(f"search region of {seq.name} frame {index}: raw, then each stage")
@@ -77,7 +98,7 @@ def main() -> None:
 
     for path in (args.out, args.out.with_suffix(".pdf")):
         with atomic_open(path, "wb") as f:
-            fig.savefig(f, format=path.suffix[1:], dpi=130)
+            fig.savefig(f, format=path.suffix[1:], dpi=130, bbox_inches="tight")
         print(f"wrote {path}")
 
 

@@ -116,6 +116,7 @@ def time_precisions(
     """
     import torch
 
+    from nighttrack.chain import run_stage
     from nighttrack.precision import EMULATED_BF16_SLOWDOWN, autocast, precisions_for
 
     out: dict[str, dict[str, Any]] = {}
@@ -142,16 +143,22 @@ def time_precisions(
         for stage in chain.search_stages if chain is not None else ():
             name = getattr(stage, "name", type(stage).__name__)
             with torch.inference_mode(), autocast(spec.device, precision):
-                stages[name] = median_ms(lambda s=stage: s(crop), reps, min(warmup, reps))
+                stages[name] = median_ms(lambda s=stage: run_stage(s, crop), reps, min(warmup, reps))
         row.update(stages=stages, step_ms=step_ms(tracker, use, box, warmup))
     return out
 
 
 def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, warmup: int) -> dict[str, Any]:
-    """ms per template and per search crop for each search-chain stage and for the whole chain."""
+    """ms per template and per search crop for each search-chain stage and for the whole chain (wall:
+    ``template_ms``, ``search_ms``; process CPU time: ``template_cpu_ms``, ``search_cpu_ms``).
+
+    Each stage is timed as the chain calls it (:func:`nighttrack.chain.run_stage`: without the input
+    range check the chain skips), interleaved with the whole chain on the same crop size."""
     import torch
 
+    from nighttrack.chain import run_stage
     from nighttrack.precision import autocast
+    from nighttrack.timing import interleaved_clocks_ms
 
     out: dict[str, Any] = {"stages": {}, "chain": None}
     if chain is None:
@@ -161,18 +168,20 @@ def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, w
         kind: torch.rand(1, 3, s, s, generator=gen).to(device)
         for kind, s in zip(("template", "search"), sizes)
     }
-    for stage in chain.search_stages:
-        name = getattr(stage, "name", type(stage).__name__)
-        row = {}
-        for kind, crop in crops.items():
-            with torch.inference_mode(), autocast(device, chain.precision):
-                row[f"{kind}_ms"] = median_ms(lambda s=stage, c=crop: s(c), repeats, warmup)
-        out["stages"][name] = row
-    bgr255 = {kind: c * 255.0 for kind, c in crops.items()}
-    out["chain"] = {
-        f"{kind}_ms": median_ms(lambda k=kind: chain(bgr255[k], k), repeats, warmup)
-        for kind in ("template", "search")
-    }
+    names = [getattr(stage, "name", type(stage).__name__) for stage in chain.search_stages]
+    out["chain"] = {}
+    for kind, crop in crops.items():
+        bgr255 = crop * 255.0
+        fns: dict[str | None, Any] = {
+            name: (lambda s=stage, c=crop: run_stage(s, c)) for name, stage in zip(names, chain.search_stages)
+        }
+        fns[None] = lambda k=kind, c=bgr255: chain(c, k)  # the whole chain (None: no stage's name)
+        with torch.inference_mode(), autocast(device, chain.precision):
+            ms = interleaved_clocks_ms(fns, repeats, warmup, (time.perf_counter, time.process_time))
+        for name in names:
+            row = out["stages"].setdefault(name, {})
+            row[f"{kind}_ms"], row[f"{kind}_cpu_ms"] = ms[name]
+        out["chain"][f"{kind}_ms"], out["chain"][f"{kind}_cpu_ms"] = ms[None]
     return out
 
 
@@ -291,13 +300,9 @@ def measure(
     )
     loaded = [short.frame(i) for i in range(n)]
     box = short.init_box
-    with_chain = step_ms(tracker, loaded, box, warmup)
     # an export folder holds one chain: the tracker alone under ONNX Runtime comes from the cache
-    bare_spec = spec.replace(enhancer="none", denoiser="none", onnx_dir=None)
-    bare = bare_spec.build_tracker() if chain is not None else tracker
-    without = step_ms(bare, loaded, box, warmup) if chain is not None else with_chain
-    result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
     if chain is not None:
+        bare = spec.replace(enhancer="none", denoiser="none", onnx_dir=None).build_tracker()
         names = ("tracker alone", f"chain ({'+'.join(chain.names('search'))})")
         passes = max(1, min(3, repeats))
         result["per_frame"] = per_frame(
@@ -309,10 +314,12 @@ def measure(
             result["machine"].get("cores"),
             gpu=torch_device_type(spec.device) == "cuda",
         )
-    share = {name: row["search_ms"] / with_chain for name, row in result["stages"].items()}
-    share["tracker"] = without / with_chain
-    share["other"] = max(0.0, 1.0 - sum(share.values()))
-    result["share_of_step"] = share
+        # the two steps from the same interleaved passes, so that their ratio is not a load drift
+        without, with_chain = (result["per_frame"]["parts"][n]["frame_wall_ms"] for n in names)
+    else:
+        with_chain = without = step_ms(tracker, loaded, box, warmup)
+    result["step_ms"] = {"with_chain": with_chain, "without_chain": without}
+    result["share_of_step"], result["stage_share_of_step"], result["share_basis"] = share_of_step(result)
     known = {
         "precision": spec.resolved_precision,
         "stages": {name: row["search_ms"] for name, row in result["stages"].items()},
@@ -334,6 +341,34 @@ def measure(
         "tracker_fps": n / float(times.sum()),
     }
     return result
+
+
+def share_of_step(r: dict[str, Any]) -> tuple[dict[str, float], dict[str, float], str]:
+    """The tracker step with the chain split into parts that add up to 1: ``chain`` (the whole chain on a
+    search crop, measured as one call), ``tracker`` (the step without the chain, measured) and ``other``,
+    the difference (the chain's uint8 patch conversion, and timing noise: it can be a little below 0);
+    then each stage's own share of the step (part of the chain's), and the basis: ``cpu`` (process CPU
+    times, which other jobs on a shared machine barely change) on the CPU, ``wall`` on a GPU or without
+    a chain."""
+    per_frame = r.get("per_frame")
+    if r.get("chain") and per_frame and not per_frame.get("gpu"):
+        with_part, without_part = (per_frame["parts"][n] for n in reversed(list(per_frame["parts"])))
+        step, without, key, basis = (
+            with_part["frame_cpu_ms"],
+            without_part["frame_cpu_ms"],
+            "search_cpu_ms",
+            "cpu",
+        )
+    else:
+        step, without, key, basis = (
+            r["step_ms"]["with_chain"],
+            r["step_ms"]["without_chain"],
+            "search_ms",
+            "wall",
+        )
+    chain = r["chain"][key] / step if r.get("chain") else 0.0
+    shares = {"chain": chain, "tracker": without / step, "other": 1.0 - chain - without / step}
+    return shares, {name: row[key] / step for name, row in r["stages"].items()}, basis
 
 
 def format_header(r: dict[str, Any]) -> list[str]:
@@ -373,25 +408,37 @@ def format_result(r: dict[str, Any]) -> str:
     resolved = r.get("resolved_precision", r["precision"])
     mode = r["precision"] if resolved == r["precision"] else f"{r['precision']} ({resolved})"
     lines += [f"{r['run_name']} on {r['device']} {mode}, medians of {r['repeats']} calls"]
-    header = f"{'part':<16}{f'template {t} (ms)':>20}{f'search {s} (ms)':>18}{'share of step':>16}"
+    w = 26
+    header = f"{'part':<{w}}{f'template {t} (ms)':>20}{f'search {s} (ms)':>18}{'share of step':>16}"
     lines += [header, "-" * len(header)]
-    share = r["share_of_step"]
-    for name, row in r["stages"].items():
-        lines.append(
-            f"{name:<16}{row['template_ms']:>20.3f}{row['search_ms']:>18.3f}{share[name] * 100:>15.1f}%"
-        )
+    share, st = r["share_of_step"], r["step_ms"]
+    stage_share = r.get("stage_share_of_step", {})
     if r["chain"]:
         c = r["chain"]
-        lines.append(f"{'whole chain':<16}{c['template_ms']:>20.3f}{c['search_ms']:>18.3f}")
-    st = r["step_ms"]
+        lines.append(
+            f"{'whole chain (measured)':<{w}}{c['template_ms']:>20.3f}{c['search_ms']:>18.3f}"
+            f"{share['chain'] * 100:>15.1f}%"
+        )
+        for name, row in r["stages"].items():
+            part = f"({stage_share[name] * 100:.1f}%)" if name in stage_share else ""
+            lines.append(f"{'  ' + name:<{w}}{row['template_ms']:>20.3f}{row['search_ms']:>18.3f}{part:>16}")
     lines.append(
-        f"{'tracker network':<16}{'':>20}{st['without_chain']:>18.3f}{share['tracker'] * 100:>15.1f}%"
+        f"{'tracker without chain':<{w}}{'':>20}{st['without_chain']:>18.3f}{share['tracker'] * 100:>15.1f}%"
     )
-    lines.append(f"{'tracker step':<16}{'':>20}{st['with_chain']:>18.3f}{100.0:>15.1f}%")
+    if r["chain"]:
+        lines.append(f"{'other (the difference)':<{w}}{'':>20}{'':>18}{share['other'] * 100:>15.1f}%")
+    lines.append(f"{'tracker step (measured)':<{w}}{'':>20}{st['with_chain']:>18.3f}{100.0:>15.1f}%")
+    if r["chain"]:
+        basis = "process CPU times" if r.get("share_basis") == "cpu" else "wall times"
+        lines.append(
+            f"shares of the step with the chain, from {basis}: whole chain + tracker without chain + other "
+            "= 100 %; a stage's share (in brackets) is part of the chain's; stages and chain timed "
+            "interleaved, as the chain calls them"
+        )
     e = r["end_to_end"]
     lines.append(
-        f"end to end: {e['frames']} frames of {e['sequence']} at {e['fps']:.1f} fps "
-        f"(tracker calls only: {e['tracker_fps']:.1f} fps)"
+        f"end to end, 1 worker: {e['frames']} frames of {e['sequence']} at {e['fps']:.1f} fps "
+        f"(frames / wall s, frame reading included; tracker calls only: {e['tracker_fps']:.1f} fps)"
     )
     if r.get("per_frame"):
         lines += [""] + format_per_frame(r["per_frame"], r.get("machine", {}))
