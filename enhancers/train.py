@@ -5,7 +5,7 @@
   draws a batch of random ``crop_size`` crops with random horizontal flips from a private NumPy
   generator seeded by ``seed``.
 * Optimiser: Adam with weight decay and gradient-norm clipping (official values in the presets).
-* Checkpoints: ``<out>/last.pt`` every ``checkpoint_every`` steps, written atomically, holding model,
+* Checkpoints: ``<out>/checkpoint.pt`` every ``checkpoint_every`` steps, written atomically, holding model,
   optimiser, all RNG states and the data generator state: a resumed run continues bit-exactly.
 * Log: ``<out>/log.csv`` (one row per ``log_every`` steps: total and unweighted loss parts, lr, seconds).
 * Result: ``<out>/final.safetensors``, a plain state_dict with the official keys.
@@ -29,6 +29,8 @@ from nighttrack.inference import seed_everything
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_write_json, read_image
 from nighttrack.training import (
     CSVLog,
+    checkpoint_path,
+    find_checkpoint,
     generator_state,
     load_training_state,
     save_training_state,
@@ -196,14 +198,16 @@ def train(
     Args:
         cfg: the run's configuration.
         images: folder of dark training images (any size, searched recursively).
-        out: output folder (``last.pt``, ``log.csv``, ``config.json``, ``final.safetensors``).
-        resume: continue from ``out/last.pt`` when it exists (its config must match ``cfg``, except
-            ``steps``: with a constant learning rate, a run extended or cut short follows the same path).
+        out: output folder (``checkpoint.pt``, ``log.csv``, ``config.json``, ``final.safetensors``).
+        resume: continue from ``out/checkpoint.pt`` (or an earlier layout's ``out/last.pt``) when it
+            exists (its config must match ``cfg``, except ``steps``: with a constant learning rate, a
+            run extended or cut short follows the same path).
         progress: show a tqdm progress bar.
         max_steps: stop after this many steps in this call (to split a run; resume continues it).
 
     Returns:
-        The path of ``final.safetensors`` (written when the run reaches ``cfg.steps``), else of ``last.pt``.
+        The path of ``final.safetensors`` (written when the run reaches ``cfg.steps``), else of
+        ``checkpoint.pt``.
     """
     cfg = cfg.validate()
     out = Path(out)
@@ -213,20 +217,21 @@ def train(
     model, loss_fn = build_model(cfg)
     sampler = CropSampler(files, cfg.image_size, cfg.crop_size, cfg.seed)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    ckpt = out / "last.pt"
+    ckpt = checkpoint_path(out)
+    found = find_checkpoint(out) if resume else None
     start = 0
-    if resume and ckpt.is_file():
-        state = load_training_state(ckpt, model, optimizer)
-        saved = dict(state["extra"].get("config", {}))
+    if found is not None:
+        state = load_training_state(found, model, optimizer)
+        saved = dict(state["config"] or {})
         now = dataclasses.asdict(cfg)
         saved.pop("steps", None), now.pop("steps")  # the lr is constant: the total does not change the path
         if saved and saved != now:
             raise InputContractError(
-                f"{ckpt}: written with another configuration; use a new --out or --no-resume"
+                f"{found}: written with another configuration; use a new --out or --no-resume"
             )
-        set_generator_state(sampler.rng, state["extra"]["data_rng"])
+        set_generator_state(sampler.rng, state["data_rng"])
         start = state["step"]
-        log.info("resuming %s at step %d", ckpt, start)
+        log.info("resuming %s at step %d", found, start)
     atomic_write_json(
         out / "config.json", {**dataclasses.asdict(cfg), "images": str(images), "num_images": len(files)}
     )
@@ -262,8 +267,8 @@ def train(
                 seconds=round(time.perf_counter() - t0, 3),
             )
         if done % cfg.checkpoint_every == 0 or done == end:
-            extra = {"data_rng": generator_state(sampler.rng), "config": dataclasses.asdict(cfg)}
-            save_training_state(ckpt, done, model, optimizer, extra=extra)
+            save_training_state(ckpt, done, model, optimizer, config=dataclasses.asdict(cfg),
+                                data_rng=generator_state(sampler.rng))  # fmt: skip
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{float(total.detach()):.4f}")

@@ -3,9 +3,11 @@
 * Reproducibility: :func:`rng_state` / :func:`set_rng_state` (Python, NumPy, torch CPU and CUDA
   generators) so that a resumed run continues with the same random stream (seeding itself,
   ``seed_everything``, is in :mod:`nighttrack.inference` with ``autocast``: inference uses them too).
-* Checkpoints: :func:`save_training_state` writes model, optimiser, scheduler, RNG states, step and any
-  extra data (data position) atomically; :func:`load_training_state` reads them back with
-  ``weights_only=True`` (RNG states are stored as tensors and plain lists for that reason).
+* Checkpoints: one layout for every trainer, ``<out>/checkpoint.pt`` (:func:`checkpoint_path`).
+  :func:`save_training_state` writes model, optimiser, scheduler, RNG states, step, the data sampler's
+  generator and the run's configuration atomically; :func:`load_training_state` reads them back with
+  ``weights_only=True`` (RNG states are stored as tensors and plain lists for that reason), also from
+  the layout the trainers wrote before (:func:`find_checkpoint` finds those files).
 * :class:`CSVLog`: one row per logged step, appended and flushed, so a killed run keeps its log; on resume
   rows after the checkpoint's step are dropped so the log has no duplicates.
 * Distributed: :func:`init_distributed` reads the ``torchrun`` environment (``RANK``, ``WORLD_SIZE``,
@@ -79,26 +81,95 @@ def set_generator_state(gen: torch.Generator | np.random.Generator, state: Any) 
         gen.bit_generator.state = state
 
 
+#: File name of the resumable checkpoint in a training run's output folder, for every trainer.
+CHECKPOINT = "checkpoint.pt"
+#: Where earlier versions of the trainers wrote it (the enhancer trainer, the denoiser trainer); resumed too.
+LEGACY_CHECKPOINTS = ("last.pt", "checkpoints/last.pt")
+#: Version of the checkpoint layout (the ``"format"`` key); a checkpoint without it is an earlier layout.
+CHECKPOINT_FORMAT = 2
+#: The keys of a checkpoint (every trainer writes all of them; ``None`` where a trainer has no such part).
+CHECKPOINT_KEYS = ("format", "step", "model", "optimizer", "scheduler", "rng", "data_rng", "config", "extra")
+
+
+def checkpoint_path(out: str | os.PathLike) -> Path:
+    """Where a trainer writes the resumable checkpoint of the run in ``out``: ``out/checkpoint.pt``."""
+    return Path(out) / CHECKPOINT
+
+
+def find_checkpoint(out: str | os.PathLike) -> Path | None:
+    """The checkpoint a run in ``out`` resumes from: ``out/checkpoint.pt``, else one of an earlier
+    layout (``out/last.pt``, ``out/checkpoints/last.pt``), else ``None``."""
+    for name in (CHECKPOINT, *LEGACY_CHECKPOINTS):
+        if (Path(out) / name).is_file():
+            return Path(out) / name
+    return None
+
+
 def save_training_state(
     path: str | os.PathLike,
     step: int,
     model: torch.nn.Module,
     optimizer: torch.optim.Optimizer | None = None,
     scheduler: Any = None,
+    *,
+    config: Mapping[str, Any] | None = None,
+    data_rng: Any = None,
     extra: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Write a resumable checkpoint atomically (a killed run never leaves a half-written file)."""
+    """Write a resumable checkpoint atomically (a killed run never leaves a half-written file).
+
+    The layout is the same for every trainer (:data:`CHECKPOINT_KEYS`): ``step`` (optimiser steps done),
+    ``model``, ``optimizer`` and ``scheduler`` state_dicts, ``rng`` (the global generators),
+    ``data_rng`` (the data sampler's private generator state(s), e.g. one per rank), ``config`` (the
+    run's hyperparameters as plain data, checked on resume) and ``extra`` (anything else). Everything is
+    tensors and plain containers, so :func:`load_training_state` reads it with ``weights_only=True``.
+    """
     state = {
+        "format": CHECKPOINT_FORMAT,
         "step": int(step),
         "model": _unwrap_model(model).state_dict(),
         "optimizer": optimizer.state_dict() if optimizer is not None else None,
         "scheduler": scheduler.state_dict() if scheduler is not None else None,
         "rng": rng_state(),
+        "data_rng": data_rng,
+        "config": dict(config) if config is not None else None,
         "extra": dict(extra or {}),
     }
     buf = io.BytesIO()
     torch.save(state, buf)
     return atomic_write_bytes(path, buf.getvalue())
+
+
+def read_training_state(path: str | os.PathLike) -> dict[str, Any]:
+    """A checkpoint's contents in the current layout (:data:`CHECKPOINT_KEYS`), read with
+    ``weights_only=True``; an earlier layout is translated: its ``extra`` held the data generator
+    (``data_rng`` of the enhancer trainer, ``sampler`` of the tracker trainer) and the configuration
+    (``config`` of the enhancer trainer; ``preset`` and ``model`` of the denoiser trainer).
+
+    Raises:
+        CheckpointError: unreadable, or not a training checkpoint (no ``model`` or ``step``).
+    """
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(f"{path}: not a readable training checkpoint ({exc})") from exc
+    if not isinstance(state, dict) or "model" not in state or "step" not in state:
+        raise CheckpointError(f"{path}: not a nighttrack training checkpoint (no 'model'/'step')")
+    if state.get("format", 1) > CHECKPOINT_FORMAT:
+        raise CheckpointError(
+            f"{path}: checkpoint format {state['format']} is newer than this nighttrack reads "
+            f"({CHECKPOINT_FORMAT}); upgrade nighttrack"
+        )
+    if "format" not in state:  # the first layout: everything but the model state in "extra"
+        extra = dict(state.get("extra") or {})
+        data_rng = extra.pop("data_rng", None)
+        if "sampler" in extra:
+            data_rng = extra.pop("sampler")
+        config = extra.pop("config", None)
+        if config is None and ("preset" in extra or "model" in extra):
+            config = {k: extra.pop(k) for k in ("preset", "model") if k in extra}
+        state = {**state, "data_rng": data_rng, "config": config, "extra": extra}
+    return {key: state.get(key) for key in CHECKPOINT_KEYS} | {"extra": dict(state.get("extra") or {})}
 
 
 def load_training_state(
@@ -108,13 +179,13 @@ def load_training_state(
     scheduler: Any = None,
     restore_rng: bool = True,
 ) -> dict[str, Any]:
-    """Load a checkpoint written by :func:`save_training_state`; returns ``{'step', 'extra'}``."""
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise CheckpointError(f"{path}: not a readable training checkpoint ({exc})") from exc
-    if not isinstance(state, dict) or "model" not in state or "step" not in state:
-        raise CheckpointError(f"{path}: not a nighttrack training checkpoint (no 'model'/'step')")
+    """Restore a checkpoint (current or earlier layout, :func:`read_training_state`) into ``model``
+    (strict), ``optimizer``, ``scheduler`` and the global generators.
+
+    Returns:
+        ``{"step", "config", "data_rng", "extra"}``: what the trainer restores itself.
+    """
+    state = read_training_state(path)
     _unwrap_model(model).load_state_dict(state["model"], strict=True)
     if optimizer is not None and state.get("optimizer") is not None:
         optimizer.load_state_dict(state["optimizer"])
@@ -122,7 +193,12 @@ def load_training_state(
         scheduler.load_state_dict(state["scheduler"])
     if restore_rng and state.get("rng") is not None:
         set_rng_state(state["rng"])
-    return {"step": int(state["step"]), "extra": state.get("extra", {})}
+    return {
+        "step": int(state["step"]),
+        "config": state["config"],
+        "data_rng": state["data_rng"],
+        "extra": state["extra"],
+    }
 
 
 def _unwrap_model(model: torch.nn.Module) -> torch.nn.Module:

@@ -29,7 +29,9 @@ from nighttrack.errors import ConfigError, UnknownNameError
 from nighttrack.inference import autocast, seed_everything
 from nighttrack.training import (
     CSVLog,
+    checkpoint_path,
     cleanup_distributed,
+    find_checkpoint,
     generator_state,
     init_distributed,
     load_training_state,
@@ -201,13 +203,16 @@ def train(
         anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
     steps_per_epoch = max(1, cfg.pairs_per_epoch // (cfg.batch_size * dist.world_size))
     total = cfg.epochs * steps_per_epoch
-    ckpt = out / "checkpoint.pt"
+    run_config = {"family": family, "variant": variant, "config": config, "seed": seed,
+                  "precision": precision, "train": dataclasses.asdict(cfg)}  # fmt: skip
+    ckpt = checkpoint_path(out)
+    found = find_checkpoint(out)
     start = 0
-    if ckpt.is_file():
-        state = load_training_state(ckpt, net, opt)
+    if found is not None:
+        state = load_training_state(found, net, opt)
         start = state["step"]
-        set_generator_state(sampler.rng, state["extra"]["sampler"][dist.rank])
-        log.info("resumed %s at step %d", ckpt, start)
+        set_generator_state(sampler.rng, state["data_rng"][dist.rank])
+        log.info("resumed %s at step %d", found, start)
     if dist.is_main:
         atomic_write_json(
             out / "config.json",
@@ -291,7 +296,7 @@ def train(
                 float(loss_loc.detach()),
             )
         if done % checkpoint_every == 0 or done == stop:
-            _checkpoint(ckpt, done, net, opt, sampler, dist)
+            _checkpoint(ckpt, done, net, opt, sampler, dist, run_config)
     final = out / "model.safetensors"
     if dist.is_main and stop == total:
         save_state_dict(net, final, half=half_weights)
@@ -310,7 +315,7 @@ def export_weights(checkpoint: str | Path, out: str | Path, half: bool = True) -
     return save_state_dict(state["model"], out, half=half)
 
 
-def _checkpoint(path: Path, step: int, net, opt, sampler: PairSampler, dist) -> None:
+def _checkpoint(path: Path, step: int, net, opt, sampler: PairSampler, dist, config: dict) -> None:
     states = [generator_state(sampler.rng)]
     if dist.enabled:
         import torch.distributed as tdist
@@ -319,4 +324,4 @@ def _checkpoint(path: Path, step: int, net, opt, sampler: PairSampler, dist) -> 
         tdist.all_gather_object(gathered, states[0])
         states = gathered
     if dist.is_main:
-        save_training_state(path, step, net, opt, extra={"sampler": states})
+        save_training_state(path, step, net, opt, config=config, data_rng=states)

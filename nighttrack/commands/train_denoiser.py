@@ -1,6 +1,7 @@
 """``nighttrack train denoiser NAME --data DIR --out DIR``: train CGDenoiser (or dncnn / restormer).
 
-Resumes from ``OUT/checkpoints/last.pt`` when it exists. Multi-GPU / multi-node: launch with
+Resumes from ``OUT/checkpoint.pt`` (or an earlier layout's ``OUT/checkpoints/last.pt``) when it exists.
+Multi-GPU / multi-node: launch with
 ``torchrun --nproc_per_node=N -m nighttrack train denoiser cgd ... --device cuda``.
 """
 

@@ -9,7 +9,7 @@ import sys
 HELP = "zero-reference training of DCE++ / DarkLighter on a folder of dark images"
 DESCRIPTION = (
     "Train DCE++ or DarkLighter with the official zero-reference losses and optimiser on the images under "
-    "--images (searched recursively). Checkpoints (<out>/last.pt) are written atomically; running the "
+    "--images (searched recursively). Checkpoints (<out>/checkpoint.pt) are written atomically; running the "
     "same command again resumes exactly. The result is <out>/final.safetensors (official keys)."
 )
 
@@ -30,7 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lr", type=float, default=None)
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    parser.add_argument("--no-resume", action="store_true", help="start again even if <out>/last.pt exists")
+    parser.add_argument(
+        "--no-resume", action="store_true", help="start again even if <out>/checkpoint.pt exists"
+    )
     parser.add_argument("--max-steps", type=int, default=None, help="stop after this many steps in this call")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 

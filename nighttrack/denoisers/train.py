@@ -10,7 +10,8 @@ noise comes from a generator seeded the same way, so a run killed at any point a
 last checkpoint (model, optimiser, RNG states, step) continues bit for bit. ``torchrun`` launches
 DDP (gloo on CPU, nccl on CUDA); each rank draws its own batches and the gradients are averaged.
 
-Outputs in ``out``: ``checkpoints/last.pt`` (atomic, every ``ckpt_every`` iterations), ``log.csv``,
+Outputs in ``out``: ``checkpoint.pt`` (atomic, every ``ckpt_every`` iterations; the layout every trainer
+writes, :mod:`nighttrack.training`), ``log.csv``,
 ``model.safetensors`` (fp16 inference weights, DPE dropped) and ``train.json`` (preset, command).
 """
 
@@ -40,8 +41,10 @@ from ..io import atomic_write_json
 from ..stage import pad_to_multiple
 from ..training import (
     CSVLog,
+    checkpoint_path,
     cleanup_distributed,
     cosine_with_warmup,
+    find_checkpoint,
     init_distributed,
     load_training_state,
     save_training_state,
@@ -338,8 +341,9 @@ def train(
     runs it at the preset's resolution (RGB [0, 1] in and out, clamped) and the step; the CLI builds it
     from a frozen tracker's loss on annotated night sequences with ``--task-tracker``.
     ``init_weights``: start from these inference weights (a fine-tune; ignored when resuming).
-    A checkpoint in ``out/checkpoints/last.pt`` is resumed unless ``resume=False``. ``stop_after``
-    ends the run early at that step (checkpointed) without changing its schedule, as a kill would.
+    A checkpoint in ``out/checkpoint.pt`` (or an earlier layout's ``out/checkpoints/last.pt``) is
+    resumed unless ``resume=False``. ``stop_after`` ends the run early at that step (checkpointed)
+    without changing its schedule, as a kill would.
     """
     hp = get_train_preset(preset, **overrides)
     if hp.feature_weight > 0 and features is None:
@@ -355,7 +359,9 @@ def train(
     dist = init_distributed(device)
     dev = torch.device(f"cuda:{dist.local_rank}" if device.startswith("cuda") else device)
     out = Path(out)
-    ckpt = out / "checkpoints" / "last.pt"
+    ckpt = checkpoint_path(out)
+    run_config = {"model": model, "config": config, "variant": variant, "preset": hp.name,
+                  "train": dataclasses.asdict(hp)}  # fmt: skip
     train_pairs = find_pairs(data, "train")
     val_pairs = find_pairs(data, "val", required=False)
     seed_everything(hp.seed)
@@ -366,9 +372,10 @@ def train(
         load_inference_weights(net, init_weights)
     opt = torch.optim.AdamW(net.parameters(), lr=hp.lr, betas=hp.betas, weight_decay=hp.weight_decay)
     start = 0
-    if resume and ckpt.is_file():
-        start = load_training_state(ckpt, net, opt)["step"]
-        log.info("resumed %s at step %d", ckpt, start)
+    found = find_checkpoint(out) if resume else None
+    if found is not None:
+        start = load_training_state(found, net, opt)["step"]
+        log.info("resumed %s at step %d", found, start)
     step_module: nn.Module = _TrainStep(net, posterior=hp.latents == "posterior")
     if dist.enabled:
         from torch.nn.parallel import DistributedDataParallel
@@ -452,7 +459,7 @@ def train(
             csv.write(**last)
             val_psnr = val_ssim = float("nan")
         if dist.is_main and (done % hp.ckpt_every == 0 or done in (hp.iters, end)):
-            save_training_state(ckpt, done, net, opt, extra={"preset": hp.name, "model": model})
+            save_training_state(ckpt, done, net, opt, config=run_config)
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{float(loss):.4g}", patch=patch)

@@ -94,7 +94,7 @@ def test_training_state_resumes_rng_and_optimizer(tmp_path):
     opt2 = torch.optim.AdamW(net2.parameters(), lr=1e-2)
     torch.manual_seed(123)
     info = load_training_state(tmp_path / "ck.pt", net2, opt2)
-    assert info == {"step": 7, "extra": {"pos": 5}}
+    assert info == {"step": 7, "config": None, "data_rng": None, "extra": {"pos": 5}}
     assert torch.equal(torch.rand(3), expected)
     assert torch.equal(net.weight, net2.weight)
     assert opt2.state_dict()["state"][0]["step"] == opt.state_dict()["state"][0]["step"]

@@ -80,7 +80,7 @@ def test_killed_run_resumes_exactly(tmp_path):
     log_rows = (tmp_path / "killed" / "log.csv").read_text().splitlines()
     assert len(log_rows) == 3
     result = train("cgd", root, tmp_path / "killed", **kw)  # resumes at step 2
-    a, b = _weights(tmp_path / "straight" / "checkpoints" / "last.pt"), _weights(Path(result["checkpoint"]))
+    a, b = _weights(tmp_path / "straight" / "checkpoint.pt"), _weights(Path(result["checkpoint"]))
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     rows = (tmp_path / "killed" / "log.csv").read_text().splitlines()
     assert [r.split(",")[0] for r in rows[1:]] == ["1", "2", "3", "4"]

@@ -33,7 +33,7 @@ def _rows(path):
 def test_resume_is_exact(dark_images, tmp_path, model):
     cfg = load_train_config("tiny" if model == "dce" else "tiny-darklighter")
     full = load_file(train(cfg, dark_images, tmp_path / "a"))
-    assert train(cfg, dark_images, tmp_path / "b", max_steps=2).name == "last.pt"
+    assert train(cfg, dark_images, tmp_path / "b", max_steps=2).name == "checkpoint.pt"
     resumed = load_file(train(cfg, dark_images, tmp_path / "b"))
     assert full.keys() == resumed.keys()
     for k in full:
