@@ -122,7 +122,7 @@ def make_dark_set(
         size: crop side in pixels.
         seed: seeds crops and darkening.
         simulator: ``simple`` (:func:`darken`) or a :data:`NightSimulator`, such as
-            ``nighttrack.benchmarks.synthdark.simulate_night`` (``scripts/make_dark_images.py
+            ``nighttrack.benchmarks.synthdark.simulate_night`` (``nighttrack data dark-images
             --simulator synthdark`` passes it).
     """
     import cv2

@@ -42,6 +42,7 @@ COMMANDS: dict[str, str] = {
     "data": "data",
     "audit": "audit",
     "enhance": "enhance",
+    "enhance-eval": "enhance_eval",
     "denoise-eval": "denoise_eval",
 }
 

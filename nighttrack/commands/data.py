@@ -1,6 +1,7 @@
-"""``nighttrack data synth-benchmark|synth-clean-copy|synth-pairs|realism``: generate SynthDark night
-sequences (and their noise-free copy) or training pairs, or measure how much folders of frames look like
-real night footage."""
+"""``nighttrack data synth-benchmark|synth-clean-copy|synth-pairs|chain-pairs|dark-images|realism``:
+generate SynthDark night sequences (and their noise-free copy) or training pairs, cut the chain's
+training sets from them, write dark/day crops of photographs, or measure how much folders of frames look
+like real night footage."""
 
 from __future__ import annotations
 
@@ -88,6 +89,43 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--force", action="store_true", help="replace an --out folder this command wrote (pairs.json)"
     )
     p.set_defaults(_data_run=_run_pairs)
+    k = sub.add_parser(
+        "chain-pairs",
+        help="the chain's training sets cut from SynthDark: enhancer images, enhancer pairs, CGD pairs",
+        description=(
+            "enhancer-images: every --stride-th night frame of a SynthDark benchmark (zero-reference "
+            "training: nighttrack train enhancer dce --images OUT); enhancer-pairs: night/day frame pairs "
+            "dark/NAME.png + day/NAME.png, --size wide (nighttrack enhance-eval --pairs OUT); cgd-pairs: an "
+            "enhancer applied to both crops of a scene pairs folder (nighttrack data synth-pairs --mode "
+            "scene), optionally halved by 2 x 2 averaging, in the crop layout nighttrack train denoiser "
+            "reads: the pairs the chain's denoiser sees."
+        ),
+    )
+    k.add_argument("what", choices=["enhancer-images", "enhancer-pairs", "cgd-pairs"], help="which set")
+    k.add_argument(
+        "--benchmark", required=True, help="SynthDark benchmark folder (cgd-pairs: a scene pairs folder)"
+    )
+    k.add_argument("--out", required=True, help="output folder (must not exist or be empty)")
+    k.add_argument("--stride", type=int, default=8, help="images/pairs: every N-th frame (default 8)")
+    k.add_argument("--size", type=int, default=320, help="enhancer-pairs: width in pixels (0: as stored)")
+    k.add_argument("--enhancer", default="dce", help="cgd-pairs: the enhancer applied to both crops")
+    k.add_argument("--enhancer-weights", default=None, help="cgd-pairs: its weights (default: bundled)")
+    k.add_argument("--half", action="store_true", help="cgd-pairs: halve the enhanced crops (2 x 2 mean)")
+    k.set_defaults(_data_run=_run_chain_pairs)
+    d = sub.add_parser(
+        "dark-images",
+        help="dark/day crops of scikit-image's photographs (enhancer training or enhance-eval pairs)",
+        description="Write random crops of the photographs shipped with scikit-image as day/NAME.png and "
+        "a darkened copy as dark/NAME.png: a simple exposure-and-noise model, or SynthDark's camera model "
+        "(--simulator synthdark). train and val use different photographs.",
+    )
+    d.add_argument("--out", required=True, help="output folder (dark/ and day/ are created)")
+    d.add_argument("--split", choices=["train", "val"], default="train", help="photographs (default train)")
+    d.add_argument("--crops", type=int, default=8, help="crops per photograph (default 8)")
+    d.add_argument("--size", type=int, default=256, help="crop side in pixels (default 256)")
+    d.add_argument("--seed", type=int, default=0, help="seed of crops and darkening (default 0)")
+    d.add_argument("--simulator", choices=["simple", "synthdark"], default="simple", help="darkening model")
+    d.set_defaults(_data_run=_run_dark_images)
     r = sub.add_parser(
         "realism",
         help="realism statistics of folders of frames (luminance, noise, blockiness, colour cast)",
@@ -186,6 +224,93 @@ def _run_pairs(args: argparse.Namespace) -> int:
         clean_target=args.clean_target,
     )
     print(f"{args.count} {args.mode} pairs written to {out} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def _check_new_output(out) -> None:
+    """``out`` must not exist or be an empty folder (a user's files are never overwritten)."""
+    from pathlib import Path
+
+    from nighttrack.errors import InputContractError
+
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputContractError(f"--out {out}: exists and is not an empty folder; choose a new one")
+
+
+#: Written last into a ``data chain-pairs`` output folder: the set is complete.
+CHAIN_PAIRS_MANIFEST = "chain-pairs.json"
+
+
+def cgd_pairs(src, out, enhancer: str, weights: str | None = None, half: bool = False) -> int:
+    """Enhance both crops of every pair of the scene pairs folder ``src`` (train and val) into ``out``
+    (``<split>/input_crops``, ``<split>/target_crops``; PNG, BGR), halved by 2 x 2 averaging if ``half``;
+    returns the number of pairs."""
+    from pathlib import Path
+
+    import cv2
+    import torch
+
+    from nighttrack.benchmarks.synthdark import read_pairs
+    from nighttrack.enhancers import build_enhancer
+    from nighttrack.io import atomic_write_bytes, read_image
+    from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
+
+    stage = build_enhancer(enhancer, weights=weights).eval()
+    out = Path(out)
+    n = 0
+    for split in ("train", "val"):
+        for noisy_path, clean_path in read_pairs(src, split):
+            for sub, path in (("input_crops", noisy_path), ("target_crops", clean_path)):
+                with torch.inference_mode():
+                    y = stage(bgr_to_tensor(read_image(path)))
+                    if half:
+                        y = torch.nn.functional.avg_pool2d(y, 2)
+                ok, buf = cv2.imencode(".png", tensor_to_bgr(y))
+                atomic_write_bytes(out / split / sub / Path(path).with_suffix(".png").name, buf.tobytes())
+            n += 1
+    return n
+
+
+def _run_chain_pairs(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import torch
+
+    from nighttrack.benchmarks.synthdark.chain_sets import enhancer_images, enhancer_pairs
+    from nighttrack.io import atomic_write_json
+
+    _check_new_output(args.out)
+    if args.what == "cgd-pairs":
+        torch.set_num_threads(1)
+        n = cgd_pairs(args.benchmark, args.out, args.enhancer, args.enhancer_weights, args.half)
+        unit = "pairs"
+    elif args.what == "enhancer-images":
+        n, unit = enhancer_images(args.benchmark, args.out, args.stride), "images"
+    else:
+        n, unit = enhancer_pairs(args.benchmark, args.out, args.stride, args.size), "pairs"
+    record = {k: getattr(args, k) for k in ("what", "benchmark", "stride", "size", "enhancer",
+                                            "enhancer_weights", "half")}  # fmt: skip
+    atomic_write_json(Path(args.out) / CHAIN_PAIRS_MANIFEST, {**record, "count": n})  # written last: complete
+    print(f"{args.out}: {n} {unit}")
+    return 0
+
+
+def _run_dark_images(args: argparse.Namespace) -> int:
+    import torch
+
+    from nighttrack.enhancers.darkdata import make_dark_set
+    from nighttrack.errors import InputContractError
+
+    if args.crops < 1 or args.size < 16:
+        raise InputContractError(f"--crops {args.crops} --size {args.size}: expected >= 1 crops of >= 16 px")
+    _check_new_output(args.out)
+    torch.set_num_threads(1)
+    simulator = args.simulator
+    if simulator == "synthdark":  # the app wires the two plug-ins; the enhancers do not import SynthDark
+        from nighttrack.benchmarks.synthdark import simulate_night as simulator
+    out = make_dark_set(args.out, args.split, args.crops, args.size, args.seed, simulator)
+    print(f"{args.split} dark/day crops written to {out}")
     return 0
 
 

@@ -1,4 +1,5 @@
-"""``nighttrack figure rainbow|cle|denoisers|heatmap``: the CGDenoiser paper's figures from our results.
+"""``nighttrack figure rainbow|cle|denoisers|heatmap|readme``: the CGDenoiser paper's figures from our
+results, and the README's.
 
 * ``rainbow`` (Fig. 2): success against precision for every run found in the ``--results`` folders
   (any mix of them), an arrow from each run without the denoiser to the same run with it, Δ% labels.
@@ -8,6 +9,8 @@
   against the precision its run reaches.
 * ``heatmap`` (Fig. 6): the search crop with the tracker's response overlaid at some frames, for the
   tracker alone, with the enhancer and with the enhancer and the denoiser (runs the chains).
+* ``readme`` (the README figure): the success plot of the runs found beside the search region of one
+  frame through the chain's stages.
 
 Each writes ``--out`` as PNG and PDF (one paper column wide) and prints the numbers it drew.
 
@@ -28,7 +31,7 @@ from typing import Any
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 from .report import RULE_CHOICES
 
-HELP = "the paper's figures: rainbow (Fig. 2), cle (Figs. 1, 12), denoisers (speed), heatmap (Fig. 6)"
+HELP = "the paper's figures: rainbow (Fig. 2), cle (Figs. 1, 12), denoisers (speed), heatmap (Fig. 6), readme"
 DESCRIPTION = __doc__.split("\n\n")[0] if __doc__ else HELP
 
 log = logging.getLogger(__name__)
@@ -101,6 +104,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     h.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     _out_argument(h, "figures/heatmap")
     h.set_defaults(_figure_run=run_heatmap)
+    from . import figure_readme
+
+    m = sub.add_parser(
+        "readme", help="the README figure: success plot of runs + the chain's stages on one crop"
+    )
+    figure_readme.add_arguments(m)
+    _out_argument(m, "docs/figures/nighttrack")
+    m.set_defaults(_figure_run=run_readme)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -441,4 +452,12 @@ def run_heatmap(args: argparse.Namespace) -> int:
     if args.title:
         fig.suptitle(args.title, fontsize=7)
     save(fig, args)
+    return 0
+
+
+# -- readme ----------------------------------------------------------------------------------------
+def run_readme(args: argparse.Namespace) -> int:
+    from .figure_readme import build
+
+    save(build(args), args)
     return 0

@@ -20,7 +20,10 @@ from typing import Any
 
 from .chain_options import add_chain_arguments, run_spec
 
-HELP = "studies on SynthDark: 'study light' (AUC and P@20 against the light level, raw / enhanced / denoised)"
+HELP = (
+    "studies on SynthDark: 'study light' (AUC and P@20 against the light level, raw / enhanced / "
+    "denoised), 'study headroom' (what any denoiser could give, split into its parts)"
+)
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
 
 log = logging.getLogger(__name__)
@@ -284,10 +287,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     r.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
     r.add_argument("--no-plots", action="store_true", help="table and JSON only")
     r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
+    p.set_defaults(_study_run=run_light)
+    from . import study_headroom
+
+    h = sub.add_parser("headroom", help=study_headroom.HELP, description=study_headroom.DESCRIPTION)
+    study_headroom.add_arguments(h)
+    h.set_defaults(_study_run=study_headroom.run)
 
 
 def run(args: argparse.Namespace) -> int:
-    return run_light(args)
+    return int(args._study_run(args) or 0)
 
 
 def run_light(args: argparse.Namespace) -> int:

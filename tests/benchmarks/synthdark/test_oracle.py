@@ -1,28 +1,18 @@
-"""scripts/oracle_frames.py: the oracle frames between night frames and their noise-free copy."""
+"""The oracle frames between night frames and their noise-free copy (``study headroom``'s conditions)."""
 
 from __future__ import annotations
-
-import importlib.util
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 from nighttrack.benchmarks import load_benchmark
 from nighttrack.benchmarks.synthdark import generate as gen
+from nighttrack.benchmarks.synthdark import oracle
 
-REPO = Path(__file__).resolve().parents[3]
-
-
-@pytest.fixture(scope="module")
-def oracle():
-    spec = importlib.util.spec_from_file_location("oracle_frames", REPO / "scripts" / "oracle_frames.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from nighttrack.errors import InputContractError, MissingDataError
 
 
-def test_swap_planes_takes_one_part_from_each(oracle):
+def test_swap_planes_takes_one_part_from_each():
     rng = np.random.default_rng(0)
     night, clean = (rng.integers(90, 160, (16, 24, 3), dtype=np.uint8) for _ in range(2))  # no clipping
     ycc = lambda im: cv2.cvtColor(im, cv2.COLOR_BGR2YCrCb).astype(int)  # noqa: E731
@@ -36,9 +26,9 @@ def test_swap_planes_takes_one_part_from_each(oracle):
         oracle.swap_planes(night, clean[:8], "luma")
 
 
-def test_variants_are_benchmarks_between_night_and_clean(tmp_path, oracle):
+def test_variants_are_benchmarks_between_night_and_clean(tmp_path):
     bench = gen.generate_benchmark(tmp_path / "b", sequences=1, frames=3, seed=0, size=(96, 64))
-    with pytest.raises(SystemExit, match="synth-clean-copy"):
+    with pytest.raises(MissingDataError, match="synth-clean-copy"):
         oracle.write_variant(bench, "luma", tmp_path / "none")
     gen.write_clean_copy(bench)
     seq = next((bench / "data_seq").iterdir()).name
@@ -47,9 +37,11 @@ def test_variants_are_benchmarks_between_night_and_clean(tmp_path, oracle):
     err = lambda a, b: np.abs(a - b).mean()  # noqa: E731
     for variant in oracle.VARIANTS:
         out = tmp_path / variant
-        assert oracle.main([str(bench), "--variant", variant, "--out", str(out)]) == 0
+        assert oracle.write_variant(bench, variant, out) == 3
         frame = read(out)
         assert err(frame, clean) < err(night, clean)  # part of the way to the clean copy
         assert len(load_benchmark(out).sequences) == 1  # an evaluable benchmark folder
-    with pytest.raises(SystemExit, match="exists"):
-        oracle.main([str(bench), "--variant", "coded", "--out", str(tmp_path / "coded")])
+    with pytest.raises(InputContractError, match="expected one of luma, chroma, coded"):
+        oracle.write_variant(bench, "lumen", tmp_path / "x")
+    with pytest.raises(MissingDataError, match="synthdark.json"):
+        oracle.write_variant(tmp_path / "none", "luma", tmp_path / "y")

@@ -1,0 +1,186 @@
+"""``nighttrack study headroom BENCH``: how much any denoiser could give, split into its parts.
+
+The chain (default: the tracker with ``dce``, no denoiser) runs on a SynthDark benchmark's night frames
+and on oracle copies of them: ``clean`` (the noise-free exposure, no noise reduction, no coding),
+``luma`` (its luma with the night frame's chroma), ``chroma`` (the night frame's luma with its chroma),
+``coded`` (``clean`` through the sequence's block coding and storage JPEG) and ``clean-camera`` (only
+the noise gone: the camera's noise reduction and coding kept). The noise-free copies are rendered into
+the benchmark (``BENCH/clean``, ``BENCH/clean-camera``, as ``nighttrack data synth-clean-copy`` does)
+when missing; the mixed copies go to ``<out>/frames``. The table gives AUC and P@20 per condition and
+the Δ % of each over the night frames with its 95 % paired bootstrap interval over sequences.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shutil
+from pathlib import Path
+
+from .chain_options import add_chain_arguments, run_spec
+
+HELP = "oracle decomposition of what a denoiser could give (clean, luma, chroma, coded, clean-camera)"
+DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
+
+#: Conditions of the study: key -> label (the order of the table); ``night`` is the baseline.
+CONDITIONS = {
+    "night": "the stored night frames (baseline)",
+    "clean": "clean/: noise-free exposure, no noise reduction, no coding",
+    "luma": "its luma with the night frame's chroma",
+    "chroma": "the night frame's luma with its chroma",
+    "coded": "clean/ through the block coding and storage JPEG",
+    "clean-camera": "clean-camera/: only the noise gone",
+}
+#: Scores of the table: key -> (TrackerEval attribute, label).
+SCORES = {"auc": ("success_auc", "AUC"), "p20": ("precision_20", "P@20")}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("benchmark", type=Path, help="a SynthDark benchmark folder (with synthdark.json)")
+    add_chain_arguments(p)
+    p.set_defaults(enhancer="dce", denoiser="none")
+    p.add_argument(
+        "--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS), metavar="C",
+        help=f"conditions to run (default all: {', '.join(CONDITIONS)}; night is always run)",
+    )  # fmt: skip
+    r = p.add_argument_group("run")
+    r.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
+    r.add_argument(
+        "--out", type=Path, default=None, help="table and frames (default <results>/headroom/BENCH)"
+    )
+    r.add_argument("--overwrite", action="store_true", help="run complete sequences again")
+    r.add_argument("--workers", type=int, default=2, help="worker processes, also for rendering (default 2)")
+    r.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
+    r.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
+                   help="process pool (default), serial, or a dask.distributed cluster")  # fmt: skip
+    r.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
+    r.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
+    r.add_argument("--rule", default="pysot", help="OPE rule set (default pysot)")
+    r.add_argument("--bootstrap", type=int, default=10_000, metavar="N",
+                   help="bootstrap resamples for the Δ intervals (default 10000; 0 = off)")  # fmt: skip
+    r.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
+
+
+def condition_folder(bench: Path, frames: Path, condition: str, workers: int = 1) -> Path:
+    """The benchmark folder of one condition, rendered or mixed when missing (atomically: a folder
+    appears only complete)."""
+    from nighttrack.benchmarks.synthdark.generate import write_clean_copy
+    from nighttrack.benchmarks.synthdark.oracle import write_variant
+
+    if condition == "night":
+        return bench
+    if condition in ("clean", "clean-camera"):
+        folder = bench / condition
+        if not (folder / "data_seq").is_dir():
+            write_clean_copy(bench, workers=workers, target="exposure" if condition == "clean" else "camera")
+        return folder
+    if not (bench / "clean" / "data_seq").is_dir():
+        write_clean_copy(bench, workers=workers, target="exposure")
+    folder = frames / condition
+    if not (folder / "anno").is_dir():
+        partial = frames / f".{condition}.partial"
+        shutil.rmtree(partial, ignore_errors=True)  # our own unfinished folder of an interrupted run
+        write_variant(bench, condition, partial)
+        partial.rename(folder)
+    return folder
+
+
+def headroom_rows(evals: dict, resamples: int, seed: int) -> list[dict]:
+    """One row per condition: full-precision ``auc`` and ``p20``, and per score the Δ % over ``night``
+    with its paired bootstrap interval (:meth:`PairedBootstrap.to_dict`; ``None`` for the baseline)."""
+    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+
+    base = evals["night"].sequence_scores()
+    rows = []
+    for key, ev in evals.items():
+        per_seq = ev.sequence_scores()
+        row: dict = {"condition": key, "label": CONDITIONS[key], "benchmark": ev.benchmark}
+        row |= {s: getattr(ev, attr) for s, (attr, _) in SCORES.items()}
+        row["gain"] = {
+            s: None if key == "night" else paired_bootstrap(
+                {n: v[attr] for n, v in base.items()}, {n: v[attr] for n, v in per_seq.items()},
+                resamples, seed, what=f"{attr} of {key}",
+            ).to_dict()
+            for s, (attr, _) in SCORES.items()
+        }  # fmt: skip
+        rows.append(row)
+    return rows
+
+
+def _cell(gain: dict | None) -> str:
+    if gain is None:
+        return "-"
+    cell = f"{gain['estimate']:+.1f}"
+    if gain.get("low") is not None and gain.get("high") is not None:
+        cell += f" [{gain['low']:+.1f}, {gain['high']:+.1f}]"
+    return cell
+
+
+def headroom_table(rows: list[dict], title: str) -> str:
+    """Text table: condition, AUC, Δ AUC %, P@20, Δ P@20 % (scores 3 decimals, Δ and CI 1)."""
+    from nighttrack.benchmarks.tables import text_table
+
+    headers = ["condition"]
+    for _, label in SCORES.values():
+        headers += [label, f"Δ{label} % [95% CI]"]
+    body = [[r["label"]] + [c for s in SCORES for c in (f"{r[s]:.3f}", _cell(r["gain"][s]))] for r in rows]
+    return text_table(headers, body, title=title)
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from nighttrack.benchmarks import evaluate_tracker, load_benchmark
+    from nighttrack.errors import InputContractError, MissingDataError
+    from nighttrack.io import atomic_write_json, atomic_write_text
+
+    from .run_options import run_on_benchmark
+
+    bench = args.benchmark
+    if not (bench / "synthdark.json").is_file():
+        raise MissingDataError(
+            f"{bench}/synthdark.json: not found (study headroom needs a SynthDark benchmark)"
+        )
+    if args.bootstrap < 0:
+        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
+    torch.set_num_threads(max(1, args.threads))
+    spec = run_spec(args)
+    tracker = spec.build_tracker()  # bad names and weights fail here, before any rendering
+    spec = spec.resolved()
+    base = load_benchmark(bench)
+    out = args.out or args.results / "headroom" / base.name
+    conditions = ["night"] + [c for c in CONDITIONS if c in args.conditions and c != "night"]
+    evals, failed = {}, 0
+    for key in conditions:
+        folder = condition_folder(bench, out / "frames", key, max(1, args.workers))
+        benchmark = dataclasses.replace(
+            load_benchmark(folder), name=f"{base.name}-{key}" if key != "night" else base.name
+        )
+        summary = run_on_benchmark(spec, benchmark, args, spec.run_name, tracker)
+        print(f"{key}: {summary.text()}")
+        failed += len(summary.failed)
+        if not summary.failed:
+            evals[key] = evaluate_tracker(benchmark, args.results, spec.run_name, args.rule)
+    if failed:
+        print(f"{failed} sequences failed; fix them and rerun (finished sequences are kept)")
+        return 1
+    rows = headroom_rows(evals, args.bootstrap, args.bootstrap_seed)
+    n_seq = len(evals["night"].sequences)
+    title = (
+        f"Headroom: {spec.run_name} on {base.name} ({n_seq} seq.), rule {args.rule}; Δ over the night frames"
+        + (f", 95% paired bootstrap CI over sequences ({args.bootstrap} resamples)" if args.bootstrap else "")
+    )
+    text = headroom_table(rows, title)
+    record = {"run": spec.run_name, "benchmark": str(bench), "rule": args.rule,
+              "bootstrap": {"resamples": args.bootstrap, "seed": args.bootstrap_seed, "level": 0.95},
+              "rows": rows}  # fmt: skip
+    files = [
+        atomic_write_text(out / "headroom.txt", text + "\n"),
+        atomic_write_json(out / "headroom.json", record),
+    ]
+    print()
+    print(text)
+    for path in files:
+        print(f"wrote {path}")
+    return 0
