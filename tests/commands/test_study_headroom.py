@@ -1,0 +1,44 @@
+"""``nighttrack study headroom``: the oracle conditions, run and scored against the night frames."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from nighttrack.benchmarks.synthdark import generate as gen
+
+from nighttrack.cli import main
+
+pytest.importorskip("nighttrack.trackers")
+
+
+def test_study_headroom_tiny(tmp_path, capsys):
+    from nighttrack.benchmarks import evaluate_tracker, load_benchmark
+
+    bench = gen.generate_benchmark(tmp_path / "sd", sequences=2, frames=6, seed=0, size=(160, 90))
+    res, out = tmp_path / "res", tmp_path / "h"
+    argv = ["study", "headroom", str(bench), "--tracker", "siamrpnpp", "--variant", "alex-narrow",
+            "--enhancer", "gamma", "--conditions", "clean", "luma", "--results", str(res), "--out", str(out),
+            "--workers", "1", "--executor", "serial", "--bootstrap", "200"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    text = capsys.readouterr().out
+    assert "ΔAUC % [95% CI]" in text and "its luma with the night frame's chroma" in text
+    assert (bench / "clean" / "data_seq").is_dir() and (out / "frames" / "luma" / "anno").is_dir()
+    record = json.loads((out / "headroom.json").read_text())
+    assert [r["condition"] for r in record["rows"]] == ["night", "clean", "luma"]
+    night, clean = record["rows"][0], record["rows"][1]
+    assert night["gain"]["auc"] is None
+    ev = evaluate_tracker(load_benchmark(bench), res, record["run"])
+    assert night["auc"] == pytest.approx(ev.success_auc, abs=1e-12)
+    assert clean["benchmark"] == "sd-clean"  # each condition its own results folder
+    assert clean["gain"]["auc"]["estimate"] == pytest.approx(
+        (clean["auc"] - night["auc"]) / night["auc"] * 100
+    )
+    assert main(argv) == 0  # a rerun reuses frames and results
+    assert capsys.readouterr().out.count("0 run, 2 already done") == 3
+
+
+def test_study_headroom_needs_a_synthdark_benchmark(tmp_path, capsys):
+    assert main(["study", "headroom", str(tmp_path), "--enhancer", "gamma"]) == 2
+    err = capsys.readouterr().err
+    assert "synthdark.json: not found" in err and len(err.strip().splitlines()) == 1
