@@ -20,16 +20,20 @@
 # DCE++), VARIANTS (default "full mkcr nrtc"), CGD_RECIPE (default "fast": small-fast through eighth,
 # the bundled cgd/small-fast*; "quarter": small through quarter, preset cpu-chain-task, the earlier
 # cgd/small*; "eighth": small through eighth, cgd/small-eighth), WORKERS (data-generation processes, default 2),
-# and PY / NT (the Python and the nighttrack command; given, the venv is not set up: on a machine
-# where the package was installed otherwise, e.g. scripts/gpu_session.sh).
+# OFFICIAL_DCE (the official DCE++ Epoch99.pth: its rows are added to the DCE++ evaluation), and NT
+# (the nighttrack command). Every step is a `nighttrack` command, so the script runs wherever the package
+# is installed: with NT unset, the `nighttrack` on the PATH, else (in a checkout) the one of the venv that
+# scripts/setup.sh creates; PY (a Python with nighttrack installed) gives NT="$PY -m nighttrack".
 set -euo pipefail
-cd "$(dirname "$0")/.."
-if [ -z "${PY:-}" ]; then
+if [ -z "${NT:-}" ] && [ -n "${PY:-}" ]; then
+  NT="$PY -m nighttrack"
+elif [ -z "${NT:-}" ] && command -v nighttrack >/dev/null; then
+  NT=nighttrack
+elif [ -z "${NT:-}" ]; then
+  cd "$(dirname "$0")/.."
   bash scripts/setup.sh >/dev/null
-  PY=.venv/bin/python
-  NT=${NT:-.venv/bin/nighttrack}
+  NT=.venv/bin/nighttrack
 fi
-NT=${NT:-$PY -m nighttrack}
 DEVICE=${DEVICE:-cpu}
 RUNS=${RUNS:-runs/chain}
 SMOKE=${SMOKE:-0}
@@ -39,8 +43,8 @@ CGD_RECIPE=${CGD_RECIPE:-fast}
 WORKERS=${WORKERS:-2}
 mkdir -p "$RUNS"
 has() { [[ " $1 " == *" $2 "* ]]; }
-TRACKER_W=trackers/weights/siamrpnpp_alex_narrow_day.safetensors
-DCE_W=enhancers/weights/dce_night.safetensors
+TRACKER_W=siamrpnpp/alex-narrow-day  # the bundled weights, by their registered names
+DCE_W=dce/night
 
 if [ "$SMOKE" = 1 ]; then
   SEQ=2; FRAMES=12; PAIRS=40; VALSEQ=2; VALFRAMES=10
@@ -79,14 +83,14 @@ fi
 
 # DCE++ on the night frames
 if has "$STAGES" dce; then
-  [ -d "$RUNS/dce-images" ] || $PY scripts/chain_data.py enhancer-images --benchmark "$RUNS/sd-train-s101" \
-    --stride 8 --out "$RUNS/dce-images"
+  [ -f "$RUNS/dce-images/chain-pairs.json" ] || $NT data chain-pairs enhancer-images \
+    --benchmark "$RUNS/sd-train-s101" --stride 8 --out "$RUNS/dce-images"
   $NT train enhancer dce --images "$RUNS/dce-images" --out "$RUNS/dce-night" --preset dce-night --seed 0 \
     --no-progress "${DCE_SET[@]}"
-  [ -d "$RUNS/enh-val-s303" ] || $PY scripts/chain_data.py enhancer-pairs --benchmark "$RUNS/sd-val-s303" \
-    --stride 10 --size 320 --out "$RUNS/enh-val-s303"
-  $PY scripts/eval_enhancers.py --pairs "$RUNS/enh-val-s303" --ours "$RUNS/dce-night/final.safetensors" \
-    --out "$RUNS/dce-night/eval_synthdark_v9.json"
+  [ -f "$RUNS/enh-val-s303/chain-pairs.json" ] || $NT data chain-pairs enhancer-pairs \
+    --benchmark "$RUNS/sd-val-s303" --stride 10 --size 320 --out "$RUNS/enh-val-s303"
+  $NT enhance-eval --pairs "$RUNS/enh-val-s303" --ours "$RUNS/dce-night/final.safetensors" \
+    ${OFFICIAL_DCE:+--official "$OFFICIAL_DCE"} --json "$RUNS/dce-night/eval_synthdark_v9.json"
   DCE_W="$RUNS/dce-night/final.safetensors"
 fi
 
@@ -94,8 +98,8 @@ fi
 # network runs at an eighth of it (the stage's eighth resolution; quarter for CGD_RECIPE=quarter) and a
 # feature term keeps what this tracker correlates
 if has "$STAGES" cgd; then
-  [ -d "$RUNS/cgd-pairs-dce-full" ] || $PY scripts/chain_data.py cgd-pairs --benchmark "$RUNS/pairs-scene-s202" \
-    --enhancer dce --enhancer-weights "$DCE_W" --out "$RUNS/cgd-pairs-dce-full"
+  [ -f "$RUNS/cgd-pairs-dce-full/chain-pairs.json" ] || $NT data chain-pairs cgd-pairs \
+    --benchmark "$RUNS/pairs-scene-s202" --enhancer dce --enhancer-weights "$DCE_W" --out "$RUNS/cgd-pairs-dce-full"
   case "$CGD_RECIPE" in
     fast) config=small-fast; recipe=(--preset cpu-chain-fast) ;;
     quarter) config=small; recipe=(--preset cpu-chain-task --resolution quarter) ;;

@@ -190,7 +190,7 @@ def test_vectorised_matches_frame_by_frame_reference(rule):
 
 def test_got10k_rules_match_the_got10k_package():
     """Golden curves from PyPI got10k 0.1.3 itself (tests/data/benchmarks/got10k_oracle.json, made by
-    scripts/got10k_oracle.py): our got10k-otb and got10k-uav rules reproduce them bit for bit."""
+    tests/benchmarks/got10k_oracle.py): our got10k-otb and got10k-uav rules reproduce them bit for bit."""
     import json
 
     from tests.conftest import REPO

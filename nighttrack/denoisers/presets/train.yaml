@@ -41,7 +41,7 @@ cpu-small:
   init: identity
 cpu-chain:
   # The chain's small CGD: enhanced SynthDark scene pairs halved for resolution=half
-  # (scripts/chain_data.py cgd-pairs --half, 128 x 128), more iterations and larger batches than
+  # (nighttrack data chain-pairs cgd-pairs --half, 128 x 128), more iterations and larger batches than
   # cpu-small; precision auto (bf16 only where the CPU has native bf16).
   iters: 1500
   lr: 1.0e-3
@@ -61,7 +61,7 @@ cpu-chain:
   init: identity
 cpu-chain-task:
   # cpu-chain trained for the tracker (cgd/small*): full-size enhanced scene pairs
-  # (scripts/chain_data.py cgd-pairs without --half), the network run at a quarter of the size through
+  # (nighttrack data chain-pairs cgd-pairs without --half), the network run at a quarter of the size through
   # the stage's quarter resolution, and a feature term on the daylight tracker's backbone maps
   # (--feature-tracker siamrpnpp), weighted so that at the start it is about as large as the summed
   # squared error. Chosen on tuning splits (weights/README.md).

@@ -2,9 +2,9 @@
 
 Two steps, two environments (got10k is not a dependency of nighttrack; spec §7):
 
-    .venv/bin/python scripts/got10k_oracle.py cases /tmp/cases.json
+    .venv/bin/python tests/benchmarks/got10k_oracle.py cases /tmp/cases.json
     python3 -m venv /tmp/oracle && /tmp/oracle/bin/pip install got10k==0.1.3 numpy six shapely matplotlib
-    /tmp/oracle/bin/python scripts/got10k_oracle.py oracle /tmp/cases.json \
+    /tmp/oracle/bin/python tests/benchmarks/got10k_oracle.py oracle /tmp/cases.json \
         tests/data/benchmarks/got10k_oracle.json
 
 The oracle step sets frame 0 of each prediction to the GT, then calls ``_calc_metrics`` and
@@ -24,14 +24,14 @@ SOURCE = (
     "_calc_curves, nbins_iou=21, nbins_ce=51, frame 0 of the prediction set to the GT), as in "
     "shared/specs/benchmarks.md section 7, on the cases below (the 8-frame hand example of "
     "tests/benchmarks/test_ope_rules.py and 6 random cases of its _random_case with seed 11). "
-    "Regenerate with scripts/got10k_oracle.py."
+    "Regenerate with tests/benchmarks/got10k_oracle.py."
 )
 
 
 def make_cases(out: Path) -> None:
     import numpy as np
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from tests.benchmarks.test_ope_rules import GT, PRED, _random_case
 
     rng = np.random.default_rng(11)
