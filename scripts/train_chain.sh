@@ -11,8 +11,8 @@
 # interruption. Outputs go to $RUNS (default runs/chain).
 #
 #   bash scripts/train_chain.sh                 # CPU: the bundled recipe (about 1.5 h on 2 busy cores)
-#   DEVICE=cuda bash scripts/train_chain.sh     # GPU: longer training, bigger batches (about 12 min on
-#                                               # one recent GPU; not measured here: no GPU was lent)
+#   DEVICE=cuda bash scripts/train_chain.sh     # GPU: longer training, bigger batches (its time on a
+#                                               # GPU is not measured)
 #   SMOKE=1 bash scripts/train_chain.sh         # a few steps of everything (checks the script: ~3 min)
 #
 # Other settings: STAGES (default "tracker dce cgd": a subset trains only those; a stage left out is
