@@ -110,7 +110,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "readme", help="the README figure: success plot of runs + the chain's stages on one crop"
     )
     figure_readme.add_arguments(m)
-    _out_argument(m, "docs/figures/nighttrack")
+    _out_argument(m, "figures/nighttrack")
     m.set_defaults(_figure_run=run_readme)
 
 
