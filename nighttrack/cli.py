@@ -45,6 +45,7 @@ COMMANDS: dict[str, str] = {
     "data": "data",
     "audit": "audit",
     "enhance": "enhance",
+    "enhance-eval": "enhance_eval",
     "denoise-eval": "denoise_eval",
 }
 

@@ -1,34 +1,32 @@
-"""Oracle frames between a SynthDark benchmark's night frames and its noise-free copy: where the headroom is.
+"""Oracle frames between a SynthDark benchmark's night frames and its noise-free copy.
 
-``nighttrack data synth-clean-copy BENCH`` writes ``BENCH/clean`` (the noise-free exposure, sharpened,
-no noise reduction or coding); ``--target camera`` writes ``BENCH/clean-camera`` (only the noise gone).
-Tracking on them bounds what a denoiser can give. This script splits the first bound into its parts,
-each written as a benchmark folder (``data_seq/``, ``anno/``, ``attribute_names.txt``) that ``nighttrack
-eval --benchmark`` reads:
+``nighttrack data synth-clean-copy BENCH`` writes ``BENCH/clean`` (the noise-free exposure, sharpened, no
+noise reduction or coding). Tracking on it bounds what a denoiser can give; these variants split that
+bound into its parts, each written as a benchmark folder (``data_seq/``, ``anno/``,
+``attribute_names.txt``) that ``nighttrack eval --benchmark`` reads:
 
 * ``luma``: the clean copy's luma (Y of OpenCV's YCrCb) with the night frame's chroma (Cr, Cb): what a
   denoiser of the luma alone could give;
 * ``chroma``: the night frame's luma with the clean copy's chroma;
 * ``coded``: the clean copy through the sequence's own video block coding (``video_quality`` of its
-  camera in ``synthdark.json``) and stored at the benchmark's JPEG quality, as the night frames are:
-  the bound without undoing the coding.
+  camera in ``synthdark.json``) and stored at the benchmark's JPEG quality, as the night frames are: the
+  bound without undoing the coding.
 
-``luma`` and ``chroma`` are stored at JPEG quality 98, as the clean copy is. Example::
-
-    .venv/bin/python scripts/oracle_frames.py runs/sd-tune-s406 --variant luma --out runs/oracle/luma
+``luma`` and ``chroma`` are stored at JPEG quality 98, as the clean copy is.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
+import os
 import shutil
-import sys
 from pathlib import Path
 
-import cv2
 import numpy as np
 
+from nighttrack.errors import InputContractError, MissingDataError
+
+#: The oracle variants, in the order of the headroom table.
 VARIANTS = ("luma", "chroma", "coded")
 #: JPEG quality of the swapped frames: the clean copy's own (near lossless).
 SWAP_QUALITY = 98
@@ -38,7 +36,12 @@ def swap_planes(night: np.ndarray, clean: np.ndarray, keep_clean: str) -> np.nda
     """``night`` with the ``clean`` frame's luma (``keep_clean="luma"``) or chroma (``"chroma"``).
 
     Both H x W x 3 uint8 BGR of one shape; planes are OpenCV's YCrCb (Y, then Cr and Cb); BGR uint8 out.
+
+    Raises:
+        ValueError: frames of different shapes.
     """
+    import cv2
+
     if night.shape != clean.shape:
         raise ValueError(f"frames of different shapes: {night.shape} and {clean.shape}")
     y_night, y_clean = cv2.cvtColor(night, cv2.COLOR_BGR2YCrCb), cv2.cvtColor(clean, cv2.COLOR_BGR2YCrCb)
@@ -47,16 +50,29 @@ def swap_planes(night: np.ndarray, clean: np.ndarray, keep_clean: str) -> np.nda
     return cv2.cvtColor(y_night, cv2.COLOR_YCrCb2BGR)
 
 
-def write_variant(bench: Path, variant: str, out: Path) -> int:
-    """Write ``variant`` of every frame of ``bench`` (with ``bench/clean``) into ``out``; returns frames."""
-    from nighttrack.benchmarks.synthdark.camera import encode_jpeg, jpeg_roundtrip
+def write_variant(bench: str | os.PathLike, variant: str, out: str | os.PathLike) -> int:
+    """Write ``variant`` of every frame of ``bench`` (with ``bench/clean``) into ``out``; returns frames.
 
+    Raises:
+        InputContractError: an unknown variant; MissingDataError: no ``synthdark.json`` or no clean copy.
+    """
+    import cv2
+
+    from .camera import encode_jpeg, jpeg_roundtrip
+
+    if variant not in VARIANTS:
+        raise InputContractError(f"oracle variant {variant!r}: expected one of {', '.join(VARIANTS)}")
+    bench, out = Path(bench), Path(out)
+    if not (bench / "synthdark.json").is_file():
+        raise MissingDataError(f"{bench}/synthdark.json: not found (expected a SynthDark benchmark)")
     manifest = json.loads((bench / "synthdark.json").read_text())
     video = {s["name"]: int(s["camera"]["video_quality"]) for s in manifest["sequences"]}
     stored = int(manifest["preset_values"]["jpeg_quality"])
     clean_root = bench / "clean"
     if not (clean_root / "data_seq").is_dir():
-        raise SystemExit(f"{clean_root}: no noise-free copy; run `nighttrack data synth-clean-copy {bench}`")
+        raise MissingDataError(
+            f"{clean_root}: no noise-free copy; run `nighttrack data synth-clean-copy {bench}`"
+        )
     n = 0
     for seq in sorted(p.name for p in (bench / "data_seq").iterdir() if p.is_dir()):
         dst = out / "data_seq" / seq
@@ -74,20 +90,3 @@ def write_variant(bench: Path, variant: str, out: Path) -> int:
     shutil.copytree(bench / "anno", out / "anno", dirs_exist_ok=True)
     shutil.copy2(bench / "attribute_names.txt", out / "attribute_names.txt")
     return n
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("benchmark", type=Path, help="a SynthDark benchmark with its clean/ copy")
-    parser.add_argument("--variant", required=True, choices=VARIANTS)
-    parser.add_argument("--out", required=True, type=Path, help="output benchmark folder (must not exist)")
-    args = parser.parse_args(argv)
-    if args.out.exists():
-        raise SystemExit(f"{args.out}: exists already")
-    n = write_variant(args.benchmark, args.variant, args.out)
-    print(f"{n} {args.variant} frames written to {args.out}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
