@@ -21,7 +21,7 @@
 # the bundled cgd/small-fast*; "quarter": small through quarter, preset cpu-chain-task, the earlier
 # cgd/small*; "eighth": small through eighth, cgd/small-eighth), WORKERS (data-generation processes, default 2),
 # and PY / NT (the Python and the nighttrack command; given, the venv is not set up: on a machine
-# where the package was installed otherwise, e.g. scripts/gpu_session.sh).
+# where the package was installed otherwise, e.g. scripts/gpu_bench_train.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ -z "${PY:-}" ]; then

@@ -1,22 +1,23 @@
 #!/usr/bin/env bash
-# The one prepared device call of a session that is lent a GPU (issues 11 and 13), in under 10 minutes:
-#   1. install this package offline into /tmp/site (the device image holds torch, OpenCV, scikit-image,
-#      PyYAML and safetensors; kornia and PyWavelets, which it lacks, neither step imports);
-#   2. issue 13 section 4: scripts/bench_gpu.py (CGD official at 256 x 256, the tracker step and the chain;
-#      fp32 / fp16 / bf16; eager, torch.compile, CUDA graphs) -> $OUT/bench_gpu.json and bench_gpu.txt;
-#   3. issue 11 section 3: the bundled CGD recipe trained on the GPU for 4x the CPU iterations
-#      (scripts/train_chain.sh with STAGES=cgd VARIANTS=full: the bundled tracker and DCE++ stay), its data
-#      made with 16 workers -> $OUT/cgd-gpu-full.safetensors, train.json and log.csv, and train_chain.txt.
+# On a GPU machine, in one call of under 10 minutes: the GPU speed table and the bundled CGD recipe
+# trained on the GPU.
+#   1. installs this package offline into /tmp/site beside the machine's torch (it needs torch, OpenCV,
+#      scikit-image, PyYAML and safetensors; neither step imports kornia or PyWavelets);
+#   2. scripts/bench_gpu.py (CGD official at 256 x 256, the tracker step and the chain; fp32 / fp16 /
+#      bf16; eager, torch.compile, CUDA graphs) -> $OUT/bench_gpu.json and bench_gpu.txt;
+#   3. the bundled CGD recipe trained on the GPU for 4x the CPU iterations (scripts/train_chain.sh with
+#      STAGES=cgd VARIANTS=full: the bundled tracker and DCE++ stay), its data made with 16 workers
+#      -> $OUT/cgd-gpu-full.safetensors, train.json and log.csv, and train_chain.txt.
 # Each step has its own time limit, so a slow step cannot take the other's results with it; whatever is in
-# $OUT comes back even when the call is cut short. Back on the CPU, evaluate the weights on a tuning split
-# first and, only if they are chosen, once on the held-out splits (docs/denoisers.md says how).
+# $OUT stays when the call is cut short. Evaluate the weights on a tuning split first and, only if they
+# are chosen, once on the held-out splits (docs/denoisers.md says how).
 #
-#   device tool:  bash scripts/gpu_session.sh             (QUICK=1: bench_gpu --quick, SMOKE training)
-#   here, a check of the script itself (a few minutes):
-#                 OUT=/tmp/gpu-session PY=.venv/bin/python DEVICE=cpu QUICK=1 bash scripts/gpu_session.sh
+#   on the GPU machine:  bash scripts/gpu_bench_train.sh     (QUICK=1: bench_gpu --quick, SMOKE training)
+#   a check of the script on a CPU (a few minutes):
+#                 OUT=/tmp/gpu-bench-train PY=.venv/bin/python DEVICE=cpu QUICK=1 bash scripts/gpu_bench_train.sh
 set -uo pipefail
 cd "$(dirname "$0")/.."
-OUT=${OUT:-runs/gpu-session}
+OUT=${OUT:-runs/gpu-bench-train}
 DEVICE=${DEVICE:-cuda}
 QUICK=${QUICK:-0}
 BENCH_S=${BENCH_S:-150}  # seconds for step 2
@@ -27,7 +28,7 @@ export PYTHONUNBUFFERED=1
 if [ -z "${PY:-}" ]; then  # the device machine: its python3 holds torch; install the package beside it
   PY=python3
   "$PY" -m pip install -q --no-deps --no-build-isolation --no-index --target /tmp/site . || {
-    echo "gpu_session: installing the package into /tmp/site failed"
+    echo "gpu_bench_train: installing the package into /tmp/site failed"
     exit 2
   }
   export PYTHONPATH=/tmp/site${PYTHONPATH:+:$PYTHONPATH}
