@@ -67,11 +67,12 @@ class RunSpec:
             (:func:`nighttrack.chain.build_chain`).
         device: ``cpu`` or ``cuda``.
         precision: ``auto`` (default: bf16 where it is native, AMX / AVX-512 BF16 CPUs and CUDA, else
-            fp32; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (tracker and stages).
+            fp32; see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (tracker and stages);
+            ``int8`` with the ``onnxruntime`` backend (the quantized files of ``onnx_dir``).
             :attr:`resolved_precision` is the one that runs.
         backend: ``torch`` (default) or ``onnxruntime``: the networks run as ONNX Runtime sessions of
             their exported files (the tracker maths, crops and stage code stay in Python, in fp32; see
-            :mod:`nighttrack.onnx_backend`; needs ``pip install 'nighttrack[onnx]'``).
+            :mod:`nighttrack.backends`; needs ``pip install 'nighttrack[onnx]'``).
         onnx_dir: with ``onnxruntime``, an export folder of ``nighttrack export`` for this chain;
             ``None``: exported on first use into ``$NIGHTTRACK_HOME/onnx``.
     """
@@ -106,11 +107,14 @@ class RunSpec:
             raise InputContractError(
                 f"denoise_crops: expected one of {', '.join(DENOISE_CROPS)}, got {self.denoise_crops!r}"
             )
-        check_precision(self.precision)
-        if self.backend != "torch":
-            from .onnx_backend import check_backend
+        if self.backend == "torch":
+            check_precision(self.precision)
+        else:
+            from .backends import get_backend
 
-            check_backend(self.backend)  # unknown name, or the one-line install hint without the packages
+            backend = get_backend(self.backend)  # unknown name: one line
+            check_precision(self.precision, allowed=backend.precisions)
+            backend.check()  # e.g. the one-line install hint without the packages
         if self.onnx_dir is not None:
             self.onnx_dir = os.fspath(self.onnx_dir)
         self.enhancer = "none" if _is_none(self.enhancer) else str(self.enhancer)
@@ -156,10 +160,12 @@ class RunSpec:
     @property
     def resolved_precision(self) -> str:
         """The precision that runs on this machine and device (``auto`` resolved; see
-        :func:`nighttrack.precision.resolve_precision`); ``fp32`` with the ``onnxruntime`` backend, whose
-        graphs are exported in fp32."""
-        if self.backend == "onnxruntime":
-            return "fp32"
+        :func:`nighttrack.precision.resolve_precision`); with another backend, the backend's (``onnxruntime``:
+        ``int8`` for ``int8``, else ``fp32``: its graphs are exported in fp32)."""
+        if self.backend != "torch":
+            from .backends import get_backend
+
+            return get_backend(self.backend).resolved_precision(self)
         return resolve_precision(self.precision, self.device)
 
     @property
@@ -241,10 +247,10 @@ class RunSpec:
 
         from nighttrack.trackers import build_tracker
 
-        if self.backend == "onnxruntime" and chain is None:
-            from .onnx_backend import build_tracker as build_ort_tracker
+        if self.backend != "torch" and chain is None:
+            from .backends import get_backend
 
-            return build_ort_tracker(self)
+            return get_backend(self.backend).build_tracker(self)
         self.check_device()
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(BUILD_SEED)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from nighttrack.backends import BACKENDS
 from nighttrack.errors import InputContractError
 from nighttrack.precision import PRECISIONS
 
@@ -74,14 +75,15 @@ def add_chain_arguments(parser: argparse.ArgumentParser, default_tracker: str = 
     g.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     g.add_argument(
         "--precision",
-        choices=PRECISIONS,
+        choices=(*PRECISIONS, "int8"),
         default="auto",
         help="auto (default): bf16 only on CPUs with native bf16 (AMX, AVX-512 BF16) and on CUDA, fp32 on "
-        "other CPUs, where bf16 is emulated and about 20x slower; or fp32, bf16, fp16",
+        "other CPUs, where bf16 is emulated and about 20x slower; or fp32, bf16, fp16; int8 with "
+        "--backend onnxruntime --onnx-dir DIR of `nighttrack export --quantize int8`",
     )
     g.add_argument(
         "--backend",
-        choices=("torch", "onnxruntime"),
+        choices=tuple(BACKENDS),
         default="torch",
         help="torch (default) or onnxruntime: the networks run as ONNX Runtime sessions, exported into the "
         "cache on first use or read from --onnx-dir (pip install 'nighttrack[onnx]')",

@@ -32,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from nighttrack.onnx_backend import DEFAULT_OPSET, export_chain, format_manifest, require_onnx
+    from nighttrack.onnx_common import DEFAULT_OPSET, require_onnx
+    from nighttrack.onnx_export import export_chain, format_manifest
 
     require_onnx("nighttrack export")
     torch.set_num_threads(max(1, args.threads))

@@ -101,7 +101,8 @@ def test_sampled_latent_is_an_input_and_matches_torch(tmp_path):
     with torch.inference_mode():
         want = stage(x)
     stage.net.generator.set_state(state)
-    ob._attach_stage_net(stage.net, ort_net, sampled=True)
+    ob.attach_stage(stage, ort_net, sampled=True)
+    assert isinstance(stage.net, ob.OrtStageNet)
     with torch.inference_mode():
         got = stage(x)
     assert (got - want).abs().max() <= ob.TOLERANCE
