@@ -19,7 +19,8 @@ from __future__ import annotations
 import json
 import logging
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -214,6 +215,68 @@ def networks_of(tracker: Any) -> tuple[list[Network], list[dict[str, str]]]:
             }
         )
     return nets, skipped
+
+
+# -- recording the calls a chain makes --------------------------------------------------------------------
+def clone_call(obj: Any) -> Any:
+    """A copy of nested tensors as normal tensors (the tracker runs in inference mode; the exporter's
+    tracer cannot take inference tensors)."""
+    leaves, tree = flatten(obj)
+    with torch.inference_mode(False):
+        copies = [x.detach().clone() if isinstance(x, torch.Tensor) else x for x in leaves]
+    return unflatten(tree, copies)
+
+
+@contextmanager
+def recording(nets: list[Network], record: Callable[[Network, tuple], None]) -> Iterator[None]:
+    """While in the block, every call of each network's method also calls ``record(net, args)`` first
+    (``args`` as given: :func:`clone_call` copies them into normal tensors to keep). The methods and every
+    random state are restored on exit."""
+    originals: list[tuple[Network, Callable]] = []
+    for n in nets:
+        fn = getattr(n.module, n.method)
+        originals.append((n, fn))
+
+        def wrapper(*args, _n=n, _fn=fn, **kwargs):
+            record(_n, args)
+            return _fn(*args, **kwargs)
+
+        object.__setattr__(n.module, n.method, wrapper)  # temporary: removed in the finally below
+    generators = [
+        (g, g.get_state())
+        for n in nets
+        if isinstance(g := getattr(n.module, "generator", None), torch.Generator)
+    ]
+    try:
+        with torch.random.fork_rng(devices=[]):
+            yield
+    finally:
+        for n, _fn in originals:
+            if n.method in n.module.__dict__:
+                del n.module.__dict__[n.method]
+        for g, state in generators:
+            g.set_state(state)
+
+
+def example_inputs(net: Network, call: tuple) -> tuple[list[torch.Tensor], Any, list[str]]:
+    """Flat input tensors, the input tree and the input names for one recorded call."""
+    if net.method == "forward":
+        x = call[0]
+        flat = [x.float()]
+        names = ["image"]
+        if net.sampled:
+            zx, zk = net.module.sample_latents(x.shape[0], x.shape[2], x.shape[3], x.device)
+            flat.append(zx)
+            names.append("z_x")
+            if zk is not None:
+                flat.append(zk)
+                names.append("z_k")
+        return flat, None, names
+    leaves, tree = flatten(call)
+    flat = [t.float() for t in leaves]
+    if net.method == "template":
+        return flat, tree, ["template"]
+    return flat, tree, ["search"] + [f"kernel{i}" for i in range(len(flat) - 1)]
 
 
 # -- sessions, the manifest ------------------------------------------------------------------------------

@@ -23,7 +23,6 @@ import shutil
 import tempfile
 import time
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .errors import NightTrackError
+from .errors import InputContractError, NightTrackError
 from .manifest import state_digest
 from .onnx_common import (
     DEFAULT_OPSET,
@@ -42,9 +41,12 @@ from .onnx_common import (
     NotExportableError,
     ParityError,
     chain_record,
+    clone_call,
+    example_inputs,
     flatten,
     leaf_names,
     networks_of,
+    recording,
     require_onnx,
     to_numpy,
     unflatten,
@@ -70,46 +72,19 @@ def real_frame() -> tuple[np.ndarray, tuple[float, float, float, float]]:
     return np.ascontiguousarray(bgr), (180.0, 60.0, 110.0, 130.0)
 
 
-def _clone(obj: Any) -> Any:
-    """A copy of nested tensors as normal tensors (the tracker runs in inference mode; the exporter's
-    tracer cannot take inference tensors)."""
-    leaves, tree = flatten(obj)
-    with torch.inference_mode(False):
-        copies = [x.detach().clone() if isinstance(x, torch.Tensor) else x for x in leaves]
-    return unflatten(tree, copies)
-
-
 def capture_calls(tracker: Any, nets: list[Network]) -> None:
     """Run ``init`` and one ``track`` on :func:`real_frame`, recording each network's arguments (one call
     per distinct input size) into ``Network.calls``. Every random state is left as it was."""
-    originals: list[tuple[Network, Callable]] = []
-    for n in nets:
-        fn = getattr(n.module, n.method)
-        originals.append((n, fn))
 
-        def record(*args, _n=n, _fn=fn, **kwargs):
-            shape = tuple(args[0].shape)
-            if all(tuple(c[0].shape) != shape for c in _n.calls):
-                _n.calls.append(_clone(args))
-            return _fn(*args, **kwargs)
+    def first_per_size(n: Network, args: tuple) -> None:
+        shape = tuple(args[0].shape)
+        if all(tuple(c[0].shape) != shape for c in n.calls):
+            n.calls.append(clone_call(args))
 
-        object.__setattr__(n.module, n.method, record)
-    generators = [
-        (g, g.get_state())
-        for n in nets
-        if isinstance(g := getattr(n.module, "generator", None), torch.Generator)
-    ]
-    try:
-        frame, box = real_frame()
-        with torch.random.fork_rng(devices=[]):
-            tracker.init(frame, box)
-            tracker.track(frame)
-    finally:
-        for n, _fn in originals:
-            if n.method in n.module.__dict__:
-                del n.module.__dict__[n.method]
-        for g, state in generators:
-            g.set_state(state)
+    frame, box = real_frame()
+    with recording(nets, first_per_size):
+        tracker.init(frame, box)
+        tracker.track(frame)
 
 
 # -- export --------------------------------------------------------------------------------------------
@@ -130,27 +105,6 @@ class _Exported(nn.Module):
             out = getattr(self.target, self.method)(*unflatten(self.in_tree, list(flat)))
         leaves, self.out_tree = flatten(out)
         return tuple(leaves)
-
-
-def _example_inputs(net: Network, call: tuple) -> tuple[list[torch.Tensor], Any, list[str]]:
-    """Flat input tensors, the input tree and the input names for one recorded call."""
-    if net.method == "forward":
-        x = call[0]
-        flat = [x.float()]
-        names = ["image"]
-        if net.sampled:
-            zx, zk = net.module.sample_latents(x.shape[0], x.shape[2], x.shape[3], x.device)
-            flat.append(zx)
-            names.append("z_x")
-            if zk is not None:
-                flat.append(zk)
-                names.append("z_k")
-        return flat, None, names
-    leaves, tree = flatten(call)
-    flat = [t.float() for t in leaves]
-    if net.method == "template":
-        return flat, tree, ["template"]
-    return flat, tree, ["search"] + [f"kernel{i}" for i in range(len(flat) - 1)]
 
 
 def _random_like(net: Network, flat: list[torch.Tensor], gen: torch.Generator) -> list[torch.Tensor]:
@@ -310,7 +264,7 @@ def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[s
     if not net.calls:
         raise NotExportableError(f"{net.role} {net.name}: never called on a real frame; nothing to export")
     gen = torch.Generator().manual_seed(0)
-    examples = [_example_inputs(net, call) for call in net.calls]
+    examples = [example_inputs(net, call) for call in net.calls]
     in_tree = examples[0][1]
     entry: dict[str, Any] = {
         "role": net.role,
@@ -390,6 +344,8 @@ def export_chain(
     opset: int = DEFAULT_OPSET,
     dynamic: bool = False,
     tracker: Any = None,
+    quantize: str | None = None,
+    calibration: Any = None,
 ) -> dict[str, Any]:
     """Export every network of the chain ``spec`` (a :class:`~nighttrack.pipeline.RunSpec`) to ``out``.
 
@@ -404,7 +360,14 @@ def export_chain(
         dynamic: free H and W where the network allows it (else, with the reason in the manifest, one
             file per input size, as without it).
         tracker: the torch tracker of ``spec`` (fp32, torch backend), built here unless given.
+        quantize: ``"int8"``: also an int8 copy of each file
+            (:func:`nighttrack.onnx_quantize.quantize_export`), calibrated on ``calibration`` (a
+            :class:`~nighttrack.onnx_quantize.Calibration`).
     """
+    if quantize not in (None, "none", "int8"):
+        raise InputContractError(f"--quantize: expected none or int8, got {quantize!r}")
+    if quantize == "int8" and calibration is None:
+        raise InputContractError("--quantize int8 needs calibration data (--calibration DIR)")
     onnx, ort = require_onnx("nighttrack export")
 
     from . import __version__
@@ -444,6 +407,10 @@ def export_chain(
         },
         "export_seconds": round(time.perf_counter() - tic, 3),
     }
+    if quantize == "int8":
+        from .onnx_quantize import quantize_export
+
+        quantize_export(manifest, out, tracker, nets, calibration)
     atomic_write_json(out / MANIFEST, manifest)
     return manifest
 
@@ -508,6 +475,24 @@ def format_manifest(manifest: dict[str, Any], folder: Path | None = None) -> str
             shapes = ", ".join("x".join(str(s) for s in i["shape"]) for i in f["inputs"])
             d = f["max_abs_diff"]
             lines.append(f"{f['file']:<40}{shapes[:43]:<44}{d['real']:>24.2e}{d['random']:>12.2e}")
+    q = manifest.get("quantization")
+    if q:
+        lines.append("")
+        head = f"{'int8 file':<46}{'calibration crops':>18}{'val crops':>10}{'PSNR vs fp32 (dB)':>19}"
+        lines += [head, "-" * len(head)]
+        for e in manifest["networks"]:
+            for f in (e.get("int8") or {}).get("files", []):
+                psnr = f.get("val_psnr_db")
+                lines.append(
+                    f"{f['file']:<46}{f['calibration_crops']:>18}{f.get('val_crops', 0):>10}"
+                    + (f"{psnr:>19.2f}" if psnr is not None else f"{'-':>19}")
+                )
+        cal = q["calibration"]
+        lines.append(
+            f"calibration: {cal.get('benchmark', '?')} (seed {cal.get('seed', '?')}, {cal.get('split', '?')} "
+            f"split), {len(cal['sequences'])} sequences, sha256 {cal['sha256'][:16]}; validation: "
+            f"{len(q['validation']['sequences'])} other sequences"
+        )
     for s in manifest.get("skipped", []):
         lines.append(f"not exported: {s['reason']}")
     where = f" in {folder}" if folder is not None else ""

@@ -109,6 +109,7 @@ class OrtModule(nn.Module):
     def __init__(self, reference: nn.Module):
         super().__init__()
         self.reference = reference
+        self.training = reference.training  # its own flag only: the reference's modules keep theirs
 
     def state_dict(self, *args: Any, **kwargs: Any) -> Any:  # the weights the files were exported from
         return self.reference.state_dict(*args, **kwargs)

@@ -6,6 +6,7 @@ Public API (imports are lazy: ``import nighttrack.benchmarks.synthdark`` loads n
 * :func:`generate_benchmark`, :func:`default_benchmark`, :func:`load_preset`, :func:`brightness_range`
 * :func:`generate_pairs`, :func:`read_pairs`
 * :func:`read_sidd_medium`, :func:`read_sidd_blocks`
+* :func:`split_of`, :func:`require_split`, :func:`split_roles` (what each seed is for: ``splits.json``)
 """
 
 from __future__ import annotations
@@ -29,6 +30,9 @@ _EXPORTS = {
     "read_pairs": "pairs",
     "read_sidd_medium": "sidd",
     "read_sidd_blocks": "sidd",
+    "split_of": "splits",
+    "require_split": "splits",
+    "split_roles": "splits",
 }
 
 __all__ = sorted(_EXPORTS)
