@@ -158,6 +158,7 @@ def quantize_file(src: Path, dst: Path, names: list[str], samples: list[list[np.
         pre = work / "pre.onnx"
         quant_pre_process(str(src), str(pre), skip_symbolic_shape=True)
         tmp = work / dst.name
+        logging.disable(logging.WARNING)  # ORT logs a warning per 1-D weight it keeps per tensor (norms)
         quantize_static(
             str(pre),
             str(tmp),
@@ -171,6 +172,7 @@ def quantize_file(src: Path, dst: Path, names: list[str], samples: list[list[np.
         )
         tmp.replace(dst)
     finally:
+        logging.disable(logging.NOTSET)
         shutil.rmtree(work, ignore_errors=True)
 
 

@@ -2,7 +2,7 @@
 
 A claim is measured on a held-out split; what is fitted or chosen on data (training, a recipe, a
 quantization's calibration) uses the other roles. :func:`split_of` reads a generated folder's seed from
-its ``manifest.json``.
+its ``synthdark.json``.
 """
 
 from __future__ import annotations
@@ -31,12 +31,14 @@ def split_of(folder: str | os.PathLike) -> tuple[int, str | None]:
     Raises:
         InputContractError: ``folder`` is not a SynthDark folder (no generator manifest).
     """
-    path = Path(folder) / "manifest.json"
+    from .generate import MANIFEST
+
+    path = Path(folder) / MANIFEST
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputContractError(
-            f"{folder}: not a generated SynthDark folder (no manifest.json); "
+            f"{folder}: not a generated SynthDark folder (no {MANIFEST}); "
             "make one with nighttrack data synth-benchmark --seed S"
         ) from None
     except ValueError as exc:

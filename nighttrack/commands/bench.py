@@ -23,6 +23,10 @@ processes with 1 thread each on idle cores; the projection is not a measurement 
 With ``--backend onnxruntime`` the same measurements are made for the torch backend (fp32) and for the
 chain run through ONNX Runtime, in one run, and a table gives torch ms / ORT ms per stage, for the whole
 chain, the tracker network, the tracker step and the end-to-end fps (> 1: ONNX Runtime is faster).
+When the ``--onnx-dir`` folder holds int8 files (``nighttrack export --quantize int8``), a last table
+gives per network torch fp32, ORT fp32 and ORT int8 ms per crop (interleaved), the PSNR of the int8 output
+against the fp32 output on the crops of the timed sequence, and the tracker step with the chain for all
+three.
 """
 
 from __future__ import annotations
@@ -489,6 +493,137 @@ def format_comparison(rows: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[str, Any]:
+    """torch fp32, ORT fp32 and ORT int8 per network and for the chain, in this process (an export
+    folder of ``--quantize int8``): per network and input size the median ms per crop (the three calls
+    interleaved, round by round, on the crops the torch chain makes on ``sequence``: up to ``repeats``),
+    the PSNR (dB) of the int8 output against the ORT fp32 output on those crops (peak: the fp32 output's
+    max |value|), and per frame the median tracker step with the chain (interleaved passes)."""
+    from nighttrack.onnx_common import networks_of, read_manifest, to_numpy
+    from nighttrack.onnx_quantize import psnr_db, record_crops
+    from nighttrack.ort_runtime import OrtNetwork
+
+    torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
+    tracker = torch_spec.build_tracker()
+    manifest = read_manifest(spec.onnx_dir)
+    nets, _ = networks_of(tracker)
+    n = max(2, min(frames, len(sequence)))
+    crops = record_crops(tracker, nets, [sequence], max(1, repeats), max(1, n // max(1, repeats)), 1)
+    entries = {f"{e['role']}-{e['name']}": e for e in manifest["networks"]}
+    rows: dict[str, Any] = {}
+    for net in nets:
+        entry = entries.get(net.key)
+        if entry is None or not (entry.get("int8") or {}).get("files"):
+            continue
+        ort32 = OrtNetwork(entry, Path(spec.onnx_dir), precision="fp32")
+        ort8 = OrtNetwork(entry, Path(spec.onnx_dir), precision="int8")
+        method = getattr(net.module, net.method)
+        for shape, samples in crops[net.key].items():
+            if (None not in ort32.sessions) and (shape[2], shape[3]) not in ort32.sessions:
+                continue
+            calls = [_torch_call(net, flat) for flat in samples]
+            times: dict[str, list[float]] = {"torch": [], "ort_fp32": [], "ort_int8": []}
+            with torch_inference():
+                for _ in range(max(0, warmup)):
+                    method(*calls[0]), ort32.run(samples[0]), ort8.run(samples[0])
+                for c, f in zip(calls, samples):  # interleaved, crop by crop
+                    tic = time.perf_counter()
+                    method(*c)
+                    times["torch"].append((time.perf_counter() - tic) * 1000.0)
+                    for k, o in (("ort_fp32", ort32), ("ort_int8", ort8)):
+                        tic = time.perf_counter()
+                        o.run(f)
+                        times[k].append((time.perf_counter() - tic) * 1000.0)
+                ref = [a for f in samples for a in ort32.run(f)]
+                got = [a for f in samples for a in ort8.run(f)]
+                want = [to_numpy(t) for c in calls for t in _leaves(method(*c))]
+            med = {k: statistics.median(v) for k, v in times.items()}
+            rows[f"{net.key} {shape[2]}x{shape[3]}"] = {
+                "torch_fp32_ms": med["torch"],
+                "ort_fp32_ms": med["ort_fp32"],
+                "ort_int8_ms": med["ort_int8"],
+                "int8_speedup_vs_ort_fp32": med["ort_fp32"] / med["ort_int8"],
+                "int8_speedup_vs_torch_fp32": med["torch"] / med["ort_int8"],
+                "psnr_int8_vs_fp32_db": psnr_db(ref, got),
+                "psnr_ort_fp32_vs_torch_db": psnr_db(want, ref),
+                "crops": len(samples),
+            }
+    trackers = {
+        "torch_fp32": tracker,
+        "ort_fp32": spec.replace(precision="fp32").build_tracker(),
+        "ort_int8": spec.replace(precision="int8").build_tracker(),
+    }
+    loaded = [sequence.frame(i) for i in range(n)]
+    box = sequence.init_box
+    steps: dict[str, list[float]] = {k: [] for k in trackers}
+    for _ in range(max(1, min(3, repeats))):
+        for k, tr in trackers.items():
+            steps[k].append(step_ms(tr, loaded, box, warmup))
+    chain = {f"{k}_ms": statistics.median(v) for k, v in steps.items()}
+    chain["int8_speedup_vs_ort_fp32"] = chain["ort_fp32_ms"] / chain["ort_int8_ms"]
+    chain["int8_speedup_vs_torch_fp32"] = chain["torch_fp32_ms"] / chain["ort_int8_ms"]
+    return {
+        "networks": rows,
+        "chain_step": chain,
+        "sequence": sequence.name,
+        "frames": n,
+        "calibration": manifest["quantization"]["calibration"],
+    }
+
+
+def _torch_call(net, flat):
+    """The torch arguments of a network call from the flat file inputs (tensors; template features for
+    the track branch in the tracker's nesting)."""
+    import torch
+
+    from nighttrack.onnx_common import example_inputs, unflatten
+
+    tensors = [torch.from_numpy(a) for a in flat]
+    if net.method == "forward":
+        return (tensors[0],)
+    _, tree, _ = example_inputs(net, net.calls[0]) if net.calls else (None, None, None)
+    if tree is None:
+        return tuple(tensors) if net.method == "template" else (tensors[0], tensors[1:])
+    return tuple(unflatten(tree, tensors))
+
+
+def _leaves(out):
+    from nighttrack.onnx_common import flatten
+
+    return flatten(out)[0]
+
+
+def torch_inference():
+    import torch
+
+    return torch.inference_mode()
+
+
+def format_int8(r: dict[str, Any]) -> str:
+    """The torch fp32 / ORT fp32 / ORT int8 table."""
+    header = (
+        f"{'network (crop)':<34}{'torch fp32':>11}{'ORT fp32':>10}{'ORT int8':>10}"
+        f"{'int8 / ORT fp32':>17}{'PSNR int8 vs fp32':>19}"
+    )
+    lines = [f"int8 (ms per crop, medians; crops of {r['sequence']}, {r['frames']} frames)", header]
+    lines.append("-" * len(header))
+    for name, q in r["networks"].items():
+        lines.append(
+            f"{name:<34}{q['torch_fp32_ms']:>11.3f}{q['ort_fp32_ms']:>10.3f}{q['ort_int8_ms']:>10.3f}"
+            f"{q['int8_speedup_vs_ort_fp32']:>16.2f}x{q['psnr_int8_vs_fp32_db']:>16.2f} dB"
+        )
+    c = r["chain_step"]
+    lines.append(
+        f"{'tracker step with the chain':<34}{c['torch_fp32_ms']:>11.3f}{c['ort_fp32_ms']:>10.3f}"
+        f"{c['ort_int8_ms']:>10.3f}{c['int8_speedup_vs_ort_fp32']:>16.2f}x"
+    )
+    cal = r["calibration"]
+    lines.append(
+        f"calibration: seed {cal.get('seed')} ({cal.get('split')} split), sha256 {cal['sha256'][:16]}"
+    )
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -515,6 +650,13 @@ def run(args: argparse.Namespace) -> int:
         print(format_result({k: v for k, v in ort_result.items() if k != "machine"}))
         print()
         print(format_comparison(rows))
+        from nighttrack.onnx_common import read_manifest
+
+        if ort_spec.onnx_dir and read_manifest(ort_spec.onnx_dir).get("quantization"):
+            q = int8_table(ort_spec, sequence, args.frames, args.repeats, args.warmup)
+            result["backends"]["int8"] = q
+            print()
+            print(format_int8(q))
     if args.json:
         atomic_write_json(args.json, result)
         print(f"wrote {args.json}")

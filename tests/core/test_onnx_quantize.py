@@ -1,6 +1,6 @@
 """int8 export (ONNX Runtime static quantization, QDQ) and the backend interface, on the tiny chain.
 
-A toy benchmark stands in for a SynthDark split: its ``manifest.json`` names the generator and a seed,
+A toy benchmark stands in for a SynthDark split: its ``synthdark.json`` names the generator and a seed,
 which :func:`nighttrack.benchmarks.synthdark.split_of` reads.
 """
 
@@ -26,7 +26,7 @@ GENERATOR = "nighttrack.benchmarks.synthdark.generate_benchmark"
 
 def synth_split(root, seed: int, sequences: int = 3, frames: int = 8):
     bench = make_benchmark(root, name=f"sd-s{seed}", sequences=sequences, frames=frames)
-    (bench / "manifest.json").write_text(json.dumps({"generator": GENERATOR, "seed": seed}))
+    (bench / "synthdark.json").write_text(json.dumps({"generator": GENERATOR, "seed": seed}))
     return bench
 
 
@@ -152,3 +152,29 @@ def test_ort_networks_keep_the_reference_weights(tmp_path):
     got = tracker.net.state_dict()
     assert list(got) == list(want) and all((got[k] == want[k]).all() for k in want)
     assert tracker.net.reference is not tracker.net and tracker.net.training is False
+
+
+def test_export_and_bench_commands_with_int8(tmp_path, capsys):
+    """``export --quantize int8`` then ``bench --onnx-dir``: the torch / ORT fp32 / ORT int8 table."""
+    from nighttrack.cli import main
+
+    split = synth_split(tmp_path, 406, sequences=2, frames=6)
+    chain = ["--tracker", "siamrpnpp", "--variant", "alex-narrow", "--tracker-weights", "random",
+             "--enhancer", "dce", "--enhancer-weights", "random"]  # fmt: skip
+    folder = tmp_path / "onnx"
+    argv = ["export", *chain, "--out", str(folder), "--quantize", "int8", "--calibration", str(split),
+            "--calibration-crops", "2", "--calibration-val", "1"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    text = capsys.readouterr().out
+    assert "enhancer-dce_132x132.int8.onnx" in text and "(seed 406, tuning split)" in text
+    out = tmp_path / "bench.json"
+    bench = make_benchmark(tmp_path, sequences=1, frames=4)
+    argv = ["bench", *chain, "--backend", "onnxruntime", "--onnx-dir", str(folder), "--benchmark", str(bench),
+            "--frames", "4", "--repeats", "2", "--warmup", "0", "--json", str(out)]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    assert "PSNR int8 vs fp32" in capsys.readouterr().out
+    q = json.loads(out.read_text())["backends"]["int8"]
+    assert {"enhancer-dce 132x132", "template-siamrpnpp 127x127"} <= set(q["networks"])
+    for row in q["networks"].values():
+        assert row["ort_int8_ms"] > 0 and row["torch_fp32_ms"] > 0 and row["psnr_ort_fp32_vs_torch_db"] > 60
+    assert q["chain_step"]["ort_int8_ms"] > 0 and q["calibration"]["seed"] == 406
