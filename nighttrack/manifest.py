@@ -65,7 +65,12 @@ def describe_run(spec: Any, tracker: Any = None) -> dict[str, Any]:
     # chain); what was requested and the CPU it was decided on go in "precision_record", which the
     # manifest guard does not compare (the same chain on another machine is the same chain).
     record["precision"] = spec.resolved_precision
-    record["precision_record"] = precision_record(spec.precision, spec.device)
+    if spec.backend == "torch":
+        record["precision_record"] = precision_record(spec.precision, spec.device)
+    else:  # the backend decides what runs (onnxruntime: its fp32 or int8 files), not torch's autocast
+        rec = precision_record("fp32", spec.device)
+        rec.update(requested=spec.precision, resolved=spec.resolved_precision, emulated=False)
+        record["precision_record"] = {**rec, "backend": spec.backend}
     if tracker is None:
         tracker = spec.build_tracker()
     record["run_name"] = spec.run_name

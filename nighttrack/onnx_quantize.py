@@ -43,7 +43,7 @@ DEFAULT_CROPS = 32
 DEFAULT_STRIDE = 15
 DEFAULT_TRACK_FRAMES = 3
 #: Intermediate outputs ORT keeps before folding them into the ranges (bounds the calibration memory).
-MAX_INTERMEDIATE = 4
+MAX_INTERMEDIATE = 7
 
 
 @dataclass
@@ -168,12 +168,19 @@ def quantize_file(src: Path, dst: Path, names: list[str], samples: list[list[np.
             activation_type=QuantType.QUInt8,
             weight_type=QuantType.QInt8,
             calibrate_method=CalibrationMethod.MinMax,
-            extra_options={"CalibMaxIntermediateOutputs": MAX_INTERMEDIATE},
+            extra_options=_calibration_options(len(samples)),
         )
         tmp.replace(dst)
     finally:
         logging.disable(logging.NOTSET)
         shutil.rmtree(work, ignore_errors=True)
+
+
+def _calibration_options(n: int) -> dict[str, Any]:
+    """ORT's batching of the calibration outputs: at most :data:`MAX_INTERMEDIATE` kept, in batches that
+    do not divide ``n`` (ORT 1.2x refuses a last batch left empty)."""
+    size = next((k for k in range(MAX_INTERMEDIATE, 1, -1) if n % k), None)
+    return {"CalibMaxIntermediateOutputs": size} if size and n > MAX_INTERMEDIATE else {}
 
 
 def psnr_db(reference: list[np.ndarray], got: list[np.ndarray]) -> float:

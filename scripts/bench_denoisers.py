@@ -21,8 +21,14 @@ reference| and the PSNR of the bf16 output against the fp32 output (dB). With ``
 it reports the PSNR against the clean images of fp32 and bf16 for the bundled small weights, whose
 difference is the bf16 quality cost (and, with ``--compile``, of bf16 with compiled kernels).
 
+With ``--onnx`` the official stage also runs with its network in ONNX Runtime: ``ort-fp32`` (the exported
+file) and ``ort-int8`` (its static QDQ quantization, per-channel int8 weights, uint8 activations,
+calibrated on ``--calib`` random crops); their rows give the PSNR against our fp32 output and, at 256, the
+fraction of the fp32 GEMM rate (``ort-fp32``) or of the int8 GEMM rate (``ort-int8``: ORT's
+``MatMulInteger``, uint8 x int8 -> int32, 1024 x 1024, counted as 2 n^3 integer ops).
+
 Usage: ``.venv/bin/python scripts/bench_denoisers.py [--runs 5] [--sizes 127,255,287,256]
-[--weights OFFICIAL.pth] [--data PAIRS] [--compile] [--compile-net]``
+[--weights OFFICIAL.pth] [--data PAIRS] [--compile] [--compile-net] [--onnx]``
 """
 
 from __future__ import annotations
@@ -65,6 +71,80 @@ def gemm_gflops(dtype: torch.dtype = torch.float32, n: int = 1024, runs: int = 7
     return 2 * n**3 / statistics.median(times) / 1e9
 
 
+def int8_gemm_gops(n: int = 1024, runs: int = 7) -> float:
+    """The machine's int8 matrix-product rate: ``2 n^3`` integer ops of ONNX Runtime's ``MatMulInteger``
+    (uint8 x int8 -> int32, the kernel of its QDQ convolutions and matrix products) on n x n matrices, per
+    second, median of ``runs`` after a warm-up (GOP/s, one ORT thread per torch thread)."""
+    import numpy as np
+    import onnx
+    from onnx import TensorProto, helper
+
+    from nighttrack.onnx_common import session
+
+    graph = helper.make_graph(
+        [helper.make_node("MatMulInteger", ["a", "b"], ["c"])],
+        "int8_gemm",
+        [
+            helper.make_tensor_value_info("a", TensorProto.UINT8, [n, n]),
+            helper.make_tensor_value_info("b", TensorProto.INT8, [n, n]),
+        ],
+        [helper.make_tensor_value_info("c", TensorProto.INT32, [n, n])],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "gemm.onnx"
+        onnx.save(model, str(path))
+        sess = session(path, torch.get_num_threads())
+    rng = np.random.default_rng(0)
+    feeds = {
+        "a": rng.integers(0, 255, (n, n), dtype=np.uint8),
+        "b": rng.integers(-127, 127, (n, n), dtype=np.int8),
+    }
+    for _ in range(2):
+        sess.run(None, feeds)
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        sess.run(None, feeds)
+        times.append(time.perf_counter() - t)
+    return 2 * n**3 / statistics.median(times) / 1e9
+
+
+def onnx_stages(stage, calib: int, seed: int) -> dict:
+    """The official-resolution CGD stage with its network run by ONNX Runtime: ``ort-fp32`` (the exported
+    file) and ``ort-int8`` (its QDQ per-channel copy, calibrated on ``calib`` random crops of night-like
+    brightness): copies of ``stage``, the network at its fixed 256 x 256."""
+    import copy
+    import tempfile
+    from pathlib import Path
+
+    from nighttrack.onnx_common import Network, to_numpy
+    from nighttrack.onnx_export import export_network
+    from nighttrack.onnx_quantize import quantize_file
+    from nighttrack.ort_runtime import OrtNetwork, attach_stage
+
+    folder = Path(tempfile.mkdtemp(prefix="bench-cgd-onnx."))
+    gen = torch.Generator().manual_seed(seed)
+    x = torch.rand(1, 3, 256, 256, generator=gen)
+    net = Network("denoiser", "cgd", stage.net, "forward")
+    net.calls.append((x,))
+    entry = export_network(net, folder, 18, dynamic=False)
+    f = entry["files"][0]
+    samples = [[to_numpy(torch.rand(1, 3, 256, 256, generator=gen) * 0.5)] for _ in range(calib)]
+    int8 = f["file"].replace(".onnx", ".int8.onnx")
+    quantize_file(folder / f["file"], folder / int8, ["image"], samples)
+    entry["int8"] = {"files": [{"file": int8, "source": f["file"]}]}
+    out = {}
+    for precision in ("fp32", "int8"):
+        s = copy.deepcopy(stage)
+        attach_stage(s, OrtNetwork(entry, folder, threads=torch.get_num_threads(), precision=precision))
+        out[f"ort-{precision}"] = s
+    return out
+
+
 def _psnr(a: torch.Tensor, b: torch.Tensor) -> float:
     mse = float(((a.float() - b.float()) ** 2).mean())
     return float("inf") if mse == 0 else 10 * torch.log10(torch.tensor(1.0 / mse)).item()
@@ -90,6 +170,13 @@ def main() -> int:
         action="store_true",
         help="also time the stages with compile='network' (frozen whole network; ~45 s to build)",
     )
+    parser.add_argument(
+        "--onnx",
+        action="store_true",
+        help="also the official stage with its network in ONNX Runtime, fp32 and int8 (QDQ, per-channel; "
+        "needs onnx and onnxruntime), and the int8 GEMM rate",
+    )
+    parser.add_argument("--calib", type=int, default=8, help="with --onnx: int8 calibration crops")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
@@ -152,6 +239,11 @@ def main() -> int:
                 name = f"{config}/{resolution}/{precision}+{mode}"
                 stages[name] = make(config, resolution, precision, mode)
 
+    if args.onnx:
+        base = stages.get("official/official/fp32") or make("official", "official", "fp32")
+        for mode, stage in onnx_stages(base, args.calib, args.seed).items():
+            stages[f"official/official/{mode}"] = stage
+
     from torch.utils.flop_counter import FlopCounterMode
 
     from nighttrack.precision import cpu_info
@@ -160,11 +252,16 @@ def main() -> int:
     peaks = {"fp32": gemm_gflops(torch.float32)}
     if info.native_bf16:
         peaks["bf16"] = gemm_gflops(torch.bfloat16)
+    if args.onnx:
+        peaks["int8"] = int8_gemm_gops()
+        peaks["ort-fp32"] = peaks["fp32"]
+        peaks["ort-int8"] = peaks["int8"]
     print(info.header(args.threads))
     print(
         "GEMM "
-        + ", ".join(f"{p} {g:.1f} GFLOP/s" for p, g in peaks.items())
-        + " (torch.mm 1024 x 1024, median of 7)"
+        + ", ".join(f"{p} {g:.1f} GFLOP/s" for p, g in peaks.items() if not p.startswith("ort-"))
+        + " (torch.mm 1024 x 1024, median of 7"
+        + ("; int8: ORT MatMulInteger uint8 x int8, GOP/s)" if args.onnx else ")")
     )
     with torch.inference_mode(), FlopCounterMode(display=False) as counter:
         reference(torch.rand(1, 3, OFFICIAL_SIZE, OFFICIAL_SIZE))
@@ -199,7 +296,9 @@ def main() -> int:
                 config, resolution, precision = name.split("/")
                 key = f"{config}/{resolution}"
                 check = ""
-                if precision == "fp32":
+                if precision.startswith("ort-"):
+                    check = f"PSNR vs fp32 {_psnr(out, fp32_out[key]):.2f} dB" if key in fp32_out else ""
+                elif precision == "fp32":
                     fp32_out[key] = out
                     if name == "official/official/fp32":
                         check = f"max|d| vs ref {float((out - ref_out).abs().max()):.2e}"

@@ -104,6 +104,8 @@ def test_int8_chain_runs_through_the_backend(quantized, tmp_path):
     assert all(isinstance(s.net, ob.OrtStageNet) and s.net.ort_net.precision == "int8" for s in stages)
     boxes, _ = run_sequence(tracker, seq)
     assert boxes.shape == (4, 4) and np.isfinite(boxes).all()
+    record = spec.describe(tracker)
+    assert record["precision"] == "int8" and record["precision_record"]["resolved"] == "int8"
     # the fp32 files of the same folder still run with --precision fp32
     fp32 = spec.replace(precision="fp32").build_tracker()
     assert fp32.net.ort_track.precision == "fp32"
