@@ -42,6 +42,8 @@ DEFAULT_CROPS = 32
 #: Re-initialise on the ground truth every this many frames, then track this many (frames).
 DEFAULT_STRIDE = 15
 DEFAULT_TRACK_FRAMES = 3
+#: The networks an export can quantize, by role.
+ROLES = ("enhancer", "denoiser", "template", "track")
 #: Intermediate outputs ORT keeps before folding them into the ranges (bounds the calibration memory).
 MAX_INTERMEDIATE = 7
 
@@ -57,6 +59,8 @@ class Calibration:
         source: JSON-able description of the data (benchmark folder, name, seed, split role); the
             manifest records it beside the sequences and the digest.
         stride, track_frames: re-initialise every ``stride`` frames, then track ``track_frames`` frames.
+        roles: the networks to quantize (``enhancer``, ``denoiser``, ``template``, ``track``); the others
+            keep only their fp32 files and run in fp32 with ``--precision int8`` too.
     """
 
     sequences: list[Any]
@@ -65,8 +69,14 @@ class Calibration:
     source: dict[str, Any] = field(default_factory=dict)
     stride: int = DEFAULT_STRIDE
     track_frames: int = DEFAULT_TRACK_FRAMES
+    roles: tuple[str, ...] = ROLES
 
     def __post_init__(self) -> None:
+        unknown = sorted(set(self.roles) - set(ROLES))
+        if unknown or not self.roles:
+            raise InputContractError(
+                f"--int8-networks: expected some of {', '.join(ROLES)}, got {', '.join(self.roles) or 'none'}"
+            )
         if self.crops < 1:
             raise InputContractError(f"--calibration-crops: expected >= 1, got {self.crops}")
         if not self.sequences:
@@ -209,7 +219,7 @@ def quantize_export(
     by_key = {n.key: n for n in nets}
     for entry in manifest["networks"]:
         key = f"{entry['role']}-{entry['name']}"
-        if key not in by_key:
+        if key not in by_key or entry["role"] not in c.roles:
             continue
         files, scores = [], []
         for f in entry["files"]:
@@ -247,6 +257,7 @@ def quantize_export(
         "weights": "int8, symmetric, per output channel",
         "activations": "uint8, per tensor",
         "method": "MinMax",
+        "networks": list(c.roles),
         "calibration": {
             **c.source,
             "sequences": [s.name for s in c.sequences],

@@ -52,6 +52,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="calibration crops per network and input size (default 32)",
     )
     q.add_argument(
+        "--int8-networks",
+        default=None,
+        metavar="ROLES",
+        help="comma-separated networks to quantize: enhancer, denoiser, template, track (default all); the "
+        "others run their fp32 files",
+    )
+    q.add_argument(
         "--calibration-val",
         type=int,
         default=None,
@@ -109,4 +116,8 @@ def calibration_data(args: argparse.Namespace):
         )
     source = {"benchmark": str(args.calibration), "name": bench.name, "seed": seed, "split": role}
     crops = args.calibration_crops if args.calibration_crops is not None else DEFAULT_CROPS
-    return Calibration(seqs[: len(seqs) - k], seqs[len(seqs) - k :], crops=crops, source=source)
+    roles = (
+        tuple(r.strip() for r in args.int8_networks.split(",") if r.strip()) if args.int8_networks else None
+    )
+    extra = {"roles": roles} if roles is not None else {}
+    return Calibration(seqs[: len(seqs) - k], seqs[len(seqs) - k :], crops=crops, source=source, **extra)

@@ -164,9 +164,9 @@ def test_export_and_bench_commands_with_int8(tmp_path, capsys):
     chain = ["--tracker", "siamrpnpp", "--variant", "alex-narrow", "--tracker-weights", "random",
              "--enhancer", "dce", "--enhancer-weights", "random"]  # fmt: skip
     folder = tmp_path / "onnx"
-    argv = ["export", *chain, "--out", str(folder), "--quantize", "int8", "--calibration", str(split),
-            "--calibration-crops", "2", "--calibration-val", "1"]  # fmt: skip
-    assert main(argv) == 0, capsys.readouterr().err
+    argv0 = ["export", *chain, "--quantize", "int8", "--calibration", str(split),
+             "--calibration-crops", "2", "--calibration-val", "1"]  # fmt: skip
+    assert main([*argv0, "--out", str(folder)]) == 0, capsys.readouterr().err
     text = capsys.readouterr().out
     assert "enhancer-dce_132x132.int8.onnx" in text and "(seed 406, tuning split)" in text
     out = tmp_path / "bench.json"
@@ -175,6 +175,12 @@ def test_export_and_bench_commands_with_int8(tmp_path, capsys):
             "--frames", "4", "--repeats", "2", "--warmup", "0", "--json", str(out)]  # fmt: skip
     assert main(argv) == 0, capsys.readouterr().err
     assert "PSNR int8 vs fp32" in capsys.readouterr().out
+    only = tmp_path / "only-dce"  # --int8-networks: the tracker's branches keep their fp32 files
+    assert main([*argv0, "--out", str(only), "--int8-networks", "enhancer"]) == 0, capsys.readouterr().err
+    manifest = json.loads((only / "manifest.json").read_text())
+    assert [e["role"] for e in manifest["networks"] if e.get("int8")] == ["enhancer"]
+    assert main([*argv0, "--out", str(tmp_path / "x"), "--int8-networks", "tracker"]) == 2
+    assert "--int8-networks: expected some of" in capsys.readouterr().err
     q = json.loads(out.read_text())["backends"]["int8"]
     assert {"enhancer-dce 132x132", "template-siamrpnpp 127x127"} <= set(q["networks"])
     for row in q["networks"].values():
