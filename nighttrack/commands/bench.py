@@ -495,10 +495,11 @@ def format_comparison(rows: dict[str, Any]) -> str:
 
 def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[str, Any]:
     """torch fp32, ORT fp32 and ORT int8 per network and for the chain, in this process (an export
-    folder of ``--quantize int8``): per network and input size the median ms per crop (the three calls
-    interleaved, round by round, on the crops the torch chain makes on ``sequence``: up to ``repeats``),
+    folder of ``--quantize int8``): per network and input size the median CPU ms per crop (process CPU
+    time, robust to other jobs on a shared machine; one thread; the three calls interleaved crop by crop,
+    on the crops the torch chain makes on ``sequence``: up to ``repeats``),
     the PSNR (dB) of the int8 output against the ORT fp32 output on those crops (peak: the fp32 output's
-    max |value|), and per frame the median tracker step with the chain (interleaved passes)."""
+    max |value|), and per frame the median tracker step with the chain (wall; interleaved passes)."""
     from nighttrack.onnx_common import networks_of, read_manifest, to_numpy
     from nighttrack.onnx_quantize import psnr_db, record_crops
     from nighttrack.ort_runtime import OrtNetwork
@@ -526,14 +527,14 @@ def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[s
             with torch_inference():
                 for _ in range(max(0, warmup)):
                     method(*calls[0]), ort32.run(samples[0]), ort8.run(samples[0])
-                for c, f in zip(calls, samples):  # interleaved, crop by crop
-                    tic = time.perf_counter()
+                for c, f in zip(calls, samples):  # interleaved, crop by crop; CPU time of this process
+                    tic = time.process_time()
                     method(*c)
-                    times["torch"].append((time.perf_counter() - tic) * 1000.0)
+                    times["torch"].append((time.process_time() - tic) * 1000.0)
                     for k, o in (("ort_fp32", ort32), ("ort_int8", ort8)):
-                        tic = time.perf_counter()
+                        tic = time.process_time()
                         o.run(f)
-                        times[k].append((time.perf_counter() - tic) * 1000.0)
+                        times[k].append((time.process_time() - tic) * 1000.0)
                 ref = [a for f in samples for a in ort32.run(f)]
                 got = [a for f in samples for a in ort8.run(f)]
                 want = [to_numpy(t) for c in calls for t in _leaves(method(*c))]
@@ -605,7 +606,7 @@ def format_int8(r: dict[str, Any]) -> str:
         f"{'network (crop)':<34}{'torch fp32':>11}{'ORT fp32':>10}{'ORT int8':>10}"
         f"{'int8 / ORT fp32':>17}{'PSNR int8 vs fp32':>19}"
     )
-    lines = [f"int8 (ms per crop, medians; crops of {r['sequence']}, {r['frames']} frames)", header]
+    lines = [f"int8 (CPU ms per crop, medians; crops of {r['sequence']}, {r['frames']} frames)", header]
     lines.append("-" * len(header))
     for name, q in r["networks"].items():
         lines.append(
@@ -614,7 +615,7 @@ def format_int8(r: dict[str, Any]) -> str:
         )
     c = r["chain_step"]
     lines.append(
-        f"{'tracker step with the chain':<34}{c['torch_fp32_ms']:>11.3f}{c['ort_fp32_ms']:>10.3f}"
+        f"{'tracker step with the chain (wall)':<34}{c['torch_fp32_ms']:>11.3f}{c['ort_fp32_ms']:>10.3f}"
         f"{c['ort_int8_ms']:>10.3f}{c['int8_speedup_vs_ort_fp32']:>16.2f}x"
     )
     cal = r["calibration"]
