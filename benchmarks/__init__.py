@@ -19,14 +19,7 @@ Boxes are (x, y, w, h) floats in pixels, 0-based. The SynthDark generator lives 
 """
 
 from nighttrack.boxfile import parse_boxes, read_box_file
-from nighttrack.results import list_trackers, read_results, read_times, result_path, time_path, write_results
-
-from .audit import AuditReport, audit_benchmark
-from .benchmark import LAYOUTS, Benchmark, detect_layout, load_benchmark
-from .catalog import BENCHMARKS, kind_of, known_kinds
-from .compare import Comparison, compare
-from .evaluation import TrackerEval, evaluate_tracker, match_length, pool_evals
-from .ope import (
+from nighttrack.ope import (
     NORM_PRECISION_THRESHOLDS,
     PRECISION_THRESHOLDS,
     SUCCESS_THRESHOLDS,
@@ -36,8 +29,13 @@ from .ope import (
     score_sequence,
     score_sequences,
 )
-from .report import Report, report
-from .rules import DEFAULT_RULE, Rule, get_rule, list_rules
+from nighttrack.results import list_trackers, read_results, read_times, result_path, time_path, write_results
+from nighttrack.rules import DEFAULT_RULE, Rule, get_rule, list_rules
+
+from .audit import AuditReport, audit_benchmark
+from .benchmark import LAYOUTS, Benchmark, detect_layout, load_benchmark
+from .catalog import BENCHMARKS, kind_of, known_kinds
+from .evaluation import TrackerEval, evaluate_tracker, match_length, pool_evals
 
 __all__ = [
     "BENCHMARKS",
@@ -48,14 +46,11 @@ __all__ = [
     "SUCCESS_THRESHOLDS",
     "AuditReport",
     "Benchmark",
-    "Comparison",
     "Curves",
-    "Report",
     "Rule",
     "TrackerEval",
     "audit_benchmark",
     "centre_error",
-    "compare",
     "detect_layout",
     "evaluate_tracker",
     "get_rule",
@@ -71,7 +66,6 @@ __all__ = [
     "read_box_file",
     "read_results",
     "read_times",
-    "report",
     "result_path",
     "score_sequence",
     "score_sequences",

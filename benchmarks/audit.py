@@ -24,8 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from nighttrack.tables import text_table
+
 from .benchmark import Benchmark
-from .tables import text_table
 
 log = logging.getLogger(__name__)
 

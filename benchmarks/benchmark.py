@@ -162,9 +162,9 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
         sequences, attribute_names = layouts.read_pysot_json(where, attribute_names, skip_bad)
     elif layout == "data_seq":
         if (root / "synthdark.json").is_file():  # a generated SynthDark folder: check it against its manifest
-            from .synthdark.cache import check_synthdark_folder
+            from nighttrack.registry import resolve
 
-            check_synthdark_folder(root)
+            resolve("nighttrack.synthdark.cache:check_synthdark_folder")(root)
         sequences = layouts.read_data_seq(root, attribute_names, skip_bad)
     elif layout == "sequences":
         sequences = layouts.read_sequences_layout(root, attribute_names, skip_bad)

@@ -21,7 +21,7 @@ from nighttrack.registry import Registry
 BENCHMARKS = Registry("benchmark")
 BENCHMARKS.add(
     "synthdark-mini",
-    "nighttrack.benchmarks.synthdark:default_benchmark",
+    "nighttrack.synthdark:default_benchmark",
     help="SynthDark mini preset, generated into $NIGHTTRACK_HOME/benchmarks on first use",
 )
 

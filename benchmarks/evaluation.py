@@ -10,10 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError, NightTrackError
-from nighttrack.results import list_result_sequences, read_results, read_times, tracker_dir
-
-from .benchmark import Benchmark
-from .ope import (
+from nighttrack.ope import (
     NORM_PRECISION_THRESHOLDS,
     PRECISION_INDEX,
     PRECISION_THRESHOLDS,
@@ -22,7 +19,10 @@ from .ope import (
     rule_violation,
     score_sequences,
 )
-from .rules import Rule, get_rule
+from nighttrack.results import list_result_sequences, read_results, read_times, tracker_dir
+from nighttrack.rules import Rule, get_rule
+
+from .benchmark import Benchmark
 
 log = logging.getLogger(__name__)
 

@@ -50,8 +50,7 @@ import numpy as np
 from nighttrack.checks import check_frame
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.io import IMAGE_EXTENSIONS
-
-from .tables import DECIMALS, text_table
+from nighttrack.tables import DECIMALS, text_table
 
 log = logging.getLogger(__name__)
 

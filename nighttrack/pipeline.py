@@ -421,7 +421,8 @@ class Pipeline:
             ``success_auc`` (mean success over the 21 IoU thresholds), ``precision_20`` (share of frames
             with centre error <= 20 px) and ``norm_precision_20``, each in [0, 1], under ``rule``.
         """
-        from nighttrack.benchmarks import TrackerEval, score_sequence
+        from nighttrack.benchmarks import TrackerEval
+        from nighttrack.ope import score_sequence
 
         ev = TrackerEval(
             self.name, "-", rule, [sequence.name], score_sequence(sequence.groundtruth, boxes, rule)

@@ -24,7 +24,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 from nighttrack.benchmarks import list_rules, score_sequences  # noqa: E402
-from nighttrack.benchmarks.ope import (  # noqa: E402
+
+from nighttrack.ope import (  # noqa: E402
     NORM_PRECISION_THRESHOLDS,
     PRECISION_THRESHOLDS,
     PYSOT_NORM_EPS,
@@ -33,7 +34,7 @@ from nighttrack.benchmarks.ope import (  # noqa: E402
     iou_xywh,
     valid_mask,
 )
-from nighttrack.benchmarks.rules import get_rule  # noqa: E402
+from nighttrack.rules import get_rule  # noqa: E402
 
 FACTS = Path(__file__).resolve().parents[2] / "shared" / "specs" / "sequence_facts.csv"
 

@@ -24,10 +24,10 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from nighttrack.benchmarks.synthdark.camera import CameraModel, add_noise  # noqa: E402
-from nighttrack.benchmarks.synthdark.generate import generate_benchmark  # noqa: E402
-from nighttrack.benchmarks.synthdark.noise_params import default_camera_config, sample_camera_params  # noqa: E402
-from nighttrack.benchmarks.synthdark.scenes import make_background  # noqa: E402
+from nighttrack.synthdark.camera import CameraModel, add_noise  # noqa: E402
+from nighttrack.synthdark.generate import generate_benchmark  # noqa: E402
+from nighttrack.synthdark.noise_params import default_camera_config, sample_camera_params  # noqa: E402
+from nighttrack.synthdark.scenes import make_background  # noqa: E402
 
 from nighttrack.timing import median_ms  # noqa: E402
 

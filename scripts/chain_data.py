@@ -69,8 +69,8 @@ def enhancer_pairs(root: Path, out: Path, stride: int, size: int) -> int:
 def cgd_pairs(src: Path, out: Path, enhancer: str, weights: str | None, half: bool) -> int:
     """Enhance both crops of every pair of ``src`` (train and val) into ``out``; returns the count."""
     import torch
-    from nighttrack.benchmarks.synthdark import read_pairs
     from nighttrack.enhancers import build_enhancer
+    from nighttrack.synthdark import read_pairs
 
     from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
 

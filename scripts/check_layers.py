@@ -13,11 +13,12 @@ function, against the contract:
   its public API. A plug-in's internal modules (``nighttrack.trackers.siamrpn``) and module-level imports of
   any plug-in are forbidden; they would make the kernel load plug-ins at import time or depend on
   their internals.
-* **plug-ins**: ``nighttrack.trackers``, ``nighttrack.enhancers``, ``nighttrack.benchmarks`` (with
-  ``synthdark``) and ``nighttrack.denoisers``. Each may import the kernel and itself, never another
+* **plug-ins**: ``nighttrack.trackers``, ``nighttrack.enhancers``, ``nighttrack.benchmarks``,
+  ``nighttrack.synthdark`` and ``nighttrack.denoisers``. Each may import the kernel and itself, never another
   plug-in (not even lazily: what two plug-ins share belongs in the kernel, or the app wires them) and
   never the app.
-* **app**: ``nighttrack.commands``, ``nighttrack.cli``, ``nighttrack.__main__``. It may import anything.
+* **app**: ``nighttrack.commands``, ``nighttrack.reports`` (tables, plots, figures, HTML pages),
+  ``nighttrack.cli``, ``nighttrack.__main__``. It may import anything.
 * **no cycles**: the module graph, lazy imports included, has no circle. A function-level import hides
   a circle from Python's import machinery but not from the design, so it counts here too.
 
@@ -43,9 +44,15 @@ from pathlib import Path
 #: The top-level package every checked module belongs to.
 TOP = "nighttrack"
 #: The app layer: command-line commands and entry points.
-APP = ("nighttrack.commands", "nighttrack.cli", "nighttrack.__main__")
+APP = ("nighttrack.commands", "nighttrack.reports", "nighttrack.cli", "nighttrack.__main__")
 #: The plug-in packages; each is independent of the others.
-PLUGINS = ("nighttrack.trackers", "nighttrack.enhancers", "nighttrack.benchmarks", "nighttrack.denoisers")
+PLUGINS = (
+    "nighttrack.trackers",
+    "nighttrack.enhancers",
+    "nighttrack.benchmarks",
+    "nighttrack.synthdark",
+    "nighttrack.denoisers",
+)
 #: Rank of each layer: an import may only point to the same or a lower rank (plus the kernel's
 #: lazy root import of a plug-in, see the module docstring).
 RANK = {"kernel": 0, "plugin": 1, "app": 2}

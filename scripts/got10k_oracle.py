@@ -23,7 +23,7 @@ SOURCE = (
     "Curves computed by the PyPI got10k 0.1.3 package (ExperimentOTB / ExperimentUAV123 _calc_metrics + "
     "_calc_curves, nbins_iou=21, nbins_ce=51, frame 0 of the prediction set to the GT), as in "
     "shared/specs/benchmarks.md section 7, on the cases below (the 8-frame hand example of "
-    "tests/benchmarks/test_ope_rules.py and 6 random cases of its _random_case with seed 11). "
+    "tests/core/test_ope_rules.py and 6 random cases of its _random_case with seed 11). "
     "Regenerate with scripts/got10k_oracle.py."
 )
 
@@ -32,7 +32,7 @@ def make_cases(out: Path) -> None:
     import numpy as np
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from tests.benchmarks.test_ope_rules import GT, PRED, _random_case
+    from tests.core.test_ope_rules import GT, PRED, _random_case
 
     rng = np.random.default_rng(11)
     cases = {"hand": (GT, PRED)}

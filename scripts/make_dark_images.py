@@ -27,7 +27,7 @@ def main() -> None:
 
     simulator = args.simulator
     if simulator == "synthdark":  # this script wires the two plug-ins; the enhancers do not import SynthDark
-        from nighttrack.benchmarks.synthdark import simulate_night as simulator
+        from nighttrack.synthdark import simulate_night as simulator
     out = make_dark_set(args.out, args.split, args.crops, args.size, args.seed, simulator)
     print(out)
 

@@ -38,11 +38,12 @@ def main() -> None:
     matplotlib.use("Agg")
     import cv2
     import matplotlib.pyplot as plt
-    from nighttrack.benchmarks import SUCCESS_THRESHOLDS, load_benchmark, report
-    from nighttrack.benchmarks.synthdark import default_benchmark
+    from nighttrack.benchmarks import SUCCESS_THRESHOLDS, load_benchmark
+    from nighttrack.synthdark import default_benchmark
 
     from nighttrack.commands.track import stage_strip
     from nighttrack.pipeline import RunSpec
+    from nighttrack.reports import report
 
     benchmark = load_benchmark(args.benchmark or default_benchmark())
     if args.sequences:

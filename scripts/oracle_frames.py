@@ -49,7 +49,7 @@ def swap_planes(night: np.ndarray, clean: np.ndarray, keep_clean: str) -> np.nda
 
 def write_variant(bench: Path, variant: str, out: Path) -> int:
     """Write ``variant`` of every frame of ``bench`` (with ``bench/clean``) into ``out``; returns frames."""
-    from nighttrack.benchmarks.synthdark.camera import encode_jpeg, jpeg_roundtrip
+    from nighttrack.synthdark.camera import encode_jpeg, jpeg_roundtrip
 
     manifest = json.loads((bench / "synthdark.json").read_text())
     video = {s["name"]: int(s["camera"]["video_quality"]) for s in manifest["sequences"]}

@@ -188,8 +188,8 @@ def ablation_rows(
     bootstrap over the baseline, full precision; ``None`` for the baseline or with ``resamples=0``) and
     ``sequences`` (per sequence ``precision_20``, ``success_auc``).
     """
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
-    from nighttrack.benchmarks.compare import gain_percent
+    from nighttrack.bootstrap import paired_bootstrap
+    from nighttrack.reports.compare import gain_percent
 
     base_row = next(r for r in rows if r.key == BASELINE)
     base = evals[base_row.ident]
@@ -216,7 +216,7 @@ def ablation_rows(
 
 
 def _interval(ci: dict | None) -> str:
-    from nighttrack.benchmarks.bootstrap import record_interval_text
+    from nighttrack.bootstrap import record_interval_text
 
     return record_interval_text(ci)
 
@@ -300,8 +300,8 @@ def _write_tables(
     rows: list[AblationRow], evals: dict, args: argparse.Namespace, out: Path, record: dict[str, Any]
 ) -> list[Path]:
     """Compare, tabulate and write one ablation (one benchmark, or several pooled); print the table."""
-    from nighttrack.benchmarks import compare
     from nighttrack.io import atomic_write_json, atomic_write_text
+    from nighttrack.reports import compare
 
     base_row = next(r for r in rows if r.key == BASELINE)
     labels = {r.ident: r.label for r in rows}

@@ -164,7 +164,7 @@ def load_benchmark_arg(args: argparse.Namespace):
 
     source = args.benchmark
     if source is None:
-        from nighttrack.benchmarks.synthdark import default_benchmark
+        from nighttrack.synthdark import default_benchmark
 
         source = default_benchmark()
     return load_benchmark(source, skip_bad=getattr(args, "skip_bad", False))

@@ -130,8 +130,8 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from nighttrack.benchmarks.synthdark import generate_benchmark
     from nighttrack.errors import InputContractError
+    from nighttrack.synthdark import generate_benchmark
 
     size = None
     if args.size:
@@ -159,7 +159,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
 def _run_clean_copy(args: argparse.Namespace) -> int:
     import time
 
-    from nighttrack.benchmarks.synthdark.generate import write_clean_copy
+    from nighttrack.synthdark.generate import write_clean_copy
 
     start = time.perf_counter()
     out = write_clean_copy(args.benchmark, workers=args.workers, target=args.target)
@@ -171,7 +171,7 @@ def _run_pairs(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from nighttrack.benchmarks.synthdark import generate_pairs
+    from nighttrack.synthdark import generate_pairs
 
     start = time.perf_counter()
     out = generate_pairs(

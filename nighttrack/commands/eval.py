@@ -66,7 +66,7 @@ def companions(spec, results_root: Path, benchmark_name: str) -> list[tuple[str,
 
 def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> None:
     """The OPE report of this run (table, JSON, plots) and the with/without comparisons that apply."""
-    from nighttrack.benchmarks import compare, report
+    from nighttrack.reports import compare, report
 
     reports = args.results / "reports" / benchmark.name
     plots = not args.no_plots

@@ -157,7 +157,7 @@ def _modes_of_name(suffix: str) -> str:
 def identify(name: str, record: dict[str, Any] | None) -> tuple[str, str, str, str, str, tuple]:
     """``(run_name, tracker, enhancer, denoiser, denoiser_name, base_key)`` of a run folder ``name``
     from its manifest ``record`` (the ``chain`` object), or from the name alone without one."""
-    from nighttrack.benchmarks.html import split_run_name
+    from nighttrack.reports.html import split_run_name
 
     if record is not None:
         variant = record.get("tracker_variant") or record.get("variant")
@@ -231,7 +231,7 @@ def find_runs(results: list[Path], benchmark_name: str, only: list[str] | None =
 def _scores(runs: list[Run], benchmark, args: argparse.Namespace):
     """``RunScore`` per run (the OPE scores under ``--rule``)."""
     from nighttrack.benchmarks import evaluate_tracker
-    from nighttrack.benchmarks.figures import RunScore
+    from nighttrack.reports.figures import RunScore
 
     out = []
     for r in runs:
@@ -245,8 +245,8 @@ def _scores(runs: list[Run], benchmark, args: argparse.Namespace):
 def save(fig, args: argparse.Namespace) -> list[Path]:
     """Write ``fig`` as ``<out>.png`` (at ``--dpi``) and ``<out>.pdf`` (``--out`` with or without either
     suffix)."""
-    from nighttrack.benchmarks.plots import save_figure
     from nighttrack.errors import InputContractError
+    from nighttrack.reports.plots import save_figure
 
     if args.dpi < 20:
         raise InputContractError(f"--dpi {args.dpi}: expected at least 20")
@@ -261,7 +261,7 @@ def save(fig, args: argparse.Namespace) -> list[Path]:
 # -- rainbow ---------------------------------------------------------------------------------------
 def run_rainbow(args: argparse.Namespace) -> int:
     from nighttrack.benchmarks import load_benchmark
-    from nighttrack.benchmarks.figures import rainbow_arrows, rainbow_figure
+    from nighttrack.reports.figures import rainbow_arrows, rainbow_figure
 
     benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
     scores = _scores(find_runs(args.results, benchmark.name, args.runs), benchmark, args)
@@ -285,7 +285,7 @@ def run_cle(args: argparse.Namespace) -> int:
 
     from nighttrack.benchmarks import load_benchmark
     from nighttrack.benchmarks.evaluation import match_length
-    from nighttrack.benchmarks.figures import LOST_CLE, CLESeries, cle_figure, cle_series, lost_frames
+    from nighttrack.reports.figures import LOST_CLE, CLESeries, cle_figure, cle_series, lost_frames
     from nighttrack.results import read_results, tracker_dir
 
     benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
@@ -392,8 +392,8 @@ def _bench_points(runs: list[Run], bench: list[Path]) -> list[tuple[Run, float]]
 
 def run_denoisers(args: argparse.Namespace) -> int:
     from nighttrack.benchmarks import load_benchmark
-    from nighttrack.benchmarks.compare import gain_percent
-    from nighttrack.benchmarks.figures import SpeedPoint, denoisers_figure
+    from nighttrack.reports.compare import gain_percent
+    from nighttrack.reports.figures import SpeedPoint, denoisers_figure
 
     benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
     runs = find_runs(args.results, benchmark.name, args.runs)
@@ -422,7 +422,7 @@ def run_denoisers(args: argparse.Namespace) -> int:
 def run_heatmap(args: argparse.Namespace) -> int:
     import torch
 
-    from nighttrack.benchmarks.figures import heatmap_figure
+    from nighttrack.reports.figures import heatmap_figure
 
     from .figure_heatmap import chains_of, check_frames, track_panels
 

@@ -67,8 +67,8 @@ def track_panels(spec, sequence, frames: Sequence[int], title: str) -> list[tupl
     import torch
 
     from nighttrack.benchmarks import iou_xywh
-    from nighttrack.benchmarks.figures import HeatmapPanel
     from nighttrack.crop import get_subwindow, pad_colour
+    from nighttrack.reports.figures import HeatmapPanel
     from nighttrack.stage_tiles import stage_crops
 
     tracker = spec.build_tracker()

@@ -2,7 +2,7 @@
 
 * plug-in names: the family tables (``ENHANCERS``, ``DENOISERS``, ``TRACKERS``; listing names imports no
   torch) and the tracker preset files (variants);
-* OPE rule sets: ``benchmarks/rules.json``, read as JSON without importing the benchmarks package, so that
+* OPE rule sets: ``nighttrack/rules.json``, read as JSON without importing the OPE modules, so that
   building the parser stays light and a rule added to the file is offered by every command.
 
 Not a command itself (it is not in the CLI's table).
@@ -10,21 +10,17 @@ Not a command itself (it is not in the CLI's table).
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from functools import lru_cache
 from pathlib import Path
 
-#: The rule set every command defaults to (``benchmarks/rules.py`` holds the same name as DEFAULT_RULE).
+#: The rule set every command defaults to (``nighttrack/rules.py`` holds the same name as DEFAULT_RULE).
 DEFAULT_RULE = "pysot"
 
 
 def rules_file() -> Path:
-    """``rules.json`` of the installed benchmarks package (located, not imported)."""
-    spec = importlib.util.find_spec("nighttrack.benchmarks")
-    if spec is None or not spec.submodule_search_locations:  # pragma: no cover - a broken install
-        raise ModuleNotFoundError("nighttrack.benchmarks")
-    return Path(next(iter(spec.submodule_search_locations))) / "rules.json"
+    """``rules.json`` of the installed kernel package (beside ``nighttrack/rules.py``)."""
+    return Path(__file__).resolve().parents[1] / "rules.json"
 
 
 @lru_cache(maxsize=4)

@@ -88,8 +88,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nighttrack.benchmarks import compare, load_benchmark, report
+    from nighttrack.benchmarks import load_benchmark
     from nighttrack.errors import InputContractError
+    from nighttrack.reports import compare, report
 
     if (args.base is None) != (args.stage is None):
         raise InputContractError("report: --base and --stage go together")
@@ -140,7 +141,8 @@ def pooled_comparison(args: argparse.Namespace, benchmark):
     """``--base`` against ``--stage`` over the sequences of ``--benchmark`` and every ``--pool`` benchmark
     together (``nighttrack.benchmarks.pool_evals``: equal weight per sequence), written to
     ``<out>/pooled`` or ``RESULTS/_reports/pooled-<n>/<rule>``."""
-    from nighttrack.benchmarks import compare, evaluate_tracker, pool_evals
+    from nighttrack.benchmarks import evaluate_tracker, pool_evals
+    from nighttrack.reports import compare
 
     from .chain_options import load_pooled
 
@@ -164,7 +166,7 @@ def pooled_comparison(args: argparse.Namespace, benchmark):
 def write_html_report(rep, benchmark, args: argparse.Namespace, out: Path, comparisons: list) -> Path:
     """``<out>/report.html``: the given comparisons, else those found from the run names; thumbnails
     unless ``--no-thumbnails``; plots unless ``--no-plots``. Prints its path."""
-    from nighttrack.benchmarks.html import auto_comparisons, recompute_thumbnails, write_html
+    from nighttrack.reports.html import auto_comparisons, recompute_thumbnails, write_html
 
     comparisons = comparisons or auto_comparisons(rep)
     thumbs = None if args.no_thumbnails else recompute_thumbnails(args.results, benchmark, rep.evals)

@@ -97,7 +97,7 @@ class Scenes:
     def level_name(self, light: float) -> str:
         """Folder and benchmark name of one level, e.g. ``synthdark-mini-s0-n12-f150-light0.021-v8``
         (the generator version is part of it, so results of other frames never mix)."""
-        from nighttrack.benchmarks.synthdark.cache import GENERATOR_VERSION
+        from nighttrack.synthdark.cache import GENERATOR_VERSION
 
         return f"{self.tag}-light{light:g}-v{GENERATOR_VERSION}"
 
@@ -108,8 +108,8 @@ def ensure_level(data: Path, scenes: Scenes, light: float, workers: int = 1) -> 
     Returns:
         ``(folder, seconds)``: ``seconds`` spent generating it, ``None`` when reused.
     """
-    from nighttrack.benchmarks.synthdark import generate_benchmark
-    from nighttrack.benchmarks.synthdark.cache import MANIFEST
+    from nighttrack.synthdark import generate_benchmark
+    from nighttrack.synthdark.cache import MANIFEST
 
     folder = Path(data) / scenes.level_name(light)
     if (folder / MANIFEST).is_file():
@@ -158,7 +158,7 @@ def study_rows(
     with its paired bootstrap interval (:meth:`PairedBootstrap.to_dict`; bounds ``None`` with
     ``resamples=0``), and ``sequences``: per chain per sequence ``auc`` and ``p20``.
     """
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+    from nighttrack.bootstrap import paired_bootstrap
 
     rows = []
     for light in levels:
@@ -195,7 +195,7 @@ def _gain_cell(gain: dict) -> str:
 
 def format_study_table(rows: list[dict], labels: dict[str, str], title: str) -> str:
     """Text table: light, AUC and P@20 per chain (3 decimals), Δ % of the denoised chain (2) [CI (1)]."""
-    from nighttrack.benchmarks.tables import text_table
+    from nighttrack.tables import text_table
 
     keys = [k for k, _ in CHAINS]
     ci = any(r["gain"]["auc"].get("low") is not None for r in rows)
@@ -221,7 +221,7 @@ def plot_light_study(rows: list[dict], labels: dict[str, str], out_stem: Path, t
     from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 
-    from nighttrack.benchmarks.plots import FIGSIZE, save_figure
+    from nighttrack.reports.plots import FIGSIZE, save_figure
 
     colours = colormaps["tab10"].colors
     lights = [r["light"] for r in rows]

@@ -102,7 +102,8 @@ def test_ablate_day_row_and_bootstrap_intervals(tmp_path, capsys):
     """With a day/ copy: the upper-bound row; Δ intervals equal a direct bootstrap of the results files."""
     pytest.importorskip("nighttrack.denoisers")
     from nighttrack.benchmarks import evaluate_tracker, load_benchmark
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+
+    from nighttrack.bootstrap import paired_bootstrap
 
     bench = make_benchmark(tmp_path, sequences=3, frames=4)
     make_benchmark(bench, name="day", sequences=3, frames=4)  # same annotations, in <root>/day
@@ -149,7 +150,8 @@ def test_ablate_pools_several_benchmarks(tmp_path, capsys):
     pytest.importorskip("nighttrack.denoisers")
     import numpy as np
     from nighttrack.benchmarks import evaluate_tracker, load_benchmark
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+
+    from nighttrack.bootstrap import paired_bootstrap
 
     benches = []
     for name, n in (("splita", 2), ("splitb", 3)):  # both hold seq0 and seq1: the prefixes keep them apart

@@ -141,7 +141,7 @@ def test_eval_baselines_give_the_with_without_comparison(tmp_path, capsys):
 
 
 def test_eval_without_benchmark_uses_synthdark_default(tmp_path, capsys, monkeypatch):
-    synthdark = pytest.importorskip("nighttrack.benchmarks.synthdark")
+    synthdark = pytest.importorskip("nighttrack.synthdark")
     bench = make_benchmark(tmp_path, name="synthdark-mini", sequences=1, frames=3)
     calls = []
     monkeypatch.setattr(synthdark, "default_benchmark", lambda *a, **k: calls.append(1) or bench)

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from nighttrack.benchmarks import evaluate_tracker, load_benchmark, write_results
-from nighttrack.benchmarks.compare import gain_percent
-from nighttrack.benchmarks.figures import CLESeries, RunScore, cle_figure, lost_frames, rainbow_arrows, spans
 
 from nighttrack.cli import main
 from nighttrack.commands.figure import find_runs, identify, read_bench
 from nighttrack.errors import DataFormatError
+from nighttrack.reports.compare import gain_percent
+from nighttrack.reports.figures import CLESeries, RunScore, cle_figure, lost_frames, rainbow_arrows, spans
 
-pytest.importorskip("nighttrack.benchmarks.synthdark")
+pytest.importorskip("nighttrack.synthdark")
 
 #: Pixel offsets of each fake run's boxes from the ground truth (grows over the frames: scores differ).
 SHIFTS = {"trk-a": 12.0, "trk-a+dce": 5.0, "trk-a+dce+cgd": 3.0, "trk-a+gamma": 8.0}
@@ -23,7 +23,7 @@ SHIFTS = {"trk-a": 12.0, "trk-a+dce": 5.0, "trk-a+dce+cgd": 3.0, "trk-a+gamma": 
 
 @pytest.fixture(scope="module")
 def bench(tmp_path_factory) -> Path:
-    from nighttrack.benchmarks.synthdark import generate_benchmark
+    from nighttrack.synthdark import generate_benchmark
 
     out = tmp_path_factory.mktemp("sd") / "sd-tiny"
     return generate_benchmark(out, sequences=2, frames=8, size=(160, 90), seed=3)
@@ -147,7 +147,8 @@ def test_cle_series_equal_a_direct_computation(bench, results, tmp_path, capsys)
                          "--lost-cle", "10", "--out", tmp_path / "cle")  # fmt: skip
     assert rc == 0, err and (tmp_path / "cle.png").is_file()
     from nighttrack.benchmarks import read_results
-    from nighttrack.benchmarks.figures import cle_series
+
+    from nighttrack.reports.figures import cle_series
 
     for name in SHIFTS:
         pred = read_results(a / bm.name / name / f"{seq.name}.txt")
@@ -243,10 +244,9 @@ def test_bad_input_gives_one_line_errors(bench, results, tmp_path, capsys):
 
 
 def test_heatmap_panels_and_the_response_changes_with_the_stage(bench, tmp_path, capsys):
-    from nighttrack.benchmarks.figures import heatmap_figure
-
     from nighttrack.commands.figure_heatmap import chains_of, track_panels
     from nighttrack.pipeline import RunSpec
+    from nighttrack.reports.figures import heatmap_figure
 
     spec = RunSpec(tracker="siamrpnpp", variant="alex-narrow", enhancer="gamma", denoiser="bilateral")
     seq = load_benchmark(bench).sequences[0]

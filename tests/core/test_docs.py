@@ -246,7 +246,7 @@ def checked_tables(path: Path) -> list[tuple[Path, list[str], list[list[str]]]]:
 
 
 def table_errors(source: Path, runs: list[str], table: list[list[str]]) -> list[str]:
-    from nighttrack.benchmarks.compare import gain_percent
+    from nighttrack.reports.compare import gain_percent
 
     if not source.is_file():
         return [f"{rel(source)}: not found"]

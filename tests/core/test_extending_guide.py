@@ -112,8 +112,7 @@ def test_the_guides_enhancer_works_from_the_command_line(guide_rows, tmp_path, c
 def test_the_guides_rule_set_works_in_eval_and_report(tmp_path, monkeypatch, capsys):
     import json
 
-    from nighttrack.benchmarks import rules as R
-
+    from nighttrack import rules as R
     from nighttrack.cli import main
     from nighttrack.commands import names
     from tests.commands.bench_fixture import make_benchmark

@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 from nighttrack.benchmarks import load_benchmark, write_results
 
-from .helpers import make_data_seq
+from tests.benchmarks.helpers import make_data_seq
 
 SEQUENCES = {"a": 6, "b": 9, "c": 4}
 ATTRIBUTES = {"a": "1,0,0,0,1", "b": "0,1,0,0,1", "c": "0,0,0,0,0"}

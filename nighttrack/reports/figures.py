@@ -26,8 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nighttrack.ope import PRECISION_INDEX, centre_error, iou_xywh
+
 from .compare import gain_percent
-from .ope import PRECISION_INDEX, centre_error, iou_xywh
 from .plots import _style
 
 #: One paper column (IEEE two-column: 3.5 in), text size (pt) and legend size (pt).

@@ -7,7 +7,7 @@ import json
 import cv2
 import numpy as np
 import pytest
-from nighttrack.benchmarks.synthdark.pairs import (
+from nighttrack.synthdark.pairs import (
     brighten,
     generate_pairs,
     make_pair,

@@ -6,8 +6,10 @@ import base64
 import re
 
 import numpy as np
-from nighttrack.benchmarks import report
-from nighttrack.benchmarks.html import (
+
+from nighttrack.cli import main
+from nighttrack.reports import report
+from nighttrack.reports.html import (
     auto_comparisons,
     first_valid_frame,
     recompute_thumbnails,
@@ -15,8 +17,6 @@ from nighttrack.benchmarks.html import (
     split_run_name,
     stage_pairs,
 )
-
-from nighttrack.cli import main
 from nighttrack.stage_tiles import LABEL_HEIGHT
 
 from .html_fixture import SEQUENCES, build

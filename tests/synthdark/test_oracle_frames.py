@@ -9,9 +9,9 @@ import cv2
 import numpy as np
 import pytest
 from nighttrack.benchmarks import load_benchmark
-from nighttrack.benchmarks.synthdark import generate as gen
+from nighttrack.synthdark import generate as gen
 
-REPO = Path(__file__).resolve().parents[3]
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -22,14 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
+from nighttrack.benchmarks.benchmark import Benchmark
+from nighttrack.benchmarks.evaluation import ALL
+from nighttrack.bootstrap import record_interval_text
 from nighttrack.io import atomic_write_text
+from nighttrack.tables import DECIMALS
 
-from .benchmark import Benchmark
-from .bootstrap import record_interval_text
 from .compare import SCORES, Comparison
-from .evaluation import ALL
 from .report import Report
-from .tables import DECIMALS
 
 log = logging.getLogger(__name__)
 

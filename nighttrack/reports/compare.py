@@ -12,15 +12,15 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nighttrack.benchmarks.benchmark import Benchmark, load_benchmark
+from nighttrack.benchmarks.evaluation import TrackerEval
+from nighttrack.bootstrap import paired_bootstrap, record_interval_text
 from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
+from nighttrack.rules import Rule, get_rule
+from nighttrack.tables import DECIMALS, text_table
 
-from .benchmark import Benchmark, load_benchmark
-from .bootstrap import paired_bootstrap, record_interval_text
-from .evaluation import TrackerEval
 from .report import Report, evaluate_all
-from .rules import Rule, get_rule
-from .tables import DECIMALS, text_table
 
 #: Scores compared, with their table headers.
 SCORES = {"precision_20": "Prec.", "success_auc": "Succ.", "norm_precision_20": "Norm.P"}

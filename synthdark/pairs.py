@@ -315,7 +315,7 @@ def generate_pairs(
         else:
             records = [r for job in jobs for r in _write_range(job)]
         manifest = {
-            "generator": "nighttrack.benchmarks.synthdark.generate_pairs",
+            "generator": "nighttrack.synthdark.generate_pairs",
             "mode": mode,
             "clean_target": clean_target,
             "count": count,

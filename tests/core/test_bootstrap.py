@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from nighttrack.benchmarks.bootstrap import (
+
+from nighttrack.bootstrap import (
     align_scores,
     bootstrap_from_indices,
     paired_bootstrap,
@@ -12,7 +13,6 @@ from nighttrack.benchmarks.bootstrap import (
     record_interval_text,
     resample_indices,
 )
-
 from nighttrack.errors import InputContractError
 
 

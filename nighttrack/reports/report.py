@@ -18,15 +18,14 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nighttrack.benchmarks.audit import groundtruth_note
+from nighttrack.benchmarks.benchmark import Benchmark, load_benchmark
+from nighttrack.benchmarks.evaluation import ALL, TrackerEval, evaluate_tracker
 from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
 from nighttrack.results import list_trackers
-
-from .audit import groundtruth_note
-from .benchmark import Benchmark, load_benchmark
-from .evaluation import ALL, TrackerEval, evaluate_tracker
-from .rules import Rule, get_rule
-from .tables import DECIMALS, text_table
+from nighttrack.rules import Rule, get_rule
+from nighttrack.tables import DECIMALS, text_table
 
 log = logging.getLogger(__name__)
 

@@ -16,10 +16,14 @@ from typing import Protocol
 
 import numpy as np
 
+from nighttrack.benchmarks.evaluation import ALL, TrackerEval
 from nighttrack.io import atomic_open
-
-from .evaluation import ALL, TrackerEval
-from .ope import NORM_PRECISION_THRESHOLDS, PRECISION_INDEX, PRECISION_THRESHOLDS, SUCCESS_THRESHOLDS
+from nighttrack.ope import (
+    NORM_PRECISION_THRESHOLDS,
+    PRECISION_INDEX,
+    PRECISION_THRESHOLDS,
+    SUCCESS_THRESHOLDS,
+)
 
 log = logging.getLogger(__name__)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from nighttrack.benchmarks.synthdark.pairs import read_pairs
+from nighttrack.synthdark.pairs import read_pairs
 
 from nighttrack.cli import main
 

@@ -7,7 +7,7 @@ import dataclasses
 import cv2
 import numpy as np
 import pytest
-from nighttrack.benchmarks.synthdark.camera import (
+from nighttrack.synthdark.camera import (
     CameraModel,
     add_noise,
     demosaic,
@@ -16,7 +16,7 @@ from nighttrack.benchmarks.synthdark.camera import (
     simulate_night,
     smoothstep,
 )
-from nighttrack.benchmarks.synthdark.noise_params import (
+from nighttrack.synthdark.noise_params import (
     CameraConfig,
     default_camera_config,
     exposure_gain,
@@ -167,7 +167,7 @@ def test_bad_inputs_raise_clear_errors():
 
 @pytest.mark.parametrize("lam", [-0.2, 0.0, 0.14, 0.5])
 def test_tukey_lambda_read_noise_has_unit_variance_and_its_own_tails(lam):
-    from nighttrack.benchmarks.synthdark.camera import tukey_lambda
+    from nighttrack.synthdark.camera import tukey_lambda
 
     z = tukey_lambda(np.random.default_rng(0), (400_000,), lam).astype(np.float64)
     assert abs(z.var() - 1.0) < 0.03 and abs(z.mean()) < 0.01
@@ -205,7 +205,7 @@ def test_tukey_option_is_drawn_only_when_configured():
 
 
 def test_camera_target_is_the_noisy_frames_processing_without_the_noise():
-    from nighttrack.benchmarks.synthdark.camera import camera_pipeline
+    from nighttrack.synthdark.camera import camera_pipeline
 
     params = dataclasses.replace(
         sample_camera_params(np.random.default_rng(3), 1 / 60),

@@ -7,9 +7,9 @@ import json
 
 import numpy as np
 import pytest
-from nighttrack.benchmarks.synthdark import generate as gen
-from nighttrack.benchmarks.synthdark import presets as presets_mod
-from nighttrack.benchmarks.synthdark.attributes import ATTRIBUTES, attribute_flags, sequence_statistics
+from nighttrack.synthdark import generate as gen
+from nighttrack.synthdark import presets as presets_mod
+from nighttrack.synthdark.attributes import ATTRIBUTES, attribute_flags, sequence_statistics
 
 from nighttrack.errors import InputContractError, UnknownNameError
 
@@ -105,7 +105,7 @@ def test_attribute_flags_follow_rendered_statistics(attempt):
     seen = {a: [] for a in ATTRIBUTES}
     for k in range(3):
         plan, stats = _render_stats(preset, k)
-        from nighttrack.benchmarks.synthdark.attributes import ground_truth
+        from nighttrack.synthdark.attributes import ground_truth
 
         gt = ground_truth(stats, rules["nan_visible_fraction"])
         summary = sequence_statistics(stats, gt)
@@ -276,7 +276,7 @@ def test_registered_name_resolves_to_default_benchmark(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("n", [5, 150])
 def test_motion_curves_do_not_depend_on_sequence_length(n):
-    from nighttrack.benchmarks.synthdark import trajectories as tr
+    from nighttrack.synthdark import trajectories as tr
 
     rng = np.random.default_rng(0)
     env = tr.burst_envelope(rng, n, bursts=3, peak=8.0, width=12)

@@ -16,8 +16,9 @@ import time
 from pathlib import Path
 
 import pytest
-from nighttrack.benchmarks import report
-from nighttrack.benchmarks.html import auto_comparisons, recompute_thumbnails, write_html
+
+from nighttrack.reports import report
+from nighttrack.reports.html import auto_comparisons, recompute_thumbnails, write_html
 
 from .html_fixture import build
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-from nighttrack.benchmarks.synthdark.sidd import read_pairs, read_sidd_blocks, read_sidd_medium
+from nighttrack.synthdark.sidd import read_pairs, read_sidd_blocks, read_sidd_medium
 
 from nighttrack.errors import DataFormatError, MissingDataError
 

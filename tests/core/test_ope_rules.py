@@ -14,10 +14,10 @@ from nighttrack.benchmarks import (
     score_sequence,
     score_sequences,
 )
-from nighttrack.benchmarks.ope import rule_violation
-from nighttrack.benchmarks.ope_reference import reference_curves
 
 from nighttrack.errors import InputContractError, UnknownNameError
+from nighttrack.ope import rule_violation
+from nighttrack.ope_reference import reference_curves
 
 NAN = [np.nan] * 4
 #: 8 frames: frame 0 = GT + 0.5 (pysot trackers), an exact frame, a GT touching the left border (x = 0),
@@ -239,7 +239,7 @@ def test_spec_worked_example_numbers(rule, auc, p20):
     "thresholds, scale", [(SUCCESS_THRESHOLDS, 20.0), (NORM_PRECISION_THRESHOLDS, 100.0)], ids=["iou", "norm"]
 )
 def test_threshold_index_is_exact_at_ties(thresholds, scale):
-    from nighttrack.benchmarks.ope import _threshold_index
+    from nighttrack.ope import _threshold_index
 
     t = np.asarray(thresholds)
     x = np.concatenate([t, np.nextafter(t, -np.inf), np.nextafter(t, np.inf), [-1.0, 7.0, np.inf, 0.0]])

@@ -9,9 +9,9 @@ import shutil
 from pathlib import Path
 
 import pytest
-from nighttrack.benchmarks.synthdark import cache
-from nighttrack.benchmarks.synthdark import generate as gen
-from nighttrack.benchmarks.synthdark import presets as presets_mod
+from nighttrack.synthdark import cache
+from nighttrack.synthdark import generate as gen
+from nighttrack.synthdark import presets as presets_mod
 
 from nighttrack.errors import DataFormatError
 

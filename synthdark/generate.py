@@ -209,7 +209,7 @@ def generate_benchmark(
         else:
             records = [_write_sequence(job) for job in jobs]
         manifest = {
-            "generator": "nighttrack.benchmarks.synthdark.generate_benchmark",
+            "generator": "nighttrack.synthdark.generate_benchmark",
             "version": GENERATOR_VERSION,
             "preset": preset,
             "seed": seed,

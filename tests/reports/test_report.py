@@ -8,22 +8,20 @@ import logging
 import numpy as np
 import pytest
 from nighttrack.benchmarks import (
-    compare,
     evaluate_tracker,
     list_rules,
     load_benchmark,
     match_length,
     pool_evals,
-    report,
     write_results,
 )
-from nighttrack.benchmarks.compare import gain_percent
-from nighttrack.benchmarks.ope_reference import reference_curves
-from nighttrack.benchmarks.plots import legend_labels
 
 from nighttrack.errors import DataFormatError, InputContractError, MissingDataError, UnknownNameError
-
-from .helpers import make_data_seq
+from nighttrack.ope_reference import reference_curves
+from nighttrack.reports import compare, report
+from nighttrack.reports.compare import gain_percent
+from nighttrack.reports.plots import legend_labels
+from tests.benchmarks.helpers import make_data_seq
 
 
 @pytest.fixture
@@ -225,7 +223,7 @@ def test_gain_percent_from_rounded_values():
 
 
 def test_compare_intervals_equal_a_direct_paired_bootstrap(tmp_path, bench):
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+    from nighttrack.bootstrap import paired_bootstrap
 
     res = tmp_path / "results"
     _write_tracker(res, bench, "base", 4.0)
