@@ -9,15 +9,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from nighttrack.errors import DataFormatError, MissingDataError, UnknownNameError
+from nighttrack.registry import resolve
 from nighttrack.types import TrackSequence
 
 from . import layouts
 from .catalog import BENCHMARKS, kind_of
+from .family import FORMATS, FormatEntry, formats_in_order
 
 log = logging.getLogger(__name__)
-
-#: Layout names, in the order detection tries them.
-LAYOUTS = ("data_seq", "sequences", "pysot_json", "per_sequence")
 
 
 @dataclass
@@ -29,7 +28,8 @@ class Benchmark:
         root: the benchmark folder.
         sequences: sorted by name.
         attribute_names: short attribute names (empty when the benchmark has no attribute flags).
-        layout: which on-disk layout was read (one of :data:`LAYOUTS`).
+        layout: which on-disk layout was read (a row's ``layout_name`` of
+            :data:`~nighttrack.benchmarks.family.FORMATS`).
         kind: the known family (``"UAVDark135"``, ...) or ``None``.
     """
 
@@ -76,41 +76,39 @@ class Benchmark:
         return [s.name for s in self.sequences if s.attributes.get(attribute, False)]
 
 
-def detect_layout(path: Path) -> tuple[str, Path]:
-    """The layout of ``path`` and the file or folder its reader takes.
+def detect_format(path: Path) -> tuple[FormatEntry, Path]:
+    """The benchmark format of ``path`` (a row of :data:`~nighttrack.benchmarks.family.FORMATS`) and the
+    folder or file its reader takes.
 
-    A ``.json`` file is a pysot index; a folder holding ``data_seq/`` + ``anno/`` is ``data_seq``;
-    ``Sequences/`` is ``sequences``; ``<folder name>.json`` is ``pysot_json``; sequence folders with
-    ``imgs/`` or ``groundtruth_rect.txt`` are ``per_sequence``. A path to ``data_seq/`` itself is read
-    from its parent.
+    The rows' detectors are asked in their ``order``; the first that claims the path wins.
 
     Raises:
-        MissingDataError: the path does not exist.
-        DataFormatError: no layout matches (the message lists what was looked for).
+        MissingDataError: the path does not exist, or a format's folder is half there (a detector says).
+        DataFormatError: no format matches (the message lists what each one looks for).
     """
     if not path.exists():
         raise MissingDataError(f"{path}: benchmark not found")
+    rows = formats_in_order()
+    for row in rows:
+        where = resolve(row.detect)(path)
+        if where is not None:
+            return row, Path(where)
     if path.is_file():
-        if path.suffix.lower() == ".json":
-            return "pysot_json", path
-        raise DataFormatError(f"{path}: expected a benchmark folder or a pysot .json index")
-    if path.name in ("data_seq", "Sequences") and path.parent.is_dir():
-        path = path.parent
-    if (path / "data_seq").is_dir():
-        if not (path / "anno").is_dir():
-            raise MissingDataError(f"{path / 'anno'}: annotation folder not found (data_seq/ has no anno/)")
-        return "data_seq", path
-    if (path / "Sequences").is_dir():
-        return "sequences", path
-    index = path / f"{path.name}.json"
-    if index.is_file():
-        return "pysot_json", index
-    if any(layouts.is_per_sequence_dir(p) for p in path.iterdir() if p.is_dir()):
-        return "per_sequence", path
+        formats = ", ".join(FORMATS.names())
+        raise DataFormatError(f"{path}: expected a benchmark folder or an index file (formats: {formats})")
+    expected = [row.expects.format(name=path.name) for row in rows if row.expects]
     raise DataFormatError(
-        f"{path}: unknown benchmark layout; expected data_seq/+anno/, Sequences/+anno_revise/, "
-        f"{path.name}.json, or <seq>/imgs/+<seq>/groundtruth_rect.txt"
+        f"{path}: unknown benchmark layout; expected {', '.join(expected[:-1])}, or {expected[-1]}"
     )
+
+
+def detect_layout(path: Path) -> tuple[str, Path]:
+    """The layout name of ``path`` (``Benchmark.layout``) and the file or folder its reader takes.
+
+    See :func:`detect_format`; a path to ``data_seq/`` itself is read from its parent.
+    """
+    row, where = detect_format(path)
+    return row.layout_name, where
 
 
 def _resolve_name(name: str) -> Path | Benchmark | None:
@@ -133,9 +131,10 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
         skip_bad: log a warning and skip a sequence that cannot be read (missing or malformed annotation,
             empty folder) instead of raising.
 
-    A SynthDark folder (``synthdark.json`` beside ``data_seq/``) is first checked against its manifest
-    (:func:`~nighttrack.benchmarks.synthdark.cache.check_synthdark_folder`): a deleted or miscounted file
-    is an error that says how to regenerate it, never a silently smaller benchmark.
+    The format is the first row of :data:`~nighttrack.benchmarks.family.FORMATS` whose detector claims the
+    path; a row's ``check`` runs first: a SynthDark folder (``synthdark.json`` beside ``data_seq/``) is
+    checked against its manifest (:func:`nighttrack.synthdark.cache.check_synthdark_folder`), so a deleted
+    or miscounted file is an error that says how to regenerate it, never a silently smaller benchmark.
 
     Raises:
         MissingDataError, DataFormatError: one line naming the file (and line) at fault.
@@ -151,30 +150,22 @@ def load_benchmark(path_or_name: str | os.PathLike, skip_bad: bool = False) -> B
                 raise MissingDataError(f"{path}: benchmark not found")
             raise UnknownNameError("benchmark", str(path_or_name), BENCHMARKS.names())
         path = Path(resolved)
-    layout, where = detect_layout(path)
-    root = where.parent if layout == "pysot_json" else where
-    name = where.stem if layout == "pysot_json" else where.name
+    row, where = detect_format(path)
+    root, name = (where, where.name) if where.is_dir() else (where.parent, where.stem)
     kind = kind_of(name)
     attribute_names = list(kind.attributes) if kind else []
-    if not attribute_names and layout != "pysot_json":
+    if not attribute_names and where.is_dir():
         attribute_names = layouts.declared_attribute_names(root)
-    if layout == "pysot_json":
-        sequences, attribute_names = layouts.read_pysot_json(where, attribute_names, skip_bad)
-    elif layout == "data_seq":
-        if (root / "synthdark.json").is_file():  # a generated SynthDark folder: check it against its manifest
-            from nighttrack.registry import resolve
-
-            resolve("nighttrack.synthdark.cache:check_synthdark_folder")(root)
-        sequences = layouts.read_data_seq(root, attribute_names, skip_bad)
-    elif layout == "sequences":
-        sequences = layouts.read_sequences_layout(root, attribute_names, skip_bad)
-    else:
-        sequences = layouts.read_per_sequence(root, attribute_names, skip_bad)
+    if row.check is not None:
+        resolve(row.check)(root)
+    sequences = row.resolve()(where, attribute_names, skip_bad)
     if not sequences:
         raise DataFormatError(f"{where}: benchmark has no readable sequences")
-    if not kind and not attribute_names:
-        attribute_names = list(dict.fromkeys(a for s in sequences for a in s.attributes))
+    if not kind or not where.is_dir():  # the flags the files hold, in first-seen order
+        found = (a for s in sequences for a in s.attributes)
+        attribute_names = list(dict.fromkeys([*attribute_names, *found]))
     if not any(s.attributes for s in sequences):
         attribute_names = []  # a kind with attributes, but no flag files on disk
+    layout = row.layout_name
     log.info("%s: %d sequences (%s layout%s)", name, len(sequences), layout, f", {kind.name}" if kind else "")
     return Benchmark(name, root, sequences, attribute_names, layout, kind.name if kind else None)

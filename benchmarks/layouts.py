@@ -240,3 +240,117 @@ def read_pysot_json(
     for seq in sequences:  # every sequence knows every flag
         seq.attributes = {a: seq.attributes.get(a, False) for a in seen}
     return sequences, seen
+
+
+# Detectors of the rows of ``benchmarks/family.py``: ``detect(path) -> Path | None``, the folder or file the
+# row's reader takes, or ``None`` when ``path`` is not in that format.
+
+
+def _from_parent(path: Path, folder: str) -> Path:
+    """A path to a format's image folder itself (``<root>/data_seq``) is read from its parent."""
+    return path.parent if path.name == folder and path.parent.is_dir() else path
+
+
+def detect_data_seq(path: Path) -> Path | None:
+    """``<root>`` holding ``data_seq/`` (and ``anno/``: else a one-line ``MissingDataError``)."""
+    if not path.is_dir():
+        return None
+    root = _from_parent(path, "data_seq")
+    if not (root / "data_seq").is_dir():
+        return None
+    if not (root / "anno").is_dir():
+        raise MissingDataError(f"{root / 'anno'}: annotation folder not found (data_seq/ has no anno/)")
+    return root
+
+
+def detect_synthdark(path: Path) -> Path | None:
+    """A ``data_seq`` folder with the SynthDark generator's manifest ``synthdark.json`` beside it."""
+    root = detect_data_seq(path)
+    return root if root is not None and (root / "synthdark.json").is_file() else None
+
+
+def detect_sequences(path: Path) -> Path | None:
+    """``<root>`` holding ``Sequences/`` (UAVDark135 layout B)."""
+    if not path.is_dir():
+        return None
+    root = _from_parent(path, "Sequences")
+    return root if (root / "Sequences").is_dir() else None
+
+
+def detect_pysot_json(path: Path) -> Path | None:
+    """A ``.json`` file, or the index ``<folder>/<folder name>.json``."""
+    if path.is_file():
+        return path if path.suffix.lower() == ".json" else None
+    index = path / f"{path.name}.json"
+    return index if index.is_file() else None
+
+
+def detect_per_sequence(path: Path) -> Path | None:
+    """A folder with at least one sequence folder of layout C (:func:`is_per_sequence_dir`)."""
+    if not path.is_dir():
+        return None
+    return path if any(is_per_sequence_dir(p) for p in path.iterdir() if p.is_dir()) else None
+
+
+def read_pysot_index(path: Path, attribute_names: list[str], skip_bad: bool = False) -> list[TrackSequence]:
+    """The sequences of :func:`read_pysot_json` (the reader of the ``pysot_json`` row)."""
+    return read_pysot_json(path, attribute_names, skip_bad)[0]
+
+
+# Samples of the rows of ``benchmarks/family.py``: ``sample(root) -> Path`` writes a tiny benchmark in the
+# row's format under ``root`` (two sequences of three frames, fixed boxes) and returns the path to load;
+# the generated tests (tests/core/test_family_tables.py) read every row's sample.
+
+#: Ground truth of every sample sequence, (x, y, w, h) pixels.
+SAMPLE_BOXES = ((4.0, 5.0, 10.0, 8.0), (5.0, 5.0, 10.0, 8.0), (6.0, 6.0, 11.0, 8.0))
+SAMPLE_SEQUENCES = ("seq_a", "seq_b")
+
+
+def write_sample_frames(folder: Path, count: int = len(SAMPLE_BOXES), pattern: str = "{:05d}.jpg") -> None:
+    """``count`` small grey JPEG frames (32 x 24 px) named ``pattern.format(1..count)`` in ``folder``."""
+    import cv2
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for i in range(count):
+        cv2.imwrite(str(folder / pattern.format(i + 1)), np.full((24, 32, 3), 40 + 20 * i, np.uint8))
+
+
+def write_sample_boxes(path: Path) -> None:
+    """:data:`SAMPLE_BOXES`, one ``x,y,w,h`` line each."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(",".join(f"{v:g}" for v in box) + "\n" for box in SAMPLE_BOXES), encoding="utf-8")
+
+
+def sample_data_seq(root: Path, images: str = "data_seq", anno: str = "anno") -> Path:
+    """``<root>/sample/<images>/<seq>/*.jpg`` + ``<anno>/<seq>.txt``."""
+    out = root / "sample"
+    for name in SAMPLE_SEQUENCES:
+        write_sample_frames(out / images / name)
+        write_sample_boxes(out / anno / f"{name}.txt")
+    return out
+
+
+def sample_sequences(root: Path) -> Path:
+    """UAVDark135 layout B: ``Sequences/`` + ``anno_revise/``."""
+    return sample_data_seq(root, images="Sequences", anno="anno_revise")
+
+
+def sample_per_sequence(root: Path) -> Path:
+    """UAVDark135 layout C: ``<seq>/imgs/`` + ``<seq>/groundtruth_rect.txt``."""
+    out = root / "sample"
+    for name in SAMPLE_SEQUENCES:
+        write_sample_frames(out / name / "imgs")
+        write_sample_boxes(out / name / PER_SEQUENCE_GT)
+    return out
+
+
+def sample_pysot_json(root: Path) -> Path:
+    """A pysot index ``sample/sample.json`` with its frames beside it."""
+    out = root / "sample"
+    index = {}
+    for name in SAMPLE_SEQUENCES:
+        write_sample_frames(out / name)
+        frames = [f"{name}/{i + 1:05d}.jpg" for i in range(len(SAMPLE_BOXES))]
+        index[name] = {"img_names": frames, "gt_rect": [list(b) for b in SAMPLE_BOXES], "attr": []}
+    (out / "sample.json").write_text(json.dumps(index), encoding="utf-8")
+    return out / "sample.json"

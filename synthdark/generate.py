@@ -374,3 +374,12 @@ def default_benchmark(cache_dir: str | os.PathLike | None = None) -> Path:
                 "delete the folder and rerun"
             )
     return path
+
+
+def sample_benchmark(root: Path) -> Path:
+    """A tiny SynthDark benchmark (2 sequences of 3 frames, 64 x 48 px) in ``<root>/synthdark-sample``.
+
+    The sample of the ``synthdark`` row of the benchmark-format table (``nighttrack.benchmarks.FORMATS``),
+    read by the generated format tests.
+    """
+    return generate_benchmark(Path(root) / "synthdark-sample", sequences=2, frames=3, size=(64, 48))

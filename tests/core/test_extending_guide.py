@@ -1,5 +1,6 @@
-"""docs/extending.md, verified: its worked enhancer, denoiser and tracker are added as the guide says
-(its code blocks, verbatim, as modules and table rows) and pass the generated family-table tests.
+"""docs/extending.md, verified: its worked enhancer, denoiser, tracker and benchmark format are added as
+the guide says (its code blocks, verbatim, as modules and table rows) and pass the generated
+family-table tests; its worked rule set scores a run in ``eval`` and ``report``.
 
 Each block starts with a comment naming its file (``# enhancers/logcurve.py``) or its row
 (``# enhancers/family.py, one row``). The modules are loaded from a temporary folder under the names
@@ -135,3 +136,53 @@ def test_the_guides_rule_set_works_in_eval_and_report(tmp_path, monkeypatch, cap
         main(["report", "--results", str(res), "--benchmark", str(bench), "--rule", name, "--no-plots"]) == 0
     )
     assert name in capsys.readouterr().out
+
+
+@pytest.fixture
+def guide_format(tmp_path, monkeypatch):
+    """Apply the guide's benchmark-format example (reader file + one FORMATS row); yields the row name."""
+    from nighttrack.benchmarks import family
+
+    blocks = _blocks()
+    path = tmp_path / "got10k.py"
+    path.write_text(blocks["benchmarks/got10k.py"], encoding="utf-8")
+    spec = importlib.util.spec_from_file_location("nighttrack.benchmarks.got10k", path)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)
+    spec.loader.exec_module(module)
+    monkeypatch.setattr(family.FORMATS, "_entries", dict(family.FORMATS._entries))  # restored afterwards
+    before = set(family.FORMATS.names())
+    exec(blocks["benchmarks/family.py, one row"], dict(vars(family)))  # noqa: S102 - the guide's own code
+    (name,) = set(family.FORMATS.names()) - before
+    return name
+
+
+def test_the_guides_benchmark_format_passes_the_generated_tests(guide_format, tmp_path):
+    from nighttrack.benchmarks import load_benchmark
+
+    assert guide_format == "got10k"
+    generated.test_every_benchmark_format_row_is_consistent(guide_format)
+    (tmp_path / "s").mkdir()
+    generated.test_every_benchmark_format_reads_its_sample(guide_format, tmp_path / "s")
+    (tmp_path / "none").mkdir()
+    generated.test_a_folder_in_no_format_lists_what_each_row_looks_for(tmp_path / "none")
+    bench = load_benchmark(generated.resolve("nighttrack.benchmarks.got10k:sample_got10k")(tmp_path / "b"))
+    assert bench.layout == "got10k" and bench.names() == ["seq_a", "seq_b"]
+
+
+def test_the_guides_python_blocks_have_no_undefined_names():
+    """Each block, checked by ruff's pyflakes rules (a renamed class in an example is an F821)."""
+    import shutil
+    import subprocess
+
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    if not Path(ruff).is_file():
+        pytest.skip("ruff not installed")
+    for title, code in _blocks().items():
+        if not title.endswith(".py"):
+            continue  # a row block is written in its family file's globals
+        result = subprocess.run(
+            [ruff, "check", "--no-cache", "--select", "F", "--stdin-filename", Path(title).name, "-"],
+            input=code, capture_output=True, text=True, check=False,
+        )  # fmt: skip
+        assert result.returncode == 0, f"docs/extending.md, block {title}: {result.stdout}"

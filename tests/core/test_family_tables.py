@@ -1,9 +1,10 @@
 """Generated from the family tables: every registered plug-in of every kind against its contract.
 
-One test per row of ``TRACKERS``, ``ENHANCERS`` and ``DENOISERS`` (a new row is tested without a new
-test): the row's data (options dataclass, presets, weights, default, filter, official order) and a
-build on tiny inputs (random weights, seconds in all). Enhancers also have their own generated stage
-tests in ``tests/enhancers/test_stage_contract.py``.
+One test per row of ``TRACKERS``, ``ENHANCERS``, ``DENOISERS`` and the benchmark formats ``FORMATS``
+(a new row is tested without a new test): the row's data (options dataclass, presets, weights, default,
+filter, official order) and a build on tiny inputs (random weights, seconds in all); for a benchmark
+format, its reader, detector and sample, and its sample read back through ``load_benchmark``. Enhancers
+also have their own generated stage tests in ``tests/enhancers/test_stage_contract.py``.
 """
 
 from __future__ import annotations
@@ -14,13 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from nighttrack.benchmarks import FORMATS, detect_format, known_kinds, load_benchmark
 from nighttrack.enhancers import ENHANCERS, build_enhancer
 from nighttrack.trackers import TRACKERS, build_tracker, list_variants
 
 from nighttrack.chain import STAGE_ORDERS
 from nighttrack.config import from_mapping
 from nighttrack.denoisers import DENOISERS, build_denoiser
-from nighttrack.errors import ConfigError
+from nighttrack.errors import ConfigError, DataFormatError
 from nighttrack.registry import resolve
 
 KINDS = {"tracker": TRACKERS, "enhancer": ENHANCERS, "denoiser": DENOISERS}
@@ -211,3 +213,43 @@ def test_every_rows_default_weights_load_strictly(kind, name, variant, weights):
     stage = build(name)
     source = str(getattr(stage, "weights_source", getattr(stage, "weights_path", "")))
     assert source.endswith(spec.file), (source, spec.file)
+
+
+# Benchmark formats: one row per on-disk format in ``FORMATS`` (benchmarks/family.py), each with a sample.
+
+FORMAT_ROWS = FORMATS.names()
+
+
+@pytest.mark.parametrize("name", FORMAT_ROWS)
+def test_every_benchmark_format_row_is_consistent(name):
+    entry = FORMATS.entry(name)
+    assert entry.kind == "benchmark format" and entry.name == name and entry.help
+    assert callable(entry.resolve()) and callable(resolve(entry.detect)) and callable(resolve(entry.sample))
+    assert entry.check is None or callable(resolve(entry.check))
+    assert set(entry.benchmarks) <= {*known_kinds(), "SynthDark"}, f"{name}: unknown benchmark kind"
+    assert entry.layout_name and entry.expects.format(name="x") == entry.expects.replace("{name}", "x")
+
+
+@pytest.mark.parametrize("name", FORMAT_ROWS)
+def test_every_benchmark_format_reads_its_sample(name, tmp_path):
+    entry = FORMATS.entry(name)
+    path = resolve(entry.sample)(tmp_path)
+    row, where = detect_format(path)
+    assert row.name == name, f"the sample of {name} is claimed first by the {row.name} row (order)"
+    bench = load_benchmark(path)
+    assert bench.layout == entry.layout_name and len(bench) >= 1 and bench.names() == sorted(bench.names())
+    for seq in bench:
+        assert len(seq.frames) == len(seq.groundtruth) >= 2 and seq.groundtruth.shape[1] == 4
+        assert np.isfinite(seq.groundtruth[0]).all() and (seq.groundtruth[0, 2:] > 0).all()
+        frame = seq.frame(0)
+        assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3  # BGR uint8
+
+
+def test_a_folder_in_no_format_lists_what_each_row_looks_for(tmp_path):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DataFormatError) as err:
+        load_benchmark(tmp_path / "empty")
+    message = str(err.value)
+    assert "\n" not in message and "unknown benchmark layout" in message
+    for entry in FORMATS.entries():
+        assert entry.expects.format(name="empty") in message

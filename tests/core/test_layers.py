@@ -118,3 +118,14 @@ def test_an_import_circle_is_caught_even_through_lazy_imports(layers, tmp_path):
 
 def test_the_project_keeps_its_layers(layers):
     assert layers.check(REPO) == []
+
+
+def test_the_layout_places_each_package_in_its_layer(layers):
+    # OPE metrics and rule sets are the kernel's, reports the app's, SynthDark a plug-in of its own
+    assert layers.layer("nighttrack.ope") == layers.layer("nighttrack.rules") == "kernel"
+    assert layers.layer("nighttrack.reports.html") == "app"
+    assert layers.component("nighttrack.synthdark.camera") == "nighttrack.synthdark"
+    edge = layers.Edge("nighttrack.benchmarks.benchmark", "nighttrack.synthdark.cache", Path("b.py"), 1, True)
+    assert layers.broken(edge) == "plug-in nighttrack.benchmarks must not import plug-in nighttrack.synthdark"
+    edge = layers.Edge("nighttrack.pipeline", "nighttrack.reports", Path("p.py"), 1, True)
+    assert layers.broken(edge) == "kernel must not import the app"
