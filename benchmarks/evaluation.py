@@ -63,7 +63,7 @@ class TrackerEval:
         benchmark: benchmark name.
         rule: rule-set name.
         sequences: scored sequence names (benchmark order).
-        curves: per-sequence :class:`~nighttrack.benchmarks.ope.Curves`.
+        curves: per-sequence :class:`~nighttrack.ope.Curves`.
         time_s: total seconds over the sequences with a time file (0 when none).
         timed_frames: frames counted in ``time_s``.
         attributes: sequence name -> attribute flags (copied from the benchmark).

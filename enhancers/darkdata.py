@@ -1,6 +1,6 @@
 """Dark training/validation images made from the photographs inside scikit-image (offline fallback).
 
-Used when SynthDark (``nighttrack.benchmarks.synthdark``) is not available: each daylight crop is
+Used when SynthDark (``nighttrack.synthdark``) is not available: each daylight crop is
 linearised (gamma 2.2), multiplied by a random light level, given Poisson-Gaussian sensor noise,
 re-encoded and quantised to 8 bits. Given a night simulator instead (SynthDark's ``simulate_night``,
 which the caller passes in: a plug-in does not import another), that one darkens the crops. Both write
@@ -88,7 +88,7 @@ def random_crops(image: np.ndarray, count: int, size: int, rng: np.random.Genera
 
 
 #: A night simulator: ``(day BGR uint8, light level, rng) -> frame`` with the night image as ``.noisy``
-#: (the signature of ``nighttrack.benchmarks.synthdark.simulate_night``).
+#: (the signature of ``nighttrack.synthdark.simulate_night``).
 NightSimulator = Callable[[np.ndarray, float, np.random.Generator], Any]
 
 
@@ -122,7 +122,7 @@ def make_dark_set(
         size: crop side in pixels.
         seed: seeds crops and darkening.
         simulator: ``simple`` (:func:`darken`) or a :data:`NightSimulator`, such as
-            ``nighttrack.benchmarks.synthdark.simulate_night`` (``scripts/make_dark_images.py
+            ``nighttrack.synthdark.simulate_night`` (``scripts/make_dark_images.py
             --simulator synthdark`` passes it).
     """
     import cv2
@@ -132,7 +132,7 @@ def make_dark_set(
     if not callable(simulator) and simulator != "simple":
         raise InputContractError(
             f"simulator: expected 'simple' or a night simulator such as "
-            f"nighttrack.benchmarks.synthdark.simulate_night, got {simulator!r}"
+            f"nighttrack.synthdark.simulate_night, got {simulator!r}"
         )
     night = simulator if callable(simulator) else None
     rng = np.random.default_rng(seed)

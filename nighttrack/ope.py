@@ -64,7 +64,7 @@ def centre_error(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def valid_mask(gt: np.ndarray, kind: str) -> np.ndarray:
-    """Which GT rows are valid under a mask kind of :class:`~nighttrack.benchmarks.rules.Rule`.
+    """Which GT rows are valid under a mask kind of :class:`~nighttrack.rules.Rule`.
 
     ``none``: all; ``wh_positive``: w > 0 and h > 0; ``all_positive``: x, y, w, h all > 0;
     ``centre_positive``: centre x > 0 and centre y > 0. NaN compares false, so NaN rows are invalid.
@@ -233,7 +233,7 @@ def score_sequences(
         groundtruths: S arrays N_s x 4 (x, y, w, h), NaN rows allowed.
         predictions: S arrays of the same lengths (apply the length policy first,
             :func:`nighttrack.benchmarks.evaluation.match_length`), frame 0 included.
-        rule: a rule-set name or :class:`~nighttrack.benchmarks.rules.Rule`.
+        rule: a rule-set name or :class:`~nighttrack.rules.Rule`.
 
     Returns:
         :class:`Curves`; a sequence with no frame left (``got10k-uav`` on an all-NaN GT) scores 0.

@@ -1,7 +1,7 @@
 """Stage tiles: the tracker's search crop, raw and after each stage, as equal-size labelled tiles.
 
 One set of functions feeds both ``nighttrack track --show-stages`` (a strip under the annotated frame)
-and the thumbnail strips of the HTML report (:mod:`nighttrack.benchmarks.html`):
+and the thumbnail strips of the HTML report (:mod:`nighttrack.reports.html`):
 
 * :func:`search_crop` cuts the crop the tracker takes around a box (pysot's search region: context 0.5,
   ``instance_size / exemplar_size`` times the template side, average-colour padding), at the tracker's

@@ -1,7 +1,7 @@
 """The README figure, produced by the toolkit: success plot of some runs + a raw/enhanced/denoised crop strip.
 
 Reads existing results (run ``nighttrack eval ... --baselines`` first), scores them with
-``nighttrack.benchmarks.report``, and draws the search region of one frame through the chain's stages
+``nighttrack.reports.report``, and draws the search region of one frame through the chain's stages
 with ``nighttrack track``'s ``stage_strip``. Writes one PNG (and the same as PDF).
 
     .venv/bin/python scripts/make_figure.py --results results --enhancer dce --denoiser cgd \

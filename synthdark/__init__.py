@@ -1,6 +1,6 @@
 """SynthDark: a physically based low-light camera model, a night benchmark generator and training pairs.
 
-Public API (imports are lazy: ``import nighttrack.benchmarks.synthdark`` loads nothing heavy):
+Public API (imports are lazy: ``import nighttrack.synthdark`` loads nothing heavy):
 
 * :func:`simulate_night`, :class:`CameraModel`, :class:`NightFrame`, :func:`sample_camera_params`
 * :func:`generate_benchmark`, :func:`default_benchmark`, :func:`load_preset`, :func:`brightness_range`

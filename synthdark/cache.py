@@ -1,7 +1,7 @@
 """Is a generated SynthDark folder what its manifest says, and what this generator would write?
 
 :func:`verify_benchmark_cache` lists the problems of a folder written by
-:func:`~nighttrack.benchmarks.synthdark.generate_benchmark`, from its own manifest (``synthdark.json``):
+:func:`~nighttrack.synthdark.generate_benchmark`, from its own manifest (``synthdark.json``):
 
 * no manifest, an unreadable one, or one written by another generator version (the same seed would now
   render other frames), or (for the default cache) another preset or seed or other preset values;

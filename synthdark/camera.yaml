@@ -1,5 +1,5 @@
 # SynthDark camera model: the constants and the sampling ranges of the sensor parameters.
-# Every number here is data read by nighttrack.benchmarks.synthdark.noise_params; sources in docs/synthdark.md.
+# Every number here is data read by nighttrack.synthdark.noise_params; sources in docs/synthdark.md.
 
 # Linear sRGB (D65) -> CIE XYZ, the standard sRGB primaries matrix.
 rgb2xyz:

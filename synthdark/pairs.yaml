@@ -1,4 +1,4 @@
-# SynthDark training pairs: sampling ranges per mode (read by nighttrack.benchmarks.synthdark.pairs).
+# SynthDark training pairs: sampling ranges per mode (read by nighttrack.synthdark.pairs).
 sidd:
   # Normally exposed phone-like shots: light 1, analogue gain (ISO / base ISO) log-uniform in this range.
   gain_range: [1.0, 16.0]

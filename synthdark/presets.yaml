@@ -1,4 +1,4 @@
-# SynthDark benchmark presets (read by nighttrack.benchmarks.synthdark.presets). `defaults` holds every
+# SynthDark benchmark presets (read by nighttrack.synthdark.presets). `defaults` holds every
 # field; each preset overrides a few. Sizes in pixels, "/ h" = fraction of the frame height, speeds per
 # frame at 30 fps, [a, b] = a uniform range unless said otherwise, [m, n] of integers inclusive.
 defaults:

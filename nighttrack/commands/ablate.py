@@ -6,7 +6,7 @@ enhanced tracker with CGDenoiser with MKCR only (``cgd-mkcr``), NRTC only (``cgd
 model (``cgd``). Results that already exist are reused (the runner skips complete sequences). The table
 gives Prec. (P@20), its gain Δp % over the baseline, Succ. (success AUC) and Δs %, each Δ with its 95 %
 paired bootstrap interval over sequences, as text, CSV, JSON (full precision, per-sequence scores) and
-LaTeX, plus the success and precision plots (baseline dashed) of ``nighttrack.benchmarks.compare``.
+LaTeX, plus the success and precision plots (baseline dashed) of ``nighttrack.reports.compare``.
 With ``--pool`` the rows also run on further benchmarks (e.g. more held-out splits), each gets its own
 table, and one more table pools all their sequences (``nighttrack.benchmarks.pool_evals``).
 """

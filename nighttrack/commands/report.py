@@ -15,7 +15,7 @@ DESCRIPTION = (
     "sequences; with --pool, that comparison once more over the sequences of several benchmarks together."
 )
 
-#: Report formats (see nighttrack.benchmarks.report.FORMATS).
+#: Report formats (see nighttrack.reports.report.FORMATS).
 FORMAT_CHOICES = ("table", "csv", "json", "latex")
 
 
@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rule",
         default=DEFAULT_RULE,
         choices=rule_names(),
-        help=f"OPE rule set of benchmarks/rules.json (default {DEFAULT_RULE}, the STVIR rule)",
+        help=f"OPE rule set of nighttrack/rules.json (default {DEFAULT_RULE}, the STVIR rule)",
     )
     parser.add_argument("--attributes", action="store_true", help="per-attribute tables, JSON and plots")
     parser.add_argument(

@@ -2,7 +2,7 @@
 
 Δ% = (stage - base) / base * 100, computed from the 3-decimal rounded values, as the papers do
 (shared/specs/benchmarks.md §3.5). With ``resamples`` > 0 each gain also gets its 95 % paired bootstrap
-interval over sequences, from the full-precision per-sequence scores (``nighttrack.benchmarks.bootstrap``).
+interval over sequences, from the full-precision per-sequence scores (``nighttrack.bootstrap``).
 """
 
 from __future__ import annotations

@@ -2,12 +2,12 @@
 
 Each function returns a matplotlib ``Figure`` sized for one paper column (:data:`COLUMN_WIDTH` inches,
 text at :data:`FONT_PT` points, legends one point smaller); write it with
-:func:`~nighttrack.benchmarks.plots.save_figure` (PNG and PDF, atomically). ``nighttrack figure``
+:func:`~nighttrack.reports.plots.save_figure` (PNG and PDF, atomically). ``nighttrack figure``
 gathers the inputs (results folders, manifests, tracker runs, bench JSON) and calls these.
 
 * :func:`rainbow_figure`, CGDenoiser Fig. 2: success (AUC) against precision (P@20), one colour per
   tracker, one marker per enhancer, an arrow from each run without the denoiser to the same run with
-  it (:func:`rainbow_arrows`), its Δ% (:func:`~nighttrack.benchmarks.compare.gain_percent`) as label.
+  it (:func:`rainbow_arrows`), its Δ% (:func:`~nighttrack.reports.compare.gain_percent`) as label.
 * :func:`cle_figure`, Figs. 1 and 12: the centre location error over the frames of one sequence for
   several runs (:func:`cle_series`), the 20 px threshold dotted, lost frames (:func:`lost_frames`)
   shaded in the run's colour.
@@ -208,7 +208,7 @@ def _valid_gt(gt: np.ndarray) -> np.ndarray:
 
 
 def cle_series(gt: np.ndarray, pred: np.ndarray) -> np.ndarray:
-    """Centre location error per frame (px, :func:`~nighttrack.benchmarks.ope.centre_error`); NaN where
+    """Centre location error per frame (px, :func:`~nighttrack.ope.centre_error`); NaN where
     the ground truth is not a box (NaN, w or h <= 0: target absent) and where the prediction is NaN.
 
     Args:

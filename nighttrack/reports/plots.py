@@ -31,7 +31,7 @@ log = logging.getLogger(__name__)
 # The report and the comparison call these plots, so this module names only what it reads of them (as
 # Protocols) instead of importing them: that import would close a circle.
 class ReportLike(Protocol):
-    """What :func:`plot_report` reads of a :class:`~nighttrack.benchmarks.report.Report`."""
+    """What :func:`plot_report` reads of a :class:`~nighttrack.reports.report.Report`."""
 
     benchmark: str
     attribute_names: list[str]
@@ -40,7 +40,7 @@ class ReportLike(Protocol):
 
 
 class ComparisonLike(Protocol):
-    """What :func:`comparison_figure` reads of a :class:`~nighttrack.benchmarks.compare.Comparison`."""
+    """What :func:`comparison_figure` reads of a :class:`~nighttrack.reports.compare.Comparison`."""
 
     base: str
     stages: list[str]

@@ -263,7 +263,7 @@ def report(
         results_root: results root in the pysot layout (or the benchmark's results folder itself).
         benchmark: a :class:`Benchmark`, a path or a registered name.
         trackers: tracker folder names; ``None`` = every tracker folder found.
-        rule: rule set (see :func:`~nighttrack.benchmarks.rules.list_rules`).
+        rule: rule set (see :func:`~nighttrack.rules.list_rules`).
         attributes: add per-attribute tables, JSON entries and plots (benchmarks with attribute flags).
         out: folder for the files; ``None`` writes nothing. With ``out`` the JSON is always written.
         formats: any of ``table``, ``csv``, ``json``, ``latex`` (files ``report.txt/.csv/.json/.tex``).
