@@ -421,16 +421,13 @@ class Pipeline:
             ``success_auc`` (mean success over the 21 IoU thresholds), ``precision_20`` (share of frames
             with centre error <= 20 px) and ``norm_precision_20``, each in [0, 1], under ``rule``.
         """
-        from nighttrack.benchmarks import TrackerEval
-        from nighttrack.ope import score_sequence
+        from nighttrack.ope import PRECISION_INDEX, score_sequence
 
-        ev = TrackerEval(
-            self.name, "-", rule, [sequence.name], score_sequence(sequence.groundtruth, boxes, rule)
-        )
+        curves = score_sequence(sequence.groundtruth, boxes, rule)  # one row: this sequence
         return {
-            "success_auc": float(ev.success_auc),
-            "precision_20": float(ev.precision_20),
-            "norm_precision_20": float(ev.norm_precision_20),
+            "success_auc": float(curves.success[0].mean()),
+            "precision_20": float(curves.precision[0, PRECISION_INDEX]),
+            "norm_precision_20": float(curves.norm_precision[0, PRECISION_INDEX]),
         }
 
 

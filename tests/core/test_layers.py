@@ -129,3 +129,9 @@ def test_the_layout_places_each_package_in_its_layer(layers):
     assert layers.broken(edge) == "plug-in nighttrack.benchmarks must not import plug-in nighttrack.synthdark"
     edge = layers.Edge("nighttrack.pipeline", "nighttrack.reports", Path("p.py"), 1, True)
     assert layers.broken(edge) == "kernel must not import the app"
+
+
+def test_the_kernel_scores_without_the_benchmarks_plug_in(layers):
+    # the OPE metrics are the kernel's: no kernel module reaches into nighttrack.benchmarks, even lazily
+    reach = [e for e in layers.edges(REPO) if isinstance(e, layers.Edge) and layers.layer(e.src) == "kernel"]
+    assert reach and not [e for e in reach if layers.component(e.dst) == "nighttrack.benchmarks"]

@@ -202,3 +202,21 @@ def test_unavailable_or_bad_device_is_a_one_line_error():
         RunSpec(enhancer="gamma", device="cuda").build_stages()
     with pytest.raises(InputContractError, match="device"):
         RunSpec(device="gpu0").check_device()
+
+
+def test_pipeline_scores_a_sequence_with_the_kernels_metrics_as_the_benchmark_evaluation_does(tmp_path):
+    import numpy as np
+    from nighttrack.benchmarks import TrackerEval
+
+    from nighttrack.ope import score_sequence
+    from nighttrack.pipeline import build_pipeline
+    from nighttrack.types import TrackSequence
+
+    gt = np.array([[10, 10, 20, 20], [12, 11, 20, 20], [14, 12, 20, 20], [16, 13, 20, 20]], float)
+    boxes = gt + np.array([[0, 0, 0, 0], [3, 0, 0, 0], [30, 5, 0, 0], [0, 0, 4, -6]], float)
+    seq = TrackSequence("s", [tmp_path / f"{i}.jpg" for i in range(4)], gt)
+    scores = build_pipeline(tracker="identity").score(seq, boxes, rule="pysot")
+    ev = TrackerEval("t", "b", "pysot", ["s"], score_sequence(gt, boxes, "pysot"))
+    expected = {"success_auc": ev.success_auc, "precision_20": ev.precision_20}
+    assert scores == pytest.approx({**expected, "norm_precision_20": ev.norm_precision_20})
+    assert 0 < scores["success_auc"] < 1 and scores["precision_20"] == 0.75
