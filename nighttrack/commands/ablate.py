@@ -6,7 +6,7 @@ enhanced tracker with CGDenoiser with MKCR only (``cgd-mkcr``), NRTC only (``cgd
 model (``cgd``). Results that already exist are reused (the runner skips complete sequences). The table
 gives Prec. (P@20), its gain Δp % over the baseline, Succ. (success AUC) and Δs %, each Δ with its 95 %
 paired bootstrap interval over sequences, as text, CSV, JSON (full precision, per-sequence scores) and
-LaTeX, plus the success and precision plots (baseline dashed) of ``nighttrack.benchmarks.compare``.
+LaTeX, plus the success and precision plots (baseline dashed) of ``nighttrack.reports.compare``.
 With ``--pool`` the rows also run on further benchmarks (e.g. more held-out splits), each gets its own
 table, and one more table pools all their sequences (``nighttrack.benchmarks.pool_evals``).
 """
@@ -188,8 +188,8 @@ def ablation_rows(
     bootstrap over the baseline, full precision; ``None`` for the baseline or with ``resamples=0``) and
     ``sequences`` (per sequence ``precision_20``, ``success_auc``).
     """
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
-    from nighttrack.benchmarks.compare import gain_percent
+    from nighttrack.bootstrap import paired_bootstrap
+    from nighttrack.reports.compare import gain_percent
 
     base_row = next(r for r in rows if r.key == BASELINE)
     base = evals[base_row.ident]
@@ -216,7 +216,7 @@ def ablation_rows(
 
 
 def _interval(ci: dict | None) -> str:
-    from nighttrack.benchmarks.bootstrap import record_interval_text
+    from nighttrack.bootstrap import record_interval_text
 
     return record_interval_text(ci)
 
@@ -269,7 +269,7 @@ def format_csv(rows: list[dict]) -> str:
 def format_latex(rows: list[dict], caption: str) -> str:
     """A ``table`` environment: Chain, Prec., Δp (%), Succ., Δs (%); intervals in small type."""
 
-    from nighttrack.benchmarks.tables import latex_escape as esc
+    from nighttrack.tables import latex_escape as esc
 
     def delta(row: dict, col: str) -> str:
         interval = _interval(row.get(f"d{col[0]}_ci"))
@@ -297,8 +297,8 @@ def _write_tables(
     rows: list[AblationRow], evals: dict, args: argparse.Namespace, out: Path, record: dict[str, Any]
 ) -> list[Path]:
     """Compare, tabulate and write one ablation (one benchmark, or several pooled); print the table."""
-    from nighttrack.benchmarks import compare
     from nighttrack.io import atomic_write_json, atomic_write_text
+    from nighttrack.reports import compare
 
     base_row = next(r for r in rows if r.key == BASELINE)
     labels = {r.ident: r.label for r in rows}

@@ -168,8 +168,8 @@ def _run_benchmark(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from nighttrack.benchmarks.synthdark import generate_benchmark
     from nighttrack.errors import InputContractError
+    from nighttrack.synthdark import generate_benchmark
 
     size = None
     if args.size:
@@ -197,7 +197,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
 def _run_clean_copy(args: argparse.Namespace) -> int:
     import time
 
-    from nighttrack.benchmarks.synthdark.generate import write_clean_copy
+    from nighttrack.synthdark.generate import write_clean_copy
 
     start = time.perf_counter()
     out = write_clean_copy(args.benchmark, workers=args.workers, target=args.target)
@@ -209,7 +209,7 @@ def _run_pairs(args: argparse.Namespace) -> int:
     import time
     from pathlib import Path
 
-    from nighttrack.benchmarks.synthdark import generate_pairs
+    from nighttrack.synthdark import generate_pairs
 
     start = time.perf_counter()
     out = generate_pairs(
@@ -251,10 +251,10 @@ def cgd_pairs(src, out, enhancer: str, weights: str | None = None, half: bool = 
     import cv2
     import torch
 
-    from nighttrack.benchmarks.synthdark import read_pairs
     from nighttrack.enhancers import build_enhancer
     from nighttrack.io import atomic_write_bytes, read_image
     from nighttrack.stage import bgr_to_tensor, tensor_to_bgr
+    from nighttrack.synthdark import read_pairs
 
     stage = build_enhancer(enhancer, weights=weights).eval()
     out = Path(out)
@@ -277,8 +277,8 @@ def _run_chain_pairs(args: argparse.Namespace) -> int:
 
     import torch
 
-    from nighttrack.benchmarks.synthdark.chain_sets import enhancer_images, enhancer_pairs
     from nighttrack.io import atomic_write_json
+    from nighttrack.synthdark.chain_sets import enhancer_images, enhancer_pairs
 
     _check_new_output(args.out)
     if args.what == "cgd-pairs":
@@ -308,7 +308,7 @@ def _run_dark_images(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     simulator = args.simulator
     if simulator == "synthdark":  # the app wires the two plug-ins; the enhancers do not import SynthDark
-        from nighttrack.benchmarks.synthdark import simulate_night as simulator
+        from nighttrack.synthdark import simulate_night as simulator
     out = make_dark_set(args.out, args.split, args.crops, args.size, args.seed, simulator)
     print(f"{args.split} dark/day crops written to {out}")
     return 0

@@ -67,7 +67,7 @@ def companions(spec, results_root: Path, benchmark_name: str) -> list[tuple[str,
 def report_runs(results_root: Path, benchmark, run_name: str) -> list[str]:
     """The runs the report shows: ``run_name`` first, then every other run of the benchmark that has
     results for all its sequences (a partial one is left out with a warning, which names it)."""
-    from nighttrack.benchmarks.report import missing_sequences
+    from nighttrack.reports.report import missing_sequences
     from nighttrack.results import list_trackers
 
     others = [n for n in list_trackers(results_root, benchmark.name) if n != run_name]
@@ -84,8 +84,8 @@ def print_report(spec, benchmark, args: argparse.Namespace, run_name: str) -> No
     """The OPE report of this run and every complete run of the benchmark (table, JSON, plots and
     report.html in ``RESULTS/reports/<benchmark>/<rule>``), the with/without comparisons that apply with
     the 95 % paired bootstrap interval of each gain (a sub-folder each), then one line per folder."""
-    from nighttrack.benchmarks import compare, report
-    from nighttrack.benchmarks.bootstrap import DEFAULT_RESAMPLES
+    from nighttrack.bootstrap import DEFAULT_RESAMPLES
+    from nighttrack.reports import compare, report
 
     from .report import reports_dir, write_html_report, wrote_line
 

@@ -99,9 +99,9 @@ def calibration_data(args: argparse.Namespace):
     role is training, validation or tuning (a held-out split, or a folder that is not a generated
     SynthDark split, is refused in one line); its last ``--calibration-val`` sequences are validation."""
     from nighttrack.benchmarks import load_benchmark
-    from nighttrack.benchmarks.synthdark import require_split
     from nighttrack.errors import InputContractError
     from nighttrack.onnx_quantize import DEFAULT_CROPS, Calibration
+    from nighttrack.synthdark import require_split
 
     if args.calibration is None:
         raise InputContractError("--quantize int8 needs --calibration DIR (a SynthDark tuning split)")

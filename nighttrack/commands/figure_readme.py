@@ -53,10 +53,11 @@ def build(args: argparse.Namespace):
     import numpy as np
     import torch
 
-    from nighttrack.benchmarks import SUCCESS_THRESHOLDS, load_benchmark, report
-    from nighttrack.benchmarks.synthdark import default_benchmark
+    from nighttrack.benchmarks import SUCCESS_THRESHOLDS, load_benchmark
     from nighttrack.errors import InputContractError, MissingDataError
     from nighttrack.pipeline import RunSpec
+    from nighttrack.reports import report
+    from nighttrack.synthdark import default_benchmark
 
     from .track import stage_strip
 
@@ -68,7 +69,7 @@ def build(args: argparse.Namespace):
         benchmark = replace(benchmark, sequences=[benchmark[name] for name in args.sequences])
     runs = args.runs
     if not runs:  # every run, less those with results for only some of the sequences (named)
-        from nighttrack.benchmarks.report import missing_sequences
+        from nighttrack.reports.report import missing_sequences
         from nighttrack.results import list_trackers
 
         found = list_trackers(args.results, benchmark.name)

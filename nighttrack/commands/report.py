@@ -22,7 +22,7 @@ DESCRIPTION = (
 #: The reports folder under a results root (``RESULTS/reports/<benchmark>/<rule>``), for every command.
 REPORTS_FOLDER = "reports"
 
-#: Report formats (see nighttrack.benchmarks.report.FORMATS).
+#: Report formats (see nighttrack.reports.report.FORMATS).
 FORMAT_CHOICES = ("table", "csv", "json", "latex")
 
 
@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--rule",
         default=DEFAULT_RULE,
         choices=rule_names(),
-        help=f"OPE rule set of benchmarks/rules.json (default {DEFAULT_RULE}, the STVIR rule)",
+        help=f"OPE rule set of nighttrack/rules.json (default {DEFAULT_RULE}, the STVIR rule)",
     )
     parser.add_argument("--attributes", action="store_true", help="per-attribute tables, JSON and plots")
     parser.add_argument(
@@ -123,8 +123,8 @@ def check_complete(results: Path, benchmark, trackers: list[str] | None) -> None
     Raises:
         InputContractError: at least one partial run.
     """
-    from nighttrack.benchmarks.report import missing_sequences, partial_runs_message
     from nighttrack.errors import InputContractError
+    from nighttrack.reports.report import missing_sequences, partial_runs_message
     from nighttrack.results import list_trackers
 
     names = trackers or list_trackers(results, benchmark.name)
@@ -135,8 +135,9 @@ def check_complete(results: Path, benchmark, trackers: list[str] | None) -> None
 
 
 def run(args: argparse.Namespace) -> int:
-    from nighttrack.benchmarks import compare, load_benchmark, report
+    from nighttrack.benchmarks import load_benchmark
     from nighttrack.errors import InputContractError
+    from nighttrack.reports import compare, report
 
     if (args.base is None) != (args.stage is None):
         raise InputContractError("report: --base and --stage go together")
@@ -193,7 +194,8 @@ def pooled_comparison(args: argparse.Namespace, benchmark):
     """``--base`` against ``--stage`` over the sequences of ``--benchmark`` and every ``--pool`` benchmark
     together (``nighttrack.benchmarks.pool_evals``: equal weight per sequence), written to
     ``<out>/pooled`` or ``RESULTS/reports/pooled-<n>/<rule>``."""
-    from nighttrack.benchmarks import compare, evaluate_tracker, pool_evals
+    from nighttrack.benchmarks import evaluate_tracker, pool_evals
+    from nighttrack.reports import compare
 
     from .chain_options import load_pooled
 
@@ -217,7 +219,7 @@ def pooled_comparison(args: argparse.Namespace, benchmark):
 def write_html_report(rep, benchmark, args: argparse.Namespace, out: Path, comparisons: list) -> Path:
     """``<out>/report.html``: the given comparisons, else those found from the run names; thumbnails
     unless ``--no-thumbnails``; plots unless ``--no-plots``."""
-    from nighttrack.benchmarks.html import auto_comparisons, recompute_thumbnails, write_html
+    from nighttrack.reports.html import auto_comparisons, recompute_thumbnails, write_html
 
     resamples, seed = getattr(args, "bootstrap", 0), getattr(args, "bootstrap_seed", 0)
     comparisons = comparisons or auto_comparisons(rep, resamples, seed)

@@ -65,8 +65,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def condition_folder(bench: Path, frames: Path, condition: str, workers: int = 1) -> Path:
     """The benchmark folder of one condition, rendered or mixed when missing (atomically: a folder
     appears only complete)."""
-    from nighttrack.benchmarks.synthdark.generate import write_clean_copy
-    from nighttrack.benchmarks.synthdark.oracle import write_variant
+    from nighttrack.synthdark.generate import write_clean_copy
+    from nighttrack.synthdark.oracle import write_variant
 
     if condition == "night":
         return bench
@@ -89,7 +89,7 @@ def condition_folder(bench: Path, frames: Path, condition: str, workers: int = 1
 def headroom_rows(evals: dict, resamples: int, seed: int) -> list[dict]:
     """One row per condition: full-precision ``auc`` and ``p20``, and per score the Δ % over ``night``
     with its paired bootstrap interval (:meth:`PairedBootstrap.to_dict`; ``None`` for the baseline)."""
-    from nighttrack.benchmarks.bootstrap import paired_bootstrap
+    from nighttrack.bootstrap import paired_bootstrap
 
     base = evals["night"].sequence_scores()
     rows = []
@@ -119,7 +119,7 @@ def _cell(gain: dict | None) -> str:
 
 def headroom_table(rows: list[dict], title: str) -> str:
     """Text table: condition, AUC, Δ AUC %, P@20, Δ P@20 % (scores 3 decimals, Δ and CI 1)."""
-    from nighttrack.benchmarks.tables import text_table
+    from nighttrack.tables import text_table
 
     headers = ["condition"]
     for _, label in SCORES.values():

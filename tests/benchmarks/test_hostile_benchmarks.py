@@ -11,12 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from nighttrack.benchmarks import audit_benchmark, load_benchmark, report, write_results
+from nighttrack.benchmarks import audit_benchmark, load_benchmark, write_results
 from nighttrack.benchmarks.benchmark import Benchmark
-from nighttrack.benchmarks.tables import latex_escape
 
 from nighttrack.cli import main
 from nighttrack.errors import DataFormatError
+from nighttrack.reports import report
+from nighttrack.tables import latex_escape
 from nighttrack.types import TrackSequence
 
 from .helpers import make_data_seq, write_image

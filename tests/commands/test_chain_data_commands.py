@@ -6,7 +6,7 @@ import json
 
 import cv2
 import pytest
-from nighttrack.benchmarks.synthdark import generate as gen
+from nighttrack.synthdark import generate as gen
 
 from nighttrack.cli import main
 
@@ -59,7 +59,7 @@ def test_chain_pairs_errors_are_one_line(bench, tmp_path, capsys):
 
 
 def test_cgd_pairs_enhance_both_crops(tmp_path, capsys):
-    from nighttrack.benchmarks.synthdark import generate_pairs, read_pairs
+    from nighttrack.synthdark import generate_pairs, read_pairs
 
     src = generate_pairs(tmp_path / "scene", 4, size=32, mode="sidd", seed=0, val_fraction=0.25)
     out = tmp_path / "cgd"

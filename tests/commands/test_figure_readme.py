@@ -5,7 +5,7 @@ from __future__ import annotations
 import shutil
 
 import pytest
-from nighttrack.benchmarks.synthdark import generate as gen
+from nighttrack.synthdark import generate as gen
 
 from nighttrack.cli import main
 

@@ -1,7 +1,7 @@
 """int8 export (ONNX Runtime static quantization, QDQ) and the backend interface, on the tiny chain.
 
 A toy benchmark stands in for a SynthDark split: its ``synthdark.json`` names the generator and a seed,
-which :func:`nighttrack.benchmarks.synthdark.split_of` reads.
+which :func:`nighttrack.synthdark.split_of` reads.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from nighttrack.pipeline import RunSpec  # noqa: E402
 from tests.commands.bench_fixture import make_benchmark  # noqa: E402
 from tests.core.test_onnx import TINY  # noqa: E402
 
-GENERATOR = "nighttrack.benchmarks.synthdark.generate_benchmark"
+GENERATOR = "nighttrack.synthdark.generate_benchmark"
 
 
 def synth_split(root, seed: int, sequences: int = 3, frames: int = 8):

@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 from nighttrack.benchmarks import load_benchmark
-from nighttrack.benchmarks.synthdark import generate as gen
-from nighttrack.benchmarks.synthdark import oracle
+from nighttrack.synthdark import generate as gen
+from nighttrack.synthdark import oracle
 
 from nighttrack.errors import InputContractError, MissingDataError
 

@@ -18,16 +18,15 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from nighttrack.benchmarks.audit import groundtruth_note
+from nighttrack.benchmarks.benchmark import Benchmark, load_benchmark
+from nighttrack.benchmarks.catalog import attribute_long_names
+from nighttrack.benchmarks.evaluation import ALL, TrackerEval, evaluate_tracker
 from nighttrack.errors import InputContractError, UnknownNameError
 from nighttrack.io import atomic_write_json, atomic_write_text
 from nighttrack.results import list_result_sequences, list_trackers, tracker_dir
-
-from .audit import groundtruth_note
-from .benchmark import Benchmark, load_benchmark
-from .catalog import attribute_long_names
-from .evaluation import ALL, TrackerEval, evaluate_tracker
-from .rules import Rule, get_rule
-from .tables import DECIMALS, latex_escape, text_table
+from nighttrack.rules import Rule, get_rule
+from nighttrack.tables import DECIMALS, latex_escape, text_table
 
 log = logging.getLogger(__name__)
 
@@ -311,7 +310,7 @@ def report(
         results_root: results root in the pysot layout (or the benchmark's results folder itself).
         benchmark: a :class:`Benchmark`, a path or a registered name.
         trackers: tracker folder names; ``None`` = every tracker folder found.
-        rule: rule set (see :func:`~nighttrack.benchmarks.rules.list_rules`).
+        rule: rule set (see :func:`~nighttrack.rules.list_rules`).
         attributes: add per-attribute tables, JSON entries and plots (benchmarks with attribute flags).
         out: folder for the files; ``None`` writes nothing. With ``out`` the JSON is always written.
         formats: any of ``table``, ``csv``, ``json``, ``latex`` (files ``report.txt/.csv/.json/.tex``).

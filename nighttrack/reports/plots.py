@@ -20,10 +20,14 @@ from typing import Protocol
 
 import numpy as np
 
+from nighttrack.benchmarks.evaluation import ALL, TrackerEval
 from nighttrack.io import atomic_open
-
-from .evaluation import ALL, TrackerEval
-from .ope import NORM_PRECISION_THRESHOLDS, PRECISION_INDEX, PRECISION_THRESHOLDS, SUCCESS_THRESHOLDS
+from nighttrack.ope import (
+    NORM_PRECISION_THRESHOLDS,
+    PRECISION_INDEX,
+    PRECISION_THRESHOLDS,
+    SUCCESS_THRESHOLDS,
+)
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +35,7 @@ log = logging.getLogger(__name__)
 # The report and the comparison call these plots, so this module names only what it reads of them (as
 # Protocols) instead of importing them: that import would close a circle.
 class ReportLike(Protocol):
-    """What :func:`plot_report` reads of a :class:`~nighttrack.benchmarks.report.Report`."""
+    """What :func:`plot_report` reads of a :class:`~nighttrack.reports.report.Report`."""
 
     benchmark: str
     attribute_names: list[str]
@@ -42,7 +46,7 @@ class ReportLike(Protocol):
 
 
 class ComparisonLike(Protocol):
-    """What :func:`comparison_figure` reads of a :class:`~nighttrack.benchmarks.compare.Comparison`."""
+    """What :func:`comparison_figure` reads of a :class:`~nighttrack.reports.compare.Comparison`."""
 
     base: str
     stages: list[str]

@@ -7,8 +7,10 @@ import re
 
 import numpy as np
 import pytest
-from nighttrack.benchmarks import report
-from nighttrack.benchmarks.html import (
+
+from nighttrack.cli import main
+from nighttrack.reports import report
+from nighttrack.reports.html import (
     THUMB_SIDE,
     auto_comparisons,
     brighten_for_display,
@@ -19,8 +21,6 @@ from nighttrack.benchmarks.html import (
     split_run_name,
     stage_pairs,
 )
-
-from nighttrack.cli import main
 from nighttrack.stage_tiles import LABEL_HEIGHT
 
 from .html_fixture import SEQUENCES, build
@@ -90,7 +90,8 @@ def test_dark_tiles_are_brightened_for_display_and_labelled():
 
 def test_plot_legends_sit_under_the_axes_in_legible_type(tmp_path):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from nighttrack.benchmarks.plots import LEGEND_PT, curves_figure, scatter_figure
+
+    from nighttrack.reports.plots import LEGEND_PT, curves_figure, scatter_figure
 
     bench, results = build(tmp_path)
     rep = report(results, bench)
