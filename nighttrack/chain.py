@@ -151,6 +151,15 @@ class StageChain(nn.Module):
         y = self._run(stages, src.float().div_(255.0))
         return y.contiguous(memory_format=memory_format)
 
+    @torch.inference_mode()
+    def run_image(
+        self, image: np.ndarray, kind: Kind = "search", device: torch.device | str = "cpu"
+    ) -> np.ndarray:
+        """:meth:`run_patch` on an H x W x 3 uint8 BGR image (any size), back to H x W x 3 uint8 BGR
+        (rounded): what a frame-level tracker (one that reads whole frames) is given."""
+        y = self.run_patch(image, kind, device)[0]
+        return np.ascontiguousarray(y.add_(0.5).clamp_(0, 255).to(torch.uint8).permute(1, 2, 0).cpu().numpy())
+
     def _planes(self) -> tuple[int, int, int]:
         """Source plane of each output plane: BGR <-> RGB for ``rgb``, as they are for ``bgr``."""
         return (2, 1, 0) if self.channel_order == "rgb" else (0, 1, 2)

@@ -24,17 +24,22 @@ TrackerFactory = Callable[[], Tracker]
 _WORKER: dict[str, Any] = {}
 
 
-def _set_threads(threads: int) -> None:
+def set_threads(threads: int) -> None:
+    """Use ``threads`` CPU threads in this process: torch's and OpenCV's (the correlation-filter trackers
+    and the frame resizes run in OpenCV). ``threads <= 0`` leaves both as they are."""
+    import cv2
     import torch
 
     if threads > 0 and torch.get_num_threads() != threads:
         torch.set_num_threads(threads)
+    if threads > 0 and cv2.getNumThreads() != threads:
+        cv2.setNumThreads(threads)
 
 
 def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
     keep_freed_memory()  # a spawned worker does not inherit the parent's allocator setting
-    _set_threads(threads)
+    set_threads(threads)
     _WORKER.clear()
     _WORKER.update(factory=factory, tracker=None, queue=queue)
 
@@ -53,7 +58,7 @@ def _worker_task(sequence: TrackSequence, seed: int) -> SequenceOutcome:
 def _dask_task(factory: TrackerFactory, key: str, threads: int, sequence: TrackSequence, seed: int):
     """Run on a dask worker; the tracker is cached per worker process under ``key``."""
     keep_freed_memory()
-    _set_threads(threads)
+    set_threads(threads)
     cache = _WORKER.setdefault("dask", {})
     if key not in cache:
         try:
@@ -67,10 +72,11 @@ def _dask_task(factory: TrackerFactory, key: str, threads: int, sequence: TrackS
 
 
 def iter_serial(factory: TrackerFactory, todo: list[TrackSequence], threads: int, seed: int, bar):
+    import cv2
     import torch
 
-    before = torch.get_num_threads()
-    _set_threads(threads)  # the same thread count as a worker: the same numerics
+    before, before_cv = torch.get_num_threads(), cv2.getNumThreads()
+    set_threads(threads)  # the same thread count as a worker: the same numerics
     try:
         try:
             tracker = factory()
@@ -82,7 +88,8 @@ def iter_serial(factory: TrackerFactory, todo: list[TrackSequence], threads: int
         for seq in todo:
             yield run_guarded(tracker, seq, seed, bar.update)
     finally:
-        _set_threads(before)
+        torch.set_num_threads(before)
+        cv2.setNumThreads(before_cv)
 
 
 def _default_context() -> str:

@@ -220,5 +220,30 @@ TRACKERS.add(
 )
 TRACKERS.add("identity", "nighttrack.trackers.factory:build_identity", help="returns the init box")
 
+# Correlation-filter trackers (OpenCV contrib): no weights, frame level; the chain runs on their search
+# window or on the whole frame (docs/trackers.md, "Correlation-filter trackers").
+_CF = "nighttrack.trackers.cf"
+TRACKERS.add(
+    "csrt",
+    f"{_CF}:build_cf",
+    help="CSRT / CSR-DCF (OpenCV contrib): HOG + colour names, spatial reliability, scale search",
+    options=f"{_CF}:CSRTOptions",
+    kwargs={"kind": "csrt"},
+)
+TRACKERS.add(
+    "kcf",
+    f"{_CF}:build_cf",
+    help="KCF (OpenCV contrib): kernelized correlation filter on colour names, fixed size",
+    options=f"{_CF}:KCFOptions",
+    kwargs={"kind": "kcf"},
+)
+TRACKERS.add(
+    "mosse",
+    f"{_CF}:build_cf",
+    help="MOSSE (OpenCV contrib legacy): grey-level correlation filter, fixed size",
+    options=f"{_CF}:MOSSEOptions",
+    kwargs={"kind": "mosse"},
+)
+
 #: Every registered tracker checkpoint, name -> spec.
 WEIGHTS: dict[str, WeightsSpec] = TRACKERS.weights()

@@ -98,6 +98,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the upper-bound row on <benchmark>/day (default: when that folder exists)",
     )
     parser.add_argument(
+        "--rows",
+        nargs="+",
+        default=None,
+        choices=[key for key, _ in ROWS],
+        metavar="ROW",
+        help="only these rows, e.g. raw base full for raw / + enhancer / + enhancer + CGD (default: all; "
+        "the baseline, base, is always run): " + ", ".join(key for key, _ in ROWS),
+    )
+    parser.add_argument(
         "--bootstrap",
         type=int,
         default=10_000,
@@ -362,7 +371,11 @@ def run(args: argparse.Namespace) -> int:
     weights = {k: str(v) for k, v in weights.items()}
     first = base.build_tracker()
     base = base.resolved()
+    if args.rows and "day" not in args.rows:
+        with_day = False
     rows = ablation_specs(base, weights, args.tag, day=with_day)
+    if args.rows:
+        rows = [r for r in rows if r.key in args.rows or r.key == BASELINE]
     failed = 0
     for benchmark, day in zip(benchmarks, days):
         for row in rows:
