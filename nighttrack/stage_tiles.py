@@ -10,7 +10,10 @@ and the thumbnail strips of the HTML report (:mod:`nighttrack.benchmarks.html`):
   as :class:`~nighttrack.chain.StageChain` does (BGR 0-255 -> RGB [0, 1] -> stages -> BGR);
 * :func:`compose_strip` lays them out as one row of equal squares, each under a label bar;
 * :func:`strip_tile_side` and :func:`place_under` keep the frame at its size and the strip no taller
-  than half the frame.
+  than half the frame (the report's square tiles);
+* :func:`tracker_region` and :func:`fill_strip` give ``track --show-stages`` its row: the region the
+  tracker looks at (its search crop, or a frame-level tracker's chain window), tiles filling the
+  frame's width, labels sized to the tiles, the predicted box drawn in each.
 
 Images are H x W x 3 uint8 **BGR**; boxes are (x, y, w, h) in pixels, 0-based.
 """
@@ -78,6 +81,100 @@ def stage_crops(crop: np.ndarray, chain: Any = None, kind: str = "search") -> li
 def stage_tiles(frame: np.ndarray, box: Sequence[float], chain: Any = None, tracker: Any = None):
     """:func:`stage_crops` of :func:`search_crop`: the labelled crops of one frame."""
     return stage_crops(search_crop(frame, box, tracker), chain)
+
+
+def tracker_region(
+    frame: np.ndarray, box: Sequence[float], tracker: Any = None
+) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """The region ``tracker`` looks at around ``box``, as its stages get it, and where it lies.
+
+    A frame-level tracker (one with a ``region(frame_shape, box)`` method, the correlation-filter
+    trackers) gives its chain window resized to its ``options.stage_size``; any other tracker the
+    pysot search crop of :func:`search_crop`.
+
+    Returns:
+        ``(crop, (ox, oy, scale))``: the crop (h x w x 3 uint8 BGR) and the mapping of a frame pixel p
+        into it, ``(p - o) * scale``.
+    """
+    region = getattr(tracker, "region", None)
+    if callable(region):
+        import cv2
+
+        from .crop import working_size
+
+        x0, y0, x1, y1 = region(frame.shape, box)
+        longer = int(getattr(getattr(tracker, "options", None), "stage_size", 0) or 0)
+        w, h = working_size(x1 - x0, y1 - y0, longer)
+        crop = np.ascontiguousarray(frame[y0:y1, x0:x1])
+        if (w, h) != (x1 - x0, y1 - y0):
+            crop = cv2.resize(crop, (w, h), interpolation=cv2.INTER_AREA)
+        return crop, (float(x0), float(y0), w / (x1 - x0))
+    from .crop import crop_window
+
+    instance, exemplar, context = tracker_geometry(tracker)
+    x, y, w, h = (float(v) for v in box)
+    side = max(1, round(context_size(max(w, 1.0), max(h, 1.0), context) * instance / exemplar))
+    xmin, ymin, _, _ = crop_window((x + (w - 1) / 2, y + (h - 1) / 2), side)
+    return search_crop(frame, box, tracker), (float(xmin), float(ymin), instance / side)
+
+
+def label_height(tile_width: int) -> int:
+    """Label bar height (px) for a tile ``tile_width`` px wide: legible at any size (at least
+    :data:`LABEL_HEIGHT`, about a fourteenth of the tile)."""
+    return max(LABEL_HEIGHT, int(tile_width) // 14)
+
+
+def fill_strip(
+    crops: Sequence[tuple[str, np.ndarray]],
+    width: int,
+    max_height: int,
+    box: Sequence[float] | None = None,
+    colour: tuple[int, int, int] = (0, 255, 0),
+) -> np.ndarray:
+    """One row of equal tiles filling ``width`` px, each under a label bar, ``box`` drawn in each.
+
+    Each tile keeps the crops' aspect ratio; the tiles share the width (``GAP`` px apart) unless that
+    would make them taller than ``max_height`` (label included), then they are as tall as allowed and
+    centred. ``box`` is (x, y, w, h) in crop pixels (see :func:`tracker_region`), drawn with a line
+    about 1/150 of the tile.
+
+    Returns:
+        (label + tile height) x ``width`` x 3 uint8 BGR.
+    """
+    import cv2
+
+    n = max(1, len(crops))
+    ch, cw = crops[0][1].shape[:2]
+    tw = max(MIN_TILE, (int(width) - GAP * (n - 1)) // n)
+    th = max(1, round(tw * ch / cw))
+    lh = label_height(tw)
+    if th + lh > max_height:
+        th = max(MIN_TILE, int(max_height) - lh)
+        tw = max(1, round(th * cw / ch))
+        lh = label_height(tw)
+    row_width = n * tw + GAP * (n - 1)
+    strip = np.empty((lh + th, max(int(width), row_width), 3), np.uint8)
+    strip[:] = BACKGROUND
+    left = (strip.shape[1] - row_width) // 2
+    scale = tw / cw
+    thick = max(2, tw // 150)
+    font = lh / 40
+    for i, (label, image) in enumerate(crops):
+        interp = cv2.INTER_AREA if image.shape[1] > tw else cv2.INTER_LINEAR
+        tile = cv2.resize(image, (tw, th), interpolation=interp)
+        if box is not None and all(np.isfinite(box)):
+            x, y, w, h = (float(v) * scale for v in box)
+            cv2.rectangle(
+                tile, (round(x), round(y)), (round(x + w), round(y + h)), colour, thick, cv2.LINE_AA
+            )
+        x0 = left + i * (tw + GAP)
+        strip[lh:, x0 : x0 + tw] = tile
+        text = label
+        while len(text) > 1 and cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, font, 1)[0][0] > tw - 8:
+            text = text[:-1]
+        cv2.putText(strip, text, (x0 + 4, lh - lh // 4), cv2.FONT_HERSHEY_SIMPLEX, font, TEXT,
+                    max(1, lh // 20), cv2.LINE_AA)  # fmt: skip
+    return strip
 
 
 def strip_tile_side(frame_width: int, frame_height: int, tiles: int, native: int = INSTANCE_SIZE) -> int:

@@ -118,6 +118,27 @@ def _capture_frames(source: str, kind: str) -> Iterator[Frame]:
         cap.release()
 
 
+def count_frames(source: str | os.PathLike) -> int | None:
+    """How many frames ``source`` has: the images of a folder, a video's frame count (as its header
+    says); ``None`` for a camera, a stream or a video that does not say (for progress bars)."""
+    source = os.fspath(source)
+    kind = source_kind(source)
+    if kind == "folder":
+        from nighttrack.io import IMAGE_EXTENSIONS
+
+        return sum(1 for p in Path(source).expanduser().iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
+    if kind != "video":
+        return None
+    import cv2
+
+    cap = cv2.VideoCapture(str(Path(source).expanduser()))
+    try:
+        total = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) if cap.isOpened() else 0
+    finally:
+        cap.release()
+    return total if total > 0 else None
+
+
 def open_source(source: str | os.PathLike) -> Iterator[Frame]:
     """Iterate over the frames of ``source`` (see the module docstring)."""
     source = os.fspath(source)

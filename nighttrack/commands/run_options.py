@@ -8,6 +8,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+#: CPU threads (torch and OpenCV) per process in every command. One: on a busy 2-core machine two
+#: threads per process were 5-9x slower than one for ``track`` (threads wait on each other and on the
+#: other processes), and parallel runs get their speed from worker processes (docs/usage.md, threads).
+THREADS = 1
+
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Execution options shared with ``ablate``: results, resume, workers, executor."""
@@ -15,7 +20,12 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
     g.add_argument("--overwrite", action="store_true", help="run complete sequences again")
     g.add_argument("--workers", type=int, default=2, help="worker processes (default 2; 1 = serial)")
-    g.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
+    g.add_argument(
+        "--threads",
+        type=int,
+        default=THREADS,
+        help=f"torch and OpenCV threads per worker (default {THREADS})",
+    )
     g.add_argument(
         "--executor",
         choices=("process", "serial", "dask"),

@@ -97,29 +97,106 @@ def test_track_folder_with_unreadable_frame_and_stage_strip(tmp_path, capsys):
     assert first.shape == (48 + LABEL_HEIGHT + MIN_TILE, 2 * MIN_TILE + GAP, 3)
 
 
-def test_stage_strip_layout_on_a_1080p_frame():
-    """Equal tiles of the tracker's actual crop, raw at the stages' scale, under an unscaled frame."""
-    from nighttrack.commands.track import annotate, stage_strip
+def test_stage_strip_fills_the_width_with_legible_labels_and_the_box_in_each_tile():
+    """The tracker's actual crop, raw and after each stage, tiles filling the 1080p frame's width."""
+    from nighttrack.commands.track import BOX_COLOUR, STRIP_HEIGHT_SHARE, annotate, stage_strip
     from nighttrack.pipeline import RunSpec
-    from nighttrack.stage_tiles import compose_strip, search_crop, stage_crops, strip_tile_side
+    from nighttrack.stage_tiles import label_height, stage_crops, tracker_region
 
-    assert strip_tile_side(1920, 1080, 3) == 255  # the crop's own size: never upscaled
-    assert strip_tile_side(640, 360, 3) == 180 - LABEL_HEIGHT  # no taller than half the frame
-    assert strip_tile_side(300, 1000, 4) == (300 - 3 * GAP) // 4  # no wider than the frame
     frame = np.random.default_rng(0).integers(0, 40, (1080, 1920, 3), dtype=np.uint8)
     box = (900.0, 500.0, 60.0, 40.0)
+    spec = RunSpec(tracker="identity", enhancer="gamma", denoiser="bilateral")
+    strip = stage_strip(frame, box, spec.build_chain())
+    crop, (ox, oy, scale) = tracker_region(frame, box)
+    assert crop.shape == (255, 255, 3)  # pysot's search crop: the frame maps into it by (p - o) * scale
+    assert [label for label, _ in stage_crops(crop, spec.build_chain())] == ["raw", "gamma", "bilateral"]
+    side = (1920 - 2 * GAP) // 3
+    lh = label_height(side)
+    assert lh >= 40 and strip.shape == (lh + side, 1920, 3)  # 3 tiles fill the width
+    assert strip.shape[0] <= 1080 * STRIP_HEIGHT_SHARE
+    # the box is drawn in every tile where the frame's box falls in the crop
+    x = round((box[0] - ox) * scale * side / 255)
+    y = round((box[1] - oy) * scale * side / 255)
+    for i in range(3):
+        left = i * (side + GAP) + x
+        edge = strip[lh + y + 10 : lh + y + 20, left - 1 : left + 2]
+        assert (edge == BOX_COLOUR).all(axis=-1).any(), f"no box edge in tile {i}"
+    out = annotate(frame, box, 0.9, 30.0, strip, name="csrt+gamma")
+    assert out.shape == (1080 + strip.shape[0], 1920, 3)
+    assert np.array_equal(out[1080:], strip)
+
+
+def test_stage_strip_of_a_frame_level_tracker_shows_its_window():
+    from nighttrack.commands.track import stage_strip
+    from nighttrack.pipeline import RunSpec
+    from nighttrack.stage_tiles import tracker_region
+
+    tracker = RunSpec(tracker="csrt", enhancer="gamma").build_tracker()
+    frame = np.random.default_rng(1).integers(0, 40, (360, 640, 3), dtype=np.uint8)
+    box = (300.0, 100.0, 20.0, 80.0)
+    crop, (ox, oy, scale) = tracker_region(frame, box, tracker)
+    x0, y0, x1, y1 = tracker.region(frame.shape, box)
+    assert (ox, oy) == (x0, y0) and max(crop.shape[:2]) == tracker.options.stage_size
+    assert crop.shape[0] > crop.shape[1]  # the tall target's window keeps its aspect
+    strip = stage_strip(frame, box, tracker.preprocess, tracker)
+    assert strip.shape[1] == 640 and strip.shape[0] <= 240
+
+
+def test_enhanced_main_view_and_the_name_and_score_on_the_box():
+    from nighttrack.commands.track import annotate, enhanced_view
+    from nighttrack.pipeline import RunSpec
+
+    frame = np.full((90, 160, 3), 20, np.uint8)
     chain = RunSpec(tracker="identity", enhancer="gamma").build_chain()
-    strip = stage_strip(frame, box, chain)
-    assert strip.shape == (LABEL_HEIGHT + 255, 2 * 255 + GAP, 3)
-    crops = stage_crops(search_crop(frame, box), chain)
-    assert [label for label, _ in crops] == ["raw", "gamma"] and all(
-        c.shape == (255, 255, 3) for _, c in crops
-    )
-    assert np.array_equal(strip[LABEL_HEIGHT:, :255], crops[0][1])  # the raw tile is the crop itself
-    assert np.array_equal(strip, compose_strip(crops, 255))
-    out = annotate(frame, box, 0.9, 30.0, strip)
-    assert out.shape == (1080 + LABEL_HEIGHT + 255, 1920, 3) and strip.shape[0] < 1080 / 2
-    assert np.array_equal(out[1080:, : strip.shape[1]], strip)
+    view = enhanced_view(frame, chain, size=64)
+    assert view.shape == frame.shape and view.mean() > frame.mean() + 20
+    assert enhanced_view(frame, None) is frame
+    plain = annotate(frame, (40, 40, 30, 30), 0.5, 10.0)
+    named = annotate(frame, (40, 40, 30, 30), 0.5, 10.0, name="csrt+dce")
+    # the label sits above the box: more drawn pixels there with the name than with the score alone
+    assert (named[20:40, 40:160] != 20).sum() > (plain[20:40, 40:160] != 20).sum()
+
+
+def test_low_score_warning_is_given_once():
+    from nighttrack.commands.track import LowScoreWatch
+
+    watch = LowScoreWatch(threshold=0.3, frames=3)
+    said = [watch.update(i, s) for i, s in enumerate([0.1, 0.2, 0.9, 0.1, 0.1, 0.1, 0.1, 0.0, 0.1])]
+    assert [i for i, m in enumerate(said) if m] == [5]
+    assert "frames 3-5" in said[5] and "probably lost" in said[5]
+    assert not any(LowScoreWatch(0.3, 0).update(i, 0.0) for i in range(50))
+
+
+def test_track_warns_once_shows_progress_and_puts_boxes_beside_out(tmp_path, capsys, caplog):
+    video = _video(tmp_path / "in.mp4")
+    out = tmp_path / "run" / "annotated.mp4"
+    argv = ["track", str(video), "--init", "4,6,10,10", "--tracker", "identity", "--out", str(out),
+            "--low-score", "1.5", "--low-score-frames", "4"]  # fmt: skip
+    with caplog.at_level("WARNING"):
+        assert main(argv) == 0
+    captured = capsys.readouterr()
+    assert (tmp_path / "run" / "annotated_boxes.txt").is_file()
+    assert f"{N}/{N}" in captured.err and "frame" in captured.err  # the progress bar, with the total
+    warnings = [r.getMessage() for r in caplog.records if "probably lost" in r.getMessage()]
+    assert len(warnings) == 1 and "identity" in warnings[0]
+    assert main(argv + ["--no-progress", "--low-score-frames", "0"]) == 0
+    assert f"{N}/{N}" not in capsys.readouterr().err
+
+
+def test_track_boxes_never_go_into_the_source(tmp_path, capsys, monkeypatch):
+    from nighttrack.commands.track import default_boxes_path
+
+    folder = _folder(tmp_path / "frames")
+    before = sorted(p.name for p in folder.iterdir())
+    monkeypatch.chdir(tmp_path)
+    argv = ["track", str(folder), "--init", "4,6,10,10", "--tracker", "identity", "--max-frames", "3"]
+    assert main(argv) == 0
+    assert (tmp_path / "results" / "track" / "frames_boxes.txt").is_file()
+    assert main(argv + ["--out", str(tmp_path / "ann"), "--results", str(tmp_path / "r2")]) == 0
+    assert (tmp_path / "ann" / "boxes.txt").is_file() and not (tmp_path / "r2").exists()
+    assert sorted(p.name for p in folder.iterdir()) == before
+    assert default_boxes_path(tmp_path / "a.avi", tmp_path, "x") == tmp_path / "a_boxes.txt"
+    capsys.readouterr()
 
 
 def test_track_max_frames_and_bad_input(tmp_path, capsys):
