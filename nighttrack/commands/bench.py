@@ -81,10 +81,12 @@ def median_ms(fn, repeats: int, warmup: int) -> float:
 
 
 def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[int, int]:
-    """Template and search crop sides: the options, else the tracker's params, else 127 / 255."""
+    """Template and search crop sides: the options, else the tracker's params, else a frame-level
+    tracker's ``stage_size`` (the side its stages work at), else 127 / 255."""
     params = getattr(tracker, "params", None)
-    t = template or int(getattr(params, "exemplar_size", 127))
-    s = search or int(getattr(params, "instance_size", 255))
+    stage = int(getattr(getattr(tracker, "options", None), "stage_size", 0) or 0)
+    t = template or int(getattr(params, "exemplar_size", stage or 127))
+    s = search or int(getattr(params, "instance_size", stage or 255))
     return t, s
 
 

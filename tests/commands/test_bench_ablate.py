@@ -207,3 +207,31 @@ def test_ablate_pool_errors_are_one_line(tmp_path, capsys, extra, message):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_ablate_rows_and_bench_of_a_correlation_filter_tracker(tmp_path, capsys):
+    """``--rows raw base full``: raw / + enhancer / + enhancer + CGD for a CF tracker, the day row left
+    out; ``bench`` times its stages at the tracker's working size."""
+    cv2 = pytest.importorskip("cv2")
+    if not hasattr(cv2, "TrackerCSRT_Params"):
+        pytest.skip("OpenCV without the contrib tracking module")
+    bench = make_benchmark(tmp_path, sequences=2, frames=4)
+    make_benchmark(bench, name="day", sequences=2, frames=4)
+    res = tmp_path / "res"
+    argv = ["ablate", "--tracker", "kcf", "--enhancer", "gamma", "--rows", "raw", "full",
+            "--benchmark", str(bench), "--results", str(res), "--workers", "1", "--executor", "serial",
+            "--denoiser-option", "config=tiny", "--variant-weights", "full=random", "--bootstrap", "200",
+            "--no-plots"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    record = json.loads((res / "ablation" / "toybench" / "kcf+gamma" / "ablation.json").read_text())
+    assert [r["key"] for r in record["rows"]] == ["raw", "base", "full"]  # the baseline always; no day
+    assert record["rows"][2]["run"] == "kcf+gamma+cgd" and record["rows"][0]["ds_ci"] is not None
+    assert not (res / "toybench-day").exists()
+    capsys.readouterr()
+    out = tmp_path / "bench.json"
+    argv = ["bench", "--tracker", "csrt", "--enhancer", "gamma", "--benchmark", str(bench), "--frames", "3",
+            "--repeats", "1", "--warmup", "0", "--json", str(out)]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    r = json.loads(out.read_text())
+    assert r["run_name"] == "csrt+gamma" and r["search_size"] == 256  # the CF tracker's stage_size
+    assert r["step_ms"]["with_chain"] > 0 and "tracker alone" in capsys.readouterr().out
