@@ -34,8 +34,10 @@ BOX_COLOUR = (0, 255, 0)
 VIEW_SIZE = 960
 #: The stage strip is at most this share of the frame's height (tiles fill the width up to it).
 STRIP_HEIGHT_SHARE = 2 / 3
-#: Defaults of the low-score warning: a score under LOW_SCORE for LOW_SCORE_FRAMES frames in a row.
-LOW_SCORE = 0.3
+#: Defaults of the low-score warning: a score under LOW_SCORE for LOW_SCORE_FRAMES frames in a row. On
+#: the real night sequence person11 a CSRT that follows the person scores 0.12-0.35 after frame 20 (its
+#: appearance score against the first frame), a KCF that lost him 0.00-0.05 for over 100 frames.
+LOW_SCORE = 0.1
 LOW_SCORE_FRAMES = 30
 
 
