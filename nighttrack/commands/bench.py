@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
+from .run_options import THREADS
 
 HELP = "time each stage, the chain, the tracker step and the end-to-end fps (JSON output)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -51,7 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--warmup", type=int, default=2, help="untimed calls first (default 2)")
     parser.add_argument("--template-size", type=int, default=None, help="default: the tracker's (127)")
     parser.add_argument("--search-size", type=int, default=None, help="default: the tracker's (255 or 287)")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument(
+        "--threads", type=int, default=THREADS, help=f"torch and OpenCV threads (default {THREADS})"
+    )
     parser.add_argument("--json", type=Path, default=None, help="write the measurements to this JSON file")
     parser.add_argument(
         "--all-precisions",
@@ -494,9 +497,10 @@ def format_comparison(rows: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from nighttrack.executors import set_threads
     from nighttrack.io import atomic_write_json
 
-    torch.set_num_threads(max(1, args.threads))
+    set_threads(max(1, args.threads))  # torch's and OpenCV's (the CF trackers run in OpenCV)
     spec = run_spec(args)
     benchmark = load_benchmark_arg(args)
     sequence = benchmark[args.sequence] if args.sequence else benchmark.sequences[0]

@@ -9,8 +9,8 @@ import argparse
 from pathlib import Path
 
 #: CPU threads (torch and OpenCV) per process in every command. One: on a busy 2-core machine two
-#: threads per process were 5-9x slower than one for ``track`` (threads wait on each other and on the
-#: other processes), and parallel runs get their speed from worker processes (docs/usage.md, threads).
+#: threads made ``track`` 5-10x slower than one (each step waits for a core other processes hold), and
+#: parallel runs get their speed from worker processes (docs/usage.md, "Threads").
 THREADS = 1
 
 
