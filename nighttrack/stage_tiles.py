@@ -124,51 +124,63 @@ def label_height(tile_width: int) -> int:
     return max(LABEL_HEIGHT, int(tile_width) // 14)
 
 
+def tile_size(crop_shape: Sequence[int], tiles: int, width: int, max_height: int) -> tuple[int, int]:
+    """``(tile width, tile height)`` px for ``tiles`` tiles of a crop of ``crop_shape`` (H, W, ...) in a
+    row ``width`` px wide: the tiles share the width (:data:`GAP` px apart) keeping the crop's aspect,
+    unless the row (label included) would be taller than ``max_height``; each side at least 1 px."""
+    n = max(1, tiles)
+    ch, cw = int(crop_shape[0]), int(crop_shape[1])
+    tw = max(MIN_TILE, (int(width) - GAP * (n - 1)) // n)
+    th = max(1, round(tw * ch / cw))
+    if th + label_height(tw) > max_height:
+        th = max(MIN_TILE, int(max_height) - label_height(tw))
+        tw = max(1, round(th * cw / ch))
+    return tw, th
+
+
 def fill_strip(
     crops: Sequence[tuple[str, np.ndarray]],
     width: int,
     max_height: int,
     box: Sequence[float] | None = None,
     colour: tuple[int, int, int] = (0, 255, 0),
+    tile: tuple[int, int] | None = None,
 ) -> np.ndarray:
     """One row of equal tiles filling ``width`` px, each under a label bar, ``box`` drawn in each.
 
-    Each tile keeps the crops' aspect ratio; the tiles share the width (``GAP`` px apart) unless that
-    would make them taller than ``max_height`` (label included), then they are as tall as allowed and
-    centred. ``box`` is (x, y, w, h) in crop pixels (see :func:`tracker_region`), drawn with a line
-    about 1/150 of the tile.
+    Tiles are :func:`tile_size` (or ``tile``, ``(w, h)`` px, to keep one size over a video whose crops
+    change shape: each crop is then fitted inside it, aspect kept, centred); the row is centred.
+    ``box`` is (x, y, w, h) in crop pixels (see :func:`tracker_region`), drawn with a line about 1/150
+    of the tile.
 
     Returns:
-        (label + tile height) x ``width`` x 3 uint8 BGR.
+        (label + tile height) x max(``width``, row width) x 3 uint8 BGR.
     """
     import cv2
 
     n = max(1, len(crops))
-    ch, cw = crops[0][1].shape[:2]
-    tw = max(MIN_TILE, (int(width) - GAP * (n - 1)) // n)
-    th = max(1, round(tw * ch / cw))
+    tw, th = tile or tile_size(crops[0][1].shape, n, width, max_height)
     lh = label_height(tw)
-    if th + lh > max_height:
-        th = max(MIN_TILE, int(max_height) - lh)
-        tw = max(1, round(th * cw / ch))
-        lh = label_height(tw)
     row_width = n * tw + GAP * (n - 1)
     strip = np.empty((lh + th, max(int(width), row_width), 3), np.uint8)
     strip[:] = BACKGROUND
     left = (strip.shape[1] - row_width) // 2
-    scale = tw / cw
     thick = max(2, tw // 150)
     font = lh / 40
     for i, (label, image) in enumerate(crops):
-        interp = cv2.INTER_AREA if image.shape[1] > tw else cv2.INTER_LINEAR
-        tile = cv2.resize(image, (tw, th), interpolation=interp)
+        ch, cw = image.shape[:2]
+        scale = min(tw / cw, th / ch)
+        nw, nh = max(1, round(cw * scale)), max(1, round(ch * scale))
+        interp = cv2.INTER_AREA if scale < 1 else cv2.INTER_LINEAR
+        content = cv2.resize(image, (nw, nh), interpolation=interp)
         if box is not None and all(np.isfinite(box)):
             x, y, w, h = (float(v) * scale for v in box)
             cv2.rectangle(
-                tile, (round(x), round(y)), (round(x + w), round(y + h)), colour, thick, cv2.LINE_AA
+                content, (round(x), round(y)), (round(x + w), round(y + h)), colour, thick, cv2.LINE_AA
             )
         x0 = left + i * (tw + GAP)
-        strip[lh:, x0 : x0 + tw] = tile
+        ox, oy = x0 + (tw - nw) // 2, lh + (th - nh) // 2
+        strip[oy : oy + nh, ox : ox + nw] = content
         text = label
         while len(text) > 1 and cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, font, 1)[0][0] > tw - 8:
             text = text[:-1]

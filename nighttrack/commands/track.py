@@ -132,13 +132,15 @@ def default_boxes_path(out: Path | None, results: Path, label: str) -> Path:
     return results / "track" / f"{label}_boxes.txt"
 
 
-def stage_strip(frame, box, chain, tracker=None, width=None, max_height=None):
+def stage_strip(frame, box, chain, tracker=None, width=None, max_height=None, layout=None):
     """The region the tracker looks at around ``box``, raw and after each search stage of ``chain``: one
     row of labelled tiles ``width`` px wide (default the frame's), at most ``max_height`` tall (default
     :data:`STRIP_HEIGHT_SHARE` of the frame's height), the box drawn in each (BGR uint8, see
     :func:`nighttrack.stage_tiles.fill_strip`). The stages run on this region again (the tracker's own
-    tensors are not kept)."""
-    from nighttrack.stage_tiles import fill_strip, stage_crops, tracker_region
+    tensors are not kept). ``layout``: a dict kept over a run; the first call stores the tile size in it
+    and later calls reuse it, so every annotated frame of a video has the same size (a frame-level
+    tracker's window changes shape with the box)."""
+    from nighttrack.stage_tiles import fill_strip, stage_crops, tile_size, tracker_region
 
     crop, (ox, oy, scale) = tracker_region(frame, box, tracker)
     crops = stage_crops(crop, chain)
@@ -147,8 +149,10 @@ def stage_strip(frame, box, chain, tracker=None, width=None, max_height=None):
         x, y, w, h = (float(v) for v in box)
         in_crop = ((x - ox) * scale, (y - oy) * scale, w * scale, h * scale)
     height, fwidth = frame.shape[:2]
-    limit = max_height or round(height * STRIP_HEIGHT_SHARE)
-    return fill_strip(crops, width or fwidth, limit, in_crop, BOX_COLOUR)
+    width, limit = width or fwidth, max_height or round(height * STRIP_HEIGHT_SHARE)
+    layout = {} if layout is None else layout
+    tile = layout.setdefault("tile", tile_size(crop.shape, len(crops), width, limit))
+    return fill_strip(crops, width, limit, in_crop, BOX_COLOUR, tile=tile)
 
 
 def enhanced_view(frame, chain, device="cpu", size: int = VIEW_SIZE):
@@ -268,6 +272,7 @@ def run(args: argparse.Namespace) -> int:
     boxes_path = args.boxes or default_boxes_path(args.out, args.results, source_label(args.source))
     writer = AnnotatedWriter(args.out, args.fps) if args.out else None
     watch = LowScoreWatch(args.low_score, args.low_score_frames)
+    layout: dict = {}  # the stage strip's tile size, fixed by the first frame
     rows: list[tuple[float, float, float, float]] = []
     box, score, fps, started = None, 1.0, 0.0, False
     seconds, tracked, unreadable = 0.0, 0, 0
@@ -301,7 +306,7 @@ def run(args: argparse.Namespace) -> int:
             rows.append(box)
             if writer is not None:
                 view = enhanced_view(frame, chain, spec.device) if args.view == "enhanced" else frame
-                strip = stage_strip(frame, box, chain, tracker) if args.show_stages else None
+                strip = stage_strip(frame, box, chain, tracker, layout=layout) if args.show_stages else None
                 writer.write(annotate(view, box, score, fps, strip, name))
         ok = True
     finally:

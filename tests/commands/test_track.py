@@ -272,3 +272,26 @@ def test_stage_strip_handles_nchw_contiguous_stage_outputs():
     raw = strip[LABEL_HEIGHT:, :side].astype(float)  # below the labels
     half = strip[LABEL_HEIGHT:, side + GAP :].astype(float)
     assert abs(half.mean() - raw.mean() / 2) < 3
+
+
+def test_show_stages_video_of_a_frame_level_tracker_keeps_one_frame_size(tmp_path, capsys):
+    """A CF tracker's window changes shape with its box: the strip's tiles keep the first frame's size,
+    so every frame of the video is written (a video needs one size)."""
+    if not hasattr(cv2, "TrackerCSRT_Params"):
+        pytest.skip("OpenCV without the contrib tracking module")
+    from nighttrack.commands.track import stage_strip
+    from nighttrack.pipeline import RunSpec
+
+    tracker = RunSpec(tracker="csrt", enhancer="gamma").build_tracker()
+    frame = np.random.default_rng(2).integers(0, 60, (120, 160, 3), dtype=np.uint8)
+    layout: dict = {}
+    tall = stage_strip(frame, (60, 20, 10, 60), tracker.preprocess, tracker, layout=layout)
+    wide = stage_strip(frame, (20, 50, 90, 10), tracker.preprocess, tracker, layout=layout)
+    assert tall.shape == wide.shape and layout["tile"][1] > layout["tile"][0]
+    video = _video(tmp_path / "in.mp4")
+    out = tmp_path / "out.mp4"
+    argv = ["track", str(video), "--init", "4,6,10,10", "--tracker", "csrt", "--enhancer", "gamma",
+            "--show-stages", "--out", str(out), "--no-progress"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr().err
+    frames = _frames(out)
+    assert len(frames) == N and len({f.shape for f in frames}) == 1 and frames[0].shape[0] > 48
