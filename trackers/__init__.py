@@ -1,5 +1,6 @@
-"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow), SiamCAR, SiamBAN, SiamGAT and SiamMask,
-plus ``identity``.
+"""Siamese trackers: SiamRPN++ (alex, mobilev2, r50, alex-narrow), SiamCAR, SiamBAN, SiamGAT and SiamMask;
+correlation-filter trackers from OpenCV contrib (``csrt``, ``kcf``, ``mosse``: frame level, no weights,
+:mod:`nighttrack.trackers.cf`); plus ``identity``.
 
 Public API::
 
@@ -32,7 +33,9 @@ def build_tracker(
     preset: str | None = None,
     **hyper: Any,
 ) -> Any:
-    """Build a tracker by registered name (``siamrpnpp``, ``siamcar``, ``siamgat``, ``identity``).
+    """Build a tracker by registered name (``siamrpnpp``, ``siamcar``, ``siamgat``, ``csrt``, ``kcf``,
+    ``mosse``, ``identity``; a correlation-filter tracker takes only ``preprocess``, ``device`` and its
+    options as ``hyper``).
 
     Args:
         name: tracker family.
