@@ -36,7 +36,8 @@ VIEW_SIZE = 960
 STRIP_HEIGHT_SHARE = 2 / 3
 #: Defaults of the low-score warning: a score under LOW_SCORE for LOW_SCORE_FRAMES frames in a row. On
 #: the real night sequence person11 a CSRT that follows the person scores 0.12-0.35 after frame 20 (its
-#: appearance score against the first frame), a KCF that lost him 0.00-0.05 for over 100 frames.
+#: appearance score against the first frame), a KCF that lost him 0.00-0.05 for over 100 frames; with
+#: DCE++ CSRT dipped under 0.1 for 30 frames once while still on him: the warning is a hint.
 LOW_SCORE = 0.1
 LOW_SCORE_FRAMES = 30
 
