@@ -20,7 +20,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sequence", default=None, help="sequence of the strip (default: the first)")
     p.add_argument("--sequences", nargs="+", default=None, help="score only these sequences")
     p.add_argument("--frame", type=int, default=30, help="frame index of the strip (default 30)")
-    p.add_argument("--rule", default="pysot", help="OPE rule set (default pysot)")
+    from .names import DEFAULT_RULE, rule_names
+
+    p.add_argument(
+        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
+    )
 
 
 def readme_figure(curves: list[tuple[str, object]], strip, thresholds, benchmark: str, caption: str):

@@ -55,7 +55,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="process pool (default), serial, or a dask.distributed cluster")  # fmt: skip
     r.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
     r.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
-    r.add_argument("--rule", default="pysot", help="OPE rule set (default pysot)")
+    from .names import DEFAULT_RULE, rule_names
+
+    r.add_argument(
+        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
+    )
     r.add_argument("--bootstrap", type=int, default=10_000, metavar="N",
                    help="bootstrap resamples for the Δ intervals (default 10000; 0 = off)")  # fmt: skip
     r.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")

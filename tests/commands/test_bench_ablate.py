@@ -244,7 +244,10 @@ def test_ablate_rows_and_bench_of_a_correlation_filter_tracker(tmp_path, capsys)
     assert main(argv) == 0, capsys.readouterr().err
     record = json.loads((res / "ablation" / "toybench" / "kcf+gamma" / "ablation.json").read_text())
     assert [r["key"] for r in record["rows"]] == ["raw", "base", "full"]  # the baseline always; no day
-    assert record["rows"][2]["run"] == "kcf+gamma+cgd" and record["rows"][0]["ds_ci"] is not None
+    # config=tiny is not CGD's default: the run with the denoiser carries the options' digest
+    assert (
+        record["rows"][2]["run"].startswith("kcf+gamma+cgd_opts-") and record["rows"][0]["ds_ci"] is not None
+    )
     assert not (res / "toybench-day").exists()
     capsys.readouterr()
     out = tmp_path / "bench.json"

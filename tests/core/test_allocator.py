@@ -65,7 +65,7 @@ def test_glibc_accepts_the_values():
 def test_a_pool_worker_sets_it_and_a_library_caller_keeps_its_own(fake):
     from nighttrack import executors
 
-    executors._set_threads(1)  # the serial executor runs in the caller's process: left alone
+    executors.set_threads(1)  # the serial executor runs in the caller's process: left alone
     assert fake.calls == []
     handler = signal.getsignal(signal.SIGINT)
     try:
