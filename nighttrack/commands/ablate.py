@@ -356,6 +356,10 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(max(1, args.threads))
     base = run_spec(args, denoiser="none")
     benchmarks = load_pooled(load_benchmark_arg(args), args.pool or [], args.skip_bad)
+    from nighttrack.paths import check_not_input
+
+    for b in benchmarks:
+        check_not_input(b.root, args.results, "--results")  # results never land inside a dataset
     names = [b.name for b in benchmarks]
     if args.sequences:
         from .run_options import select_sequences

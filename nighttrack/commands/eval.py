@@ -170,6 +170,9 @@ def run(args: argparse.Namespace) -> int:
         check_name(args.name, "--name")  # a folder of the results layout: before any work
     spec = run_spec(args)
     benchmark = load_benchmark_arg(args)
+    from nighttrack.paths import check_not_input
+
+    check_not_input(benchmark.root, args.results, "--results")  # results never land inside the dataset
     if args.sequences:
         benchmark = replace(benchmark, sequences=select_sequences(benchmark, args.sequences))
     tracker = spec.build_tracker()  # bad names and weights fail here, before any work

@@ -101,7 +101,9 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from nighttrack.denoisers.train import train
+    from nighttrack.paths import check_not_input
 
+    check_not_input(args.data, args.out, "--out")  # checkpoints never land inside the training data
     torch.set_num_threads(args.threads)
     features = None
     if args.feature_tracker:

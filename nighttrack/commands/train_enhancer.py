@@ -60,6 +60,9 @@ def run(args: argparse.Namespace) -> int:
     if cfg.model != args.model:
         raise ConfigError(f"preset '{preset}' trains {cfg.model}, not {args.model}")
     out = Path(args.out)
+    from nighttrack.paths import check_not_input
+
+    check_not_input(args.images, out, "--out")  # checkpoints never land inside the training images
     out.mkdir(parents=True, exist_ok=True)
     if Path(sys.argv[0]).name in ("nighttrack", "__main__.py"):  # the command line, not a test calling main()
         command = "nighttrack " + " ".join(shlex.quote(a) for a in sys.argv[1:])

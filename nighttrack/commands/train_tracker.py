@@ -110,8 +110,11 @@ def load_training_sequences(paths: Iterable[str | Path], skip_bad: bool = True) 
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from nighttrack.paths import check_not_input
     from nighttrack.trackers.train import train
 
+    for data in args.data:
+        check_not_input(data, args.out, "--out")  # checkpoints never land inside the training data
     torch.set_num_threads(max(1, args.threads))
     sequences = load_training_sequences(args.data)
     final = train(

@@ -58,3 +58,13 @@ def test_eval_name_that_is_not_one_file_name_is_a_one_line_error(tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--name" in err[0] and "not usable as a file name" in err[0]
     assert not results.exists() and not (tmp_path / "deep" / "toybench").exists()
+
+
+def test_results_inside_the_benchmark_folder_are_refused(tmp_path, capsys):
+    bench = make_benchmark(tmp_path / "data", sequences=1, frames=4)
+    before = sorted(p.relative_to(bench) for p in bench.rglob("*"))
+    argv = ["eval", "--tracker", "identity", "--benchmark", str(bench), "--results", str(bench / "res")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--results" in err[0] and "inputs are never overwritten" in err[0]
+    assert sorted(p.relative_to(bench) for p in bench.rglob("*")) == before
