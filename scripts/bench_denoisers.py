@@ -34,12 +34,10 @@ Usage: ``.venv/bin/python scripts/bench_denoisers.py [--runs 5] [--sizes 127,255
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import torch
 
-from nighttrack.timing import interleaved_ms
+from nighttrack.timing import interleaved_ms, median_ms
 
 
 def gemm_gflops(dtype: torch.dtype = torch.float32, n: int = 1024, runs: int = 7) -> float:
@@ -47,14 +45,7 @@ def gemm_gflops(dtype: torch.dtype = torch.float32, n: int = 1024, runs: int = 7
     per second, median of ``runs`` after a warm-up (GFLOP/s, at the current torch thread count)."""
     a = torch.rand(n, n).to(dtype)
     b = torch.rand(n, n).to(dtype)
-    for _ in range(2):
-        torch.mm(a, b)
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        torch.mm(a, b)
-        times.append(time.perf_counter() - t)
-    return 2 * n**3 / statistics.median(times) / 1e9
+    return 2 * n**3 / (median_ms(lambda: torch.mm(a, b), runs, warmup=2) / 1e3) / 1e9
 
 
 def int8_gemm_gops(n: int = 1024, runs: int = 7) -> float:
@@ -89,14 +80,7 @@ def int8_gemm_gops(n: int = 1024, runs: int = 7) -> float:
         "a": rng.integers(0, 255, (n, n), dtype=np.uint8),
         "b": rng.integers(-127, 127, (n, n), dtype=np.int8),
     }
-    for _ in range(2):
-        sess.run(None, feeds)
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        sess.run(None, feeds)
-        times.append(time.perf_counter() - t)
-    return 2 * n**3 / statistics.median(times) / 1e9
+    return 2 * n**3 / (median_ms(lambda: sess.run(None, feeds), runs, warmup=2) / 1e3) / 1e9
 
 
 def onnx_stages(stage, calib: int, seed: int) -> dict:

@@ -35,9 +35,11 @@ def _txt_outside(tmp_path, results):
 
 
 @pytest.mark.parametrize(
-    "extra", [["--prefix", "../../"], ["--prefix", "/tmp/"], ["--name", "../.."], ["--name", "/tmp/VICTIM"]]
+    "extra", [["--prefix", "../../"], ["--prefix", "ABS/"], ["--name", "../.."], ["--name", "ABS/VICTIM"]]
 )
 def test_import_names_that_are_not_one_file_name_are_refused(tmp_path, capsys, extra):
+    # an absolute name points inside tmp_path, so a regression cannot write outside the test's folder
+    extra = [v.replace("ABS", str(tmp_path / "abs")) for v in extra]
     root, src, results = _setup(tmp_path)
     if extra[0] == "--name":
         src = src / "SiamA"  # --name needs one run

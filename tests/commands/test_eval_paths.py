@@ -49,8 +49,9 @@ def test_hostile_pysot_keys_are_refused_or_skipped_never_written(tmp_path, capsy
     assert (tmp_path / "VICTIM.txt").read_text() == "precious\n"
 
 
-@pytest.mark.parametrize("name", ["../..", "../../../elsewhere", "/tmp/nighttrack-victim-run"])
+@pytest.mark.parametrize("name", ["../..", "../../../elsewhere", "ABS/victim-run"])
 def test_eval_name_that_is_not_one_file_name_is_a_one_line_error(tmp_path, capsys, name):
+    name = name.replace("ABS", str(tmp_path / "abs"))  # absolute, but inside the test's folder
     bench = make_benchmark(tmp_path, sequences=1, frames=3)
     results = tmp_path / "deep" / "res"
     argv = ["eval", "--tracker", "identity", "--benchmark", str(bench), "--results", str(results)]
