@@ -24,18 +24,19 @@ def _sync() -> Callable[[], None] | None:
     return None
 
 
-def interleaved_clocks_ms(
+def interleaved_rounds_ms(
     fns: Mapping[Any, Callable[[], Any]],
     repeats: int,
     warmup: int = 1,
     clocks: tuple[Clock, ...] = (time.perf_counter,),
-) -> dict[Any, tuple[float, ...]]:
-    """Median milliseconds per call of each function on each clock, the calls interleaved.
+) -> dict[Any, list[tuple[float, ...]]]:
+    """Milliseconds of every timed call of each function on each clock, the calls interleaved.
 
     One round calls each function once, in turn, so that a load drifting on a shared machine hits them
     all alike (timed one block after the other, the parts of a chain can add up to more, or less, than
     the chain). Every clock reads the same calls: ``(time.perf_counter, time.process_time)`` gives the
-    wall and the process CPU time of each call.
+    wall and the process CPU time of each call. Round ``i`` of two functions is a pair: the median of
+    the per-round ratios is robust to a load that changes between rounds.
 
     Args:
         fns: name -> a function of no arguments.
@@ -44,13 +45,13 @@ def interleaved_clocks_ms(
         clocks: seconds; e.g. ``time.perf_counter`` (wall), ``time.thread_time`` (this thread's CPU).
 
     Returns:
-        name -> one median per clock, in the order of ``clocks``.
+        name -> one tuple per round, one value per clock in the order of ``clocks``.
     """
     sync = _sync()
     for fn in fns.values():
         for _ in range(warmup):
             fn()
-    times: dict[Any, list[list[float]]] = {name: [[] for _ in clocks] for name in fns}
+    times: dict[Any, list[tuple[float, ...]]] = {name: [] for name in fns}
     for _ in range(max(1, repeats)):
         for name, fn in fns.items():
             if sync:
@@ -59,9 +60,28 @@ def interleaved_clocks_ms(
             fn()
             if sync:
                 sync()
-            for t, clock, tic in zip(times[name], clocks, tics):
-                t.append((clock() - tic) * 1000.0)
-    return {name: tuple(statistics.median(t) for t in ts) for name, ts in times.items()}
+            times[name].append(tuple((clock() - tic) * 1000.0 for clock, tic in zip(clocks, tics)))
+    return times
+
+
+def interleaved_clocks_ms(
+    fns: Mapping[Any, Callable[[], Any]],
+    repeats: int,
+    warmup: int = 1,
+    clocks: tuple[Clock, ...] = (time.perf_counter,),
+) -> dict[Any, tuple[float, ...]]:
+    """Median milliseconds per call of each function on each clock, the calls interleaved
+    (:func:`interleaved_rounds_ms`): name -> one median per clock, in the order of ``clocks``."""
+    rounds = interleaved_rounds_ms(fns, repeats, warmup, clocks)
+    return {name: tuple(statistics.median(col) for col in zip(*rs)) for name, rs in rounds.items()}
+
+
+def median_ratio(
+    reference: list[tuple[float, ...]], candidate: list[tuple[float, ...]], clock: int = 0
+) -> float:
+    """The median over rounds of reference / candidate time (> 1: the candidate is faster), from two
+    functions' rounds of :func:`interleaved_rounds_ms`, on clock number ``clock``."""
+    return statistics.median(r[clock] / max(c[clock], 1e-9) for r, c in zip(reference, candidate))
 
 
 def interleaved_ms(

@@ -50,6 +50,11 @@ log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .bench_parts import parts_help
+
+    parser.add_argument(
+        "--part", nargs=argparse.REMAINDER, default=None, metavar="NAME [OPTIONS]", help=parts_help()
+    )
     add_chain_arguments(parser)
     add_benchmark_argument(parser)
     parser.add_argument("--sequence", default=None, help="sequence for the tracker timings (default: first)")
@@ -67,6 +72,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="also time precisions emulated on this CPU (bf16 without AMX / AVX-512 BF16: ~20x slower "
         "than fp32), with fewer calls",
+    )
+    # what the chain timing's options default to, so that one given with --part is named, not ignored
+    parser.set_defaults(
+        _chain_defaults={a.dest: a.default for a in parser._actions if a.dest not in ("help", "part")}
     )
 
 
@@ -656,7 +665,31 @@ def format_int8(r: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def run_part(args: argparse.Namespace) -> int:
+    """``bench --part NAME [OPTIONS]``: one part against its reference (:mod:`.bench_parts`)."""
+    from nighttrack.errors import InputContractError
+
+    from .bench_parts import PARTS
+    from .bench_parts import run_part as run_one
+
+    if not args.part:
+        raise InputContractError(f"bench --part: name a part: {', '.join(PARTS)}")
+    given = [
+        dest for dest, default in args._chain_defaults.items() if getattr(args, dest, default) != default
+    ]
+    if given:
+        flag = "--" + given[0].replace("_", "-")
+        raise InputContractError(
+            f"bench: {flag} is an option of the chain timing, not of --part; give the part's options after "
+            f"its name (nighttrack bench --part {args.part[0]} --help)"
+        )
+    run_one(args.part[0], args.part[1:])
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.part is not None:
+        return run_part(args)
     import torch
 
     from nighttrack.executors import set_threads

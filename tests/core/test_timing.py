@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from nighttrack.timing import interleaved_ms, median_ms
+from nighttrack.timing import interleaved_ms, interleaved_rounds_ms, median_ms, median_ratio
 
 
 class FakeClock:
@@ -38,3 +38,13 @@ def test_interleaved_ms_calls_each_function_once_per_round():
     out = interleaved_ms(fns, 3, warmup=0, clock=clock)
     assert order == ["a", "b"] * 3
     assert abs(out["a"] - 1.0) < 1e-9 and abs(out["b"] - 4.0) < 1e-9
+
+
+def test_interleaved_rounds_pair_the_calls_and_median_ratio_reads_them():
+    clock = FakeClock()
+    costs = {"ref": iter([4.0, 40.0, 6.0]), "new": iter([2.0, 10.0, 2.0])}
+    fns = {name: (lambda it=it: clock.spend(next(it))) for name, it in costs.items()}
+    rounds = interleaved_rounds_ms(fns, 3, warmup=0, clocks=(clock, clock))
+    assert [round(r[0], 6) for r in rounds["ref"]] == [4.0, 40.0, 6.0] and len(rounds["ref"][1]) == 2
+    # per-round ratios 2, 4, 3: median 3 (the ratio of the medians would be 6 / 2 = 3 too, but not in general)
+    assert abs(median_ratio(rounds["ref"], rounds["new"]) - 3.0) < 1e-9
