@@ -40,6 +40,7 @@ from typing import Any
 
 from nighttrack.timing import median_ms
 
+from .bench_parts import machine_info
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 from .run_options import THREADS
 
@@ -91,29 +92,6 @@ def crop_sizes(tracker: Any, template: int | None, search: int | None) -> tuple[
 
 #: Emulated precisions are timed with this share of the calls and frames (they are ~20x slower).
 EMULATED_SHARE = 5
-
-
-def machine_info(device: str) -> dict[str, Any]:
-    """The bench header's facts: CPU model, vendor, capability label (``AVX2``, ``AVX-512``, ``AMX``),
-    torch's capability, native bf16, cores / logical CPUs, torch threads, and the GPU name on CUDA."""
-    import torch
-
-    from nighttrack.precision import cpu_info
-
-    info = cpu_info()
-    out: dict[str, Any] = {
-        "cpu_model": info.model,
-        "vendor": info.vendor,
-        "capability": info.label,
-        "torch_capability": info.capability,
-        "native_bf16": info.native_bf16,
-        "cores": info.cores,
-        "logical_cpus": info.threads,
-        "torch_threads": torch.get_num_threads(),
-    }
-    if torch.device(device).type == "cuda" and torch.cuda.is_available():
-        out["gpu"] = torch.cuda.get_device_name(torch.device(device))
-    return out
 
 
 def time_precisions(

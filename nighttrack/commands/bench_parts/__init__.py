@@ -106,8 +106,6 @@ def run_part(name: str, argv: Sequence[str]) -> dict[str, Any]:
     from nighttrack.executors import set_threads
     from nighttrack.io import atomic_write_json
 
-    from ..bench import machine_info
-
     module = part_module(name)
     args = part_parser(name).parse_args(list(argv))
     check_positive(args, "repeats", "threads")
@@ -122,6 +120,29 @@ def run_part(name: str, argv: Sequence[str]) -> dict[str, Any]:
         atomic_write_json(args.json, result)
         print(f"wrote {args.json}")
     return result
+
+
+def machine_info(device: str) -> dict[str, Any]:
+    """The bench header's facts: CPU model, vendor, capability label (``AVX2``, ``AVX-512``, ``AMX``),
+    torch's capability, native bf16, cores / logical CPUs, torch threads, and the GPU name on CUDA."""
+    import torch
+
+    from nighttrack.precision import cpu_info
+
+    info = cpu_info()
+    out: dict[str, Any] = {
+        "cpu_model": info.model,
+        "vendor": info.vendor,
+        "capability": info.label,
+        "torch_capability": info.capability,
+        "native_bf16": info.native_bf16,
+        "cores": info.cores,
+        "logical_cpus": info.threads,
+        "torch_threads": torch.get_num_threads(),
+    }
+    if torch.device(device).type == "cuda" and torch.cuda.is_available():
+        out["gpu"] = torch.cuda.get_device_name(torch.device(device))
+    return out
 
 
 def machine_header(machine: dict[str, Any]) -> str:
