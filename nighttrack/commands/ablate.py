@@ -29,6 +29,7 @@ from .chain_options import (
     parse_options,
     run_spec,
 )
+from .report import wrote_line
 from .run_options import add_run_arguments, check_run_arguments, run_on_benchmark
 
 HELP = "run the chains of the paper's ablation (day, raw, baseline, MKCR only, NRTC only, full CGD)"
@@ -391,7 +392,7 @@ def run(args: argparse.Namespace) -> int:
     base_row = next(r for r in rows if r.key == BASELINE)
     skip = bool(args.skip_bad or args.sequences)
     per_benchmark: list[dict] = []
-    files: list[Path] = []
+    written: list[tuple[Path, list[Path]]] = []
     for benchmark, day in zip(benchmarks, days):
         evals = {}
         for row in rows:
@@ -407,7 +408,7 @@ def run(args: argparse.Namespace) -> int:
             "day_benchmark": day.name if with_day else None,
             "sequences": len(benchmark),
         }
-        files += _write_tables(rows, evals, args, out, record)
+        written.append((out, _write_tables(rows, evals, args, out, record)))
     if args.pool:
         name = "+".join(names)
         pooled = {r.ident: pool_evals([ev[r.ident] for ev in per_benchmark], name, names) for r in rows}
@@ -418,7 +419,7 @@ def run(args: argparse.Namespace) -> int:
             "day_benchmark": "+".join(d.name for d in days) if with_day else None,
             "sequences": sum(len(b) for b in benchmarks),
         }
-        files += _write_tables(rows, pooled, args, out, record)
-    for path in files:
-        print(f"wrote {path}")
+        written.append((out, _write_tables(rows, pooled, args, out, record)))
+    for folder, paths in written:
+        print(wrote_line(folder, paths))  # one line per folder, as eval and report print
     return 0

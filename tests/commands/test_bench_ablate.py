@@ -106,6 +106,8 @@ def test_ablate_runs_the_chains_and_writes_the_table(tmp_path, capsys, caplog):
     assert r"\begin{tabular}" in (out / "ablation.tex").read_text()
     assert "Δp %" in captured.out and "CGD: MKCR only" in captured.out and "raw night" in captured.out
     assert list((out / "plots").glob("*.png"))
+    wrote = [line for line in captured.out.splitlines() if line.startswith("wrote ")]
+    assert len(wrote) == 1 and f"files to {out}: " in wrote[0]  # one line for the folder, not per file
     # a rerun reuses every result
     assert main([*argv, "--no-plots"]) == 0
     assert captured.out.count("1 run, 0 already done") == 5
