@@ -38,6 +38,10 @@ def source_kind(source: str) -> str:
         return "folder"
     if path.is_file():
         return "video"
+    if path.exists():  # a FIFO or a device: OpenCV would block on it or read forever
+        from nighttrack.io import check_input_file
+
+        check_input_file(path, "video source")
     raise MissingDataError(f"{source}: no such video file, image folder, camera index or stream URL")
 
 

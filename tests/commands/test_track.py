@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import os
+
 import cv2
 import numpy as np
 import pytest
 
 from nighttrack.cli import main
 from nighttrack.commands.frame_sources import open_source, parse_init, source_kind
-from nighttrack.errors import InputContractError, MissingDataError
+from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 from nighttrack.stage_tiles import GAP, LABEL_HEIGHT, MIN_TILE
 from tests.core.runner_fixtures import render, square_box
 
@@ -237,6 +239,9 @@ def test_sources_and_init_parsing(tmp_path):
     assert source_kind(str(_folder(tmp_path / "f", n=3))) == "folder"
     with pytest.raises(MissingDataError):
         source_kind(str(tmp_path / "nothing"))
+    os.mkfifo(tmp_path / "pipe")  # would block OpenCV: refused as a FIFO, named
+    with pytest.raises(DataFormatError, match=r"pipe: video source is a FIFO"):
+        source_kind(str(tmp_path / "pipe"))
     frames = list(open_source(tmp_path / "f"))
     assert [i for i, _, _ in frames] == [0, 1, 2] and frames[1][1].shape == (48, 64, 3)
     assert parse_init(" 1, 2.5, 3, 4 ") == (1.0, 2.5, 3.0, 4.0)
