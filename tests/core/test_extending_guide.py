@@ -1,6 +1,6 @@
-"""docs/extending.md, verified: its worked enhancer, denoiser, tracker and benchmark format are added as
-the guide says (its code blocks, verbatim, as modules and table rows) and pass the generated
-family-table tests; its worked rule set scores a run in ``eval`` and ``report``.
+"""docs/extending.md, verified: its worked enhancer, denoiser, tracker, benchmark format and bench part
+are added as the guide says (its code blocks, verbatim, as modules and table rows) and pass the
+generated family-table and bench-part tests; its worked rule set scores a run in ``eval`` and ``report``.
 
 Each block starts with a comment naming its file (``# enhancers/logcurve.py``) or its row
 (``# enhancers/family.py, one row``). The modules are loaded from a temporary folder under the names
@@ -186,3 +186,20 @@ def test_the_guides_python_blocks_have_no_undefined_names():
             input=code, capture_output=True, text=True, check=False,
         )  # fmt: skip
         assert result.returncode == 0, f"docs/extending.md, block {title}: {result.stdout}"
+
+
+def test_the_guides_bench_part_passes_the_generated_tests(tmp_path, monkeypatch, capsys):
+    from nighttrack.commands import bench_parts
+    from tests.commands import test_bench_parts as generated_parts
+
+    blocks = _blocks()
+    path = tmp_path / "gamma_lut.py"
+    path.write_text(blocks["nighttrack/commands/bench_parts/gamma_lut.py"], encoding="utf-8")
+    _load("nighttrack.commands.bench_parts.gamma_lut", path, monkeypatch)
+    monkeypatch.setattr(bench_parts, "PARTS", dict(bench_parts.PARTS))  # restored after the test
+    exec(blocks["nighttrack/commands/bench_parts/__init__.py, one row"], vars(bench_parts))  # noqa: S102
+    assert "gamma-lut" in bench_parts.PARTS
+    generated_parts.test_every_part_has_help_a_parser_and_smoke_arguments("gamma-lut", capsys)
+    generated_parts.test_every_part_runs_on_its_smoke_arguments_and_writes_json("gamma-lut", tmp_path, capsys)
+    result = bench_parts.run_part("gamma-lut", ["--size", "16", "--repeats", "1", "--warmup", "0"])
+    assert result["max_diff_levels"] <= 1 and result["ratio"] > 0
