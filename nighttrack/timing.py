@@ -1,4 +1,4 @@
-"""The one timing helper of the speed benchmarks (``nighttrack bench`` and ``scripts/bench_*.py``).
+"""The one timing helper of the speed benchmarks (``nighttrack bench`` and its ``--part`` measurements).
 
 Speeds are medians of several timed calls after warm-up calls, never a single call; ratios are taken
 between functions timed in the same process, interleaved round by round (:func:`interleaved_ms`) so
