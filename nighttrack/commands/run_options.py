@@ -16,12 +16,31 @@ from .names import DEFAULT_RULE, rule_names
 THREADS = 1
 
 
-def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """Execution options shared with ``ablate``: results, resume, workers, executor."""
+def add_run_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    seed_flag: str = "--seed",
+    sequences: bool = True,
+    report: bool = True,
+    plots: bool = True,
+    workers_help: str = "worker processes (default 2; 1 = serial)",
+) -> argparse._ArgumentGroup:
+    """Execution options shared by ``eval``, ``ablate`` and ``study``: results, resume, workers, executor.
+
+    Args:
+        seed_flag: the flag of the per-sequence seed (``study light`` names it ``--run-seed``: its
+            ``--seed`` is the scene seed).
+        sequences: ``--sequences SEQ ...`` (run only these).
+        report, plots: ``--no-report``, ``--no-plots``.
+        workers_help: the help of ``--workers`` (a study says what else the workers do).
+
+    Returns:
+        The ``run`` group, for a command's own run options.
+    """
     g = parser.add_argument_group("run")
     g.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
     g.add_argument("--overwrite", action="store_true", help="run complete sequences again")
-    g.add_argument("--workers", type=int, default=2, help="worker processes (default 2; 1 = serial)")
+    g.add_argument("--workers", type=int, default=2, help=workers_help)
     g.add_argument(
         "--threads",
         type=int,
@@ -35,17 +54,36 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
         help="process pool (default), serial, or a dask.distributed cluster",
     )
     g.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
-    g.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
-    g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
+    g.add_argument(seed_flag, type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
+    if sequences:
+        g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
     g.add_argument(
         "--rule",
         default=DEFAULT_RULE,
         choices=rule_names(),
         help=f"OPE rule set of the report (default {DEFAULT_RULE})",
     )
-    g.add_argument("--no-report", action="store_true", help="only run; skip the report")
-    g.add_argument("--no-plots", action="store_true", help="report tables and JSON without the plots")
+    if report:
+        g.add_argument("--no-report", action="store_true", help="only run; skip the report")
+    if plots:
+        g.add_argument("--no-plots", action="store_true", help="report tables and JSON without the plots")
     g.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
+    return g
+
+
+def add_bootstrap_arguments(group: argparse._ArgumentGroup) -> None:
+    """``--bootstrap N`` and ``--bootstrap-seed`` of a study's paired bootstrap intervals."""
+    group.add_argument("--bootstrap", type=int, default=10_000, metavar="N",
+                       help="bootstrap resamples for the Δ intervals (default 10000; 0 = off)")  # fmt: skip
+    group.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+
+
+def check_bootstrap_arguments(args: argparse.Namespace) -> None:
+    """Refuse a negative ``--bootstrap``."""
+    from nighttrack.errors import InputContractError
+
+    if args.bootstrap < 0:
+        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
 
 
 def check_run_arguments(args: argparse.Namespace) -> None:

@@ -19,6 +19,12 @@ from pathlib import Path
 from typing import Any
 
 from .chain_options import add_chain_arguments, run_spec
+from .run_options import (
+    add_bootstrap_arguments,
+    add_run_arguments,
+    check_bootstrap_arguments,
+    run_on_benchmark,
+)
 
 #: Size (inches) of the light-level figure: two plots side by side.
 LIGHT_FIGSIZE = (12.0, 4.5)
@@ -270,30 +276,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, default=0, help="scene seed, the same at every level (default 0)")
     g.add_argument("--data", type=Path, default=None,
                    help="generated levels (default $NIGHTTRACK_HOME/benchmarks/light-study)")  # fmt: skip
-    r = p.add_argument_group("run")
-    r.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
+    r = add_run_arguments(p, seed_flag="--run-seed", sequences=False, report=False,
+                          workers_help="worker processes, also for generating (default 2)")  # fmt: skip
     r.add_argument(
         "--out", type=Path, default=None, help="table/plot folder (default <results>/light_study/...)"
     )
-    r.add_argument("--overwrite", action="store_true", help="run complete sequences again")
-    r.add_argument("--workers", type=int, default=2, help="worker processes, also for generating (default 2)")
-    r.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
-    r.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
-                   help="process pool (default), serial, or a dask.distributed cluster")  # fmt: skip
-    r.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
-    r.add_argument(
-        "--run-seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)"
-    )
-    from .names import DEFAULT_RULE, rule_names
-
-    r.add_argument(
-        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
-    )
-    r.add_argument("--bootstrap", type=int, default=10_000, metavar="N",
-                   help="bootstrap resamples for the Δ intervals (default 10000; 0 = off)")  # fmt: skip
-    r.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
-    r.add_argument("--no-plots", action="store_true", help="table and JSON only")
-    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
+    add_bootstrap_arguments(r)
     p.set_defaults(_study_run=run_light)
     from . import study_headroom
 
@@ -310,13 +298,9 @@ def run_light(args: argparse.Namespace) -> int:
     import torch
 
     from nighttrack.benchmarks import evaluate_tracker, load_benchmark
-    from nighttrack.errors import InputContractError
     from nighttrack.io import atomic_write_json, atomic_write_text
 
-    from .run_options import run_on_benchmark
-
-    if args.bootstrap < 0:
-        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
+    check_bootstrap_arguments(args)
     levels = check_levels(args.levels if args.levels else default_levels())
     scenes = Scenes(args.scene_preset, args.sequences, args.frames, args.seed, parse_size(args.size))
     torch.set_num_threads(max(1, args.threads))

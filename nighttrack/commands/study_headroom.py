@@ -18,6 +18,12 @@ import shutil
 from pathlib import Path
 
 from .chain_options import add_chain_arguments, run_spec
+from .run_options import (
+    add_bootstrap_arguments,
+    add_run_arguments,
+    check_bootstrap_arguments,
+    run_on_benchmark,
+)
 
 HELP = "oracle decomposition of what a denoiser could give (clean, luma, chroma, coded, clean-camera)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -43,27 +49,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS), metavar="C",
         help=f"conditions to run (default all: {', '.join(CONDITIONS)}; night is always run)",
     )  # fmt: skip
-    r = p.add_argument_group("run")
-    r.add_argument("--results", default="results", type=Path, help="results folder (default ./results)")
+    r = add_run_arguments(p, sequences=False, report=False, plots=False,
+                          workers_help="worker processes, also for rendering (default 2)")  # fmt: skip
     r.add_argument(
         "--out", type=Path, default=None, help="table and frames (default <results>/headroom/BENCH)"
     )
-    r.add_argument("--overwrite", action="store_true", help="run complete sequences again")
-    r.add_argument("--workers", type=int, default=2, help="worker processes, also for rendering (default 2)")
-    r.add_argument("--threads", type=int, default=1, help="torch threads per worker (default 1)")
-    r.add_argument("--executor", choices=("process", "serial", "dask"), default="process",
-                   help="process pool (default), serial, or a dask.distributed cluster")  # fmt: skip
-    r.add_argument("--scheduler", default=None, help="dask scheduler address (default: a LocalCluster)")
-    r.add_argument("--seed", type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
-    from .names import DEFAULT_RULE, rule_names
-
-    r.add_argument(
-        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
-    )
-    r.add_argument("--bootstrap", type=int, default=10_000, metavar="N",
-                   help="bootstrap resamples for the Δ intervals (default 10000; 0 = off)")  # fmt: skip
-    r.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
-    r.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help="progress bar")
+    add_bootstrap_arguments(r)
 
 
 def condition_folder(bench: Path, frames: Path, condition: str, workers: int = 1) -> Path:
@@ -136,18 +127,15 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from nighttrack.benchmarks import evaluate_tracker, load_benchmark
-    from nighttrack.errors import InputContractError, MissingDataError
+    from nighttrack.errors import MissingDataError
     from nighttrack.io import atomic_write_json, atomic_write_text
-
-    from .run_options import run_on_benchmark
 
     bench = args.benchmark
     if not (bench / "synthdark.json").is_file():
         raise MissingDataError(
             f"{bench}/synthdark.json: not found (study headroom needs a SynthDark benchmark)"
         )
-    if args.bootstrap < 0:
-        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
+    check_bootstrap_arguments(args)
     torch.set_num_threads(max(1, args.threads))
     spec = run_spec(args)
     tracker = spec.build_tracker()  # bad names and weights fail here, before any rendering

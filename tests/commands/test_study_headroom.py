@@ -42,3 +42,35 @@ def test_study_headroom_needs_a_synthdark_benchmark(tmp_path, capsys):
     assert main(["study", "headroom", str(tmp_path), "--enhancer", "gamma"]) == 2
     err = capsys.readouterr().err
     assert "synthdark.json: not found" in err and len(err.strip().splitlines()) == 1
+
+
+#: The run options each study had before they came from run_options.add_run_arguments, with defaults.
+RUN_OPTIONS = {"--results": "results", "--overwrite": False, "--workers": 2, "--threads": 1,
+               "--executor": "process", "--scheduler": None, "--rule": "pysot", "--bootstrap": 10_000,
+               "--bootstrap-seed": 0, "--progress": None, "--out": None}  # fmt: skip
+STUDY_OPTIONS = {
+    "headroom": {**RUN_OPTIONS, "--seed": 0},
+    "light": {**RUN_OPTIONS, "--run-seed": 0, "--seed": 0, "--no-plots": False, "--sequences": None},
+}
+
+
+@pytest.mark.parametrize("study", STUDY_OPTIONS)
+def test_both_studies_keep_their_run_options_and_defaults(study, capsys):
+    import argparse
+
+    from nighttrack.commands import study as study_command
+    from nighttrack.commands.names import DEFAULT_RULE
+
+    with pytest.raises(SystemExit):
+        main(["study", study, "--help"])
+    text = capsys.readouterr().out
+    root = argparse.ArgumentParser()
+    study_command.add_arguments(root)
+    sub = next(a for a in root._actions if isinstance(a, argparse._SubParsersAction)).choices[study]
+    actions = {s: a for a in sub._actions for s in a.option_strings}
+    for flag, default in STUDY_OPTIONS[study].items():
+        assert flag in text and flag in actions, flag
+        expected = DEFAULT_RULE if flag == "--rule" else default
+        assert actions[flag].default == expected or str(actions[flag].default) == expected, flag
+    assert "--no-report" not in actions  # a study always writes its table
+    assert ("--no-plots" in actions) == (study == "light")  # headroom draws no plot
