@@ -35,6 +35,7 @@ from nighttrack.training import (
     load_training_state,
     save_training_state,
     set_generator_state,
+    stop_step,
 )
 from nighttrack.weights import save_state_dict
 
@@ -192,6 +193,7 @@ def train(
     resume: bool = True,
     progress: bool = False,
     max_steps: int | None = None,
+    device: str = "cpu",
 ) -> Path:
     """Train ``cfg.model`` on the images under ``images``; write checkpoints, log and weights to ``out``.
 
@@ -204,6 +206,7 @@ def train(
             run extended or cut short follows the same path).
         progress: show a tqdm progress bar.
         max_steps: stop after this many steps in this call (to split a run; resume continues it).
+        device: where the network trains (``cpu``, ``cuda``, ``cuda:1``); the crops are drawn on the CPU.
 
     Returns:
         The path of ``final.safetensors`` (written when the run reaches ``cfg.steps``), else of
@@ -215,6 +218,7 @@ def train(
     files = list_images(images)
     seed_everything(cfg.seed)
     model, loss_fn = build_model(cfg)
+    model, loss_fn = model.to(device), loss_fn.to(device)
     sampler = CropSampler(files, cfg.image_size, cfg.crop_size, cfg.seed)
     optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     ckpt = checkpoint_path(out)
@@ -237,7 +241,7 @@ def train(
     )
     fields = ["step", "loss", *LOSS_PARTS[cfg.model], "lr", "seconds"]
     csv = CSVLog(out / "log.csv", fields, resume_step=start if start else None)
-    end = cfg.steps if max_steps is None else min(cfg.steps, start + max_steps)
+    end = stop_step(start, cfg.steps, max_steps)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -247,7 +251,7 @@ def train(
     t0 = time.perf_counter()
     step = start
     for step in range(start, end):
-        x = sampler.batch(cfg.batch_size)
+        x = sampler.batch(cfg.batch_size).to(device)
         total, parts = _loss(model, loss_fn, x)
         if not torch.isfinite(total):
             raise InputContractError(

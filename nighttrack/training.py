@@ -10,6 +10,10 @@
   the layout the trainers wrote before (:func:`find_checkpoint` finds those files).
 * :class:`CSVLog`: one row per logged step, appended and flushed, so a killed run keeps its log; on resume
   rows after the checkpoint's step are dropped so the log has no duplicates.
+* Vocabulary: the hyperparameters every trainer shares have one name each (``steps``, ``batch_size``,
+  ``lr``, ``seed``, ``checkpoint_every``, ``log_every``, ``max_steps``); :data:`RENAMED_HYPERPARAMETERS`
+  maps the names some trainers used before, and :func:`rename_hyperparameters` reads a preset or a
+  checkpoint's configuration written with them. :func:`stop_step` is where ``max_steps`` ends a call.
 * Distributed: :func:`init_distributed` reads the ``torchrun`` environment (``RANK``, ``WORLD_SIZE``,
   ``LOCAL_RANK``) and starts the process group (gloo on CPU, nccl on CUDA).
 """
@@ -29,7 +33,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from .errors import CheckpointError
+from .errors import CheckpointError, ConfigError
 from .io import atomic_write_bytes
 
 log = logging.getLogger(__name__)
@@ -89,6 +93,46 @@ LEGACY_CHECKPOINTS = ("last.pt", "checkpoints/last.pt")
 CHECKPOINT_FORMAT = 2
 #: The keys of a checkpoint (every trainer writes all of them; ``None`` where a trainer has no such part).
 CHECKPOINT_KEYS = ("format", "step", "model", "optimizer", "scheduler", "rng", "data_rng", "config", "extra")
+
+
+#: Hyperparameter names of earlier versions -> the one name every trainer uses now. A preset, an
+#: override or a checkpoint's configuration with an old name still loads (translated, with a warning).
+RENAMED_HYPERPARAMETERS = {"iters": "steps", "ckpt_every": "checkpoint_every"}
+#: Log columns of earlier versions -> today's (a resumed run's ``log.csv`` keeps its old rows' values).
+RENAMED_LOG_FIELDS = {"sec_per_iter": "sec_per_step"}
+
+
+def rename_hyperparameters(values: Mapping[str, Any], source: str, warn: bool = True) -> dict[str, Any]:
+    """``values`` with the old names of :data:`RENAMED_HYPERPARAMETERS` replaced by today's.
+
+    Args:
+        values: a preset block, overrides or a checkpoint's configuration.
+        source: where they come from, first in messages (file and block, or ``"overrides"``).
+        warn: log a warning naming each old name (a file the user can update; not for checkpoints).
+
+    Raises:
+        ConfigError: a value given under both its old and its new name.
+    """
+    out = dict(values)
+    for old, new in RENAMED_HYPERPARAMETERS.items():
+        if old not in out:
+            continue
+        if new in out:
+            raise ConfigError(f"{source}: '{old}' is the old name of '{new}'; give only '{new}'")
+        if warn:
+            log.warning("%s: '%s' is now called '%s'", source, old, new)
+        out[new] = out.pop(old)
+    return out
+
+
+def stop_step(start: int, total: int, max_steps: int | None = None) -> int:
+    """The step a call of a trainer stops at: ``total``, or ``max_steps`` steps after ``start`` (the
+    step it resumed at) when that comes first; the run stays resumable from there."""
+    if max_steps is None:
+        return total
+    if max_steps < 1:
+        raise ConfigError(f"max_steps: expected >= 1, got {max_steps}")
+    return min(total, start + int(max_steps))
 
 
 def checkpoint_path(out: str | os.PathLike) -> Path:
@@ -169,7 +213,21 @@ def read_training_state(path: str | os.PathLike) -> dict[str, Any]:
         if config is None and ("preset" in extra or "model" in extra):
             config = {k: extra.pop(k) for k in ("preset", "model") if k in extra}
         state = {**state, "data_rng": data_rng, "config": config, "extra": extra}
-    return {key: state.get(key) for key in CHECKPOINT_KEYS} | {"extra": dict(state.get("extra") or {})}
+    out = {key: state.get(key) for key in CHECKPOINT_KEYS} | {"extra": dict(state.get("extra") or {})}
+    out["config"] = _renamed_config(out["config"], f"{path}: config")
+    return out
+
+
+def _renamed_config(config: Any, source: str) -> Any:
+    """A checkpoint's configuration in today's names: its top level and its nested blocks (``train``,
+    ``preset``) may hold hyperparameters under old names (:data:`RENAMED_HYPERPARAMETERS`)."""
+    if not isinstance(config, Mapping):
+        return config
+    config = rename_hyperparameters(config, source, warn=False)
+    for key, value in config.items():
+        if isinstance(value, Mapping):
+            config[key] = rename_hyperparameters(value, f"{source}.{key}", warn=False)
+    return config
 
 
 def load_training_state(
@@ -234,7 +292,8 @@ class CSVLog:
             with open(self.path, "w", newline="") as f:
                 w = csv.DictWriter(f, fieldnames=self.fields)
                 w.writeheader()
-                w.writerows({k: r.get(k, "") for k in self.fields} for r in rows)
+                old = {new: old for old, new in RENAMED_LOG_FIELDS.items()}
+                w.writerows({k: r.get(k, r.get(old.get(k, ""), "")) for k in self.fields} for r in rows)
         elif not self.path.exists() or resume_step is None:
             with open(self.path, "w", newline="") as f:
                 csv.DictWriter(f, fieldnames=self.fields).writeheader()

@@ -49,12 +49,12 @@ DCE_W=dce/night
 if [ "$SMOKE" = 1 ]; then
   SEQ=2; FRAMES=12; PAIRS=40; VALSEQ=2; VALFRAMES=10
   TRACK_SET=(--set epochs=1 --set warmup_epochs=0 --set pairs_per_epoch=32 --set batch_size=8)
-  DCE_SET=(--steps 4); CGD_SET=(--iters 4)
+  DCE_SET=(--steps 4); CGD_SET=(--steps 4)
 elif [ "$DEVICE" = cuda ]; then
   SEQ=48; FRAMES=80; PAIRS=2400; VALSEQ=12; VALFRAMES=40
   # 4x the pairs in bigger batches; DCE++ and CGD 4x the steps
   TRACK_SET=(--set epochs=10 --set warmup_epochs=1 --set batch_size=64 --set pairs_per_epoch=6400)
-  DCE_SET=(--steps 6000 --batch-size 16); CGD_SET=(--iters 6000)
+  DCE_SET=(--steps 6000 --batch-size 16); CGD_SET=(--steps 6000)
 else
   SEQ=48; FRAMES=80; PAIRS=2400; VALSEQ=12; VALFRAMES=40
   TRACK_SET=(--set epochs=5 --set warmup_epochs=1); DCE_SET=(); CGD_SET=()
@@ -76,7 +76,7 @@ fi
 # the daylight tracker
 if has "$STAGES" tracker; then
   $NT train tracker siamrpnpp --variant alex-narrow --data "$RUNS/sd-train-s101/day" --out "$RUNS/tracker-day" \
-    --config siamrpnpp-cpu --precision fp32 --seed 0 --device "$DEVICE" "${TRACK_SET[@]}" \
+    --preset siamrpnpp-cpu --precision fp32 --seed 0 --device "$DEVICE" "${TRACK_SET[@]}" \
     --checkpoint-every 25 --log-every 5
   TRACKER_W="$RUNS/tracker-day/model.safetensors"
 fi

@@ -37,6 +37,7 @@ from nighttrack.training import (
     load_training_state,
     save_training_state,
     set_generator_state,
+    stop_step,
 )
 from nighttrack.types import TrackSequence
 from nighttrack.weights import save_state_dict
@@ -158,12 +159,16 @@ def train(
     log_every: int = 10,
     half_weights: bool = True,
     family: str = "siamrpnpp",
+    resume: bool = True,
+    progress: bool = False,
 ) -> Path:
     """Train (or resume) a SiamRPN++ ``variant`` on ``sequences``; returns the final weights file.
 
     Writes into ``out_dir``: ``checkpoint.pt`` (resumable), ``log.csv``, ``config.json`` and, at the end,
     ``model.safetensors`` (a plain state_dict with the official keys, fp16 if ``half_weights``).
-    ``max_steps`` stops early (the run stays resumable).
+    ``max_steps``: stop after that many steps in this call (the run stays resumable; the same call
+    again continues it). ``resume``: continue from ``out_dir/checkpoint.pt`` when it exists (``False``:
+    start again). ``progress``: a tqdm progress bar. ``checkpoint_every``, ``log_every``: in steps.
     """
     from nighttrack.io import atomic_write_json
     from nighttrack.precision import precision_record
@@ -206,7 +211,7 @@ def train(
     run_config = {"family": family, "variant": variant, "config": config, "seed": seed,
                   "precision": precision, "train": dataclasses.asdict(cfg)}  # fmt: skip
     ckpt = checkpoint_path(out)
-    found = find_checkpoint(out)
+    found = find_checkpoint(out) if resume else None
     start = 0
     if found is not None:
         state = load_training_state(found, net, opt)
@@ -228,7 +233,12 @@ def train(
             },
         )
     csv = CSVLog(out / "log.csv", LOG_FIELDS, resume_step=start) if dist.is_main else None
-    stop = total if max_steps is None else min(total, max_steps)
+    stop = stop_step(start, total, max_steps)
+    bar = None
+    if progress and dist.is_main:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=start, desc=f"train {family}", unit="step", dynamic_ncols=True)
     model.train()
     t0, seen, skipped = time.perf_counter(), 0, 0
     step = start
@@ -297,6 +307,11 @@ def train(
             )
         if done % checkpoint_every == 0 or done == stop:
             _checkpoint(ckpt, done, net, opt, sampler, dist, run_config)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{float(loss.detach()):.4f}")
+    if bar is not None:
+        bar.close()
     final = out / "model.safetensors"
     if dist.is_main and stop == total:
         save_state_dict(net, final, half=half_weights)

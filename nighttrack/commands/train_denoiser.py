@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import argparse
 
-from nighttrack.precision import PRECISIONS
-
 HELP = "train CGDenoiser (and reference denoisers) on noisy/clean pairs"
 DESCRIPTION = __doc__
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .train_options import add_training_arguments
+
     parser.add_argument("name", choices=["cgd", "cgd-mkcr", "cgd-nrtc", "dncnn", "restormer"], help="network")
     parser.add_argument(
         "--data", required=True, help="pairs root (train/input_crops + train/target_crops, val/...)"
     )
-    parser.add_argument("--out", required=True, help="run folder (checkpoints, log.csv, model.safetensors)")
     parser.add_argument("--preset", default="cpu-small", help="training preset (official, cpu-small, smoke)")
     parser.add_argument(
         "--config", default=None, help="CGD configuration (official, small, tiny); default small"
@@ -28,13 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--variant", default="full", choices=["full", "mkcr", "nrtc"], help="CGD ablation variant"
     )
-    parser.add_argument("--iters", type=int, default=None, help="override the preset's iterations")
-    parser.add_argument(
-        "--precision", default=None, choices=PRECISIONS, help="autocast precision (default: the preset's)"
-    )
-    parser.add_argument("--seed", type=int, default=None, help="override the preset's seed")
-    parser.add_argument("--ckpt-every", type=int, default=None, help="checkpoint interval (iterations)")
-    parser.add_argument("--val-every", type=int, default=None, help="validation interval (iterations)")
+    parser.add_argument("--val-every", type=int, default=None, help="validation interval (steps)")
     parser.add_argument("--val-limit", type=int, default=0, help="validate on the first N val pairs (0: all)")
     parser.add_argument(
         "--feature-tracker",
@@ -87,12 +80,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="W",
         help="start from these inference weights (path or registered name, e.g. cgd/small): a fine-tune",
     )
-    parser.add_argument("--device", default="cpu", help="cpu or cuda")
-    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    parser.add_argument(
-        "--no-resume", action="store_true", help="start from scratch even if a checkpoint exists"
+    add_training_arguments(
+        parser,
+        out_help="run folder (checkpoint.pt, log.csv, train.json, model.safetensors)",
+        steps=True,
+        lr=True,
+        precision=True,
+        helps={"lr": "peak learning rate (default: the preset's)"},
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -102,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
 
     from nighttrack.denoisers.train import train
     from nighttrack.paths import check_not_input
+
+    from .train_options import given
 
     check_not_input(args.data, args.out, "--out")  # checkpoints never land inside the training data
     torch.set_num_threads(args.threads)
@@ -126,14 +123,12 @@ def run(args: argparse.Namespace) -> int:
         config=args.config,
         variant=args.variant,
         device=args.device,
-        resume=not args.no_resume,
+        resume=args.resume,
         val_limit=args.val_limit,
-        progress=not args.no_progress,
+        progress=args.progress is not False,
         command="nighttrack " + " ".join(sys.argv[1:]),
-        iters=args.iters,
-        precision=args.precision,
-        seed=args.seed,
-        ckpt_every=args.ckpt_every,
+        max_steps=args.max_steps,
+        **given(args, "steps", "lr", "precision", "seed", "checkpoint_every", "log_every"),
         val_every=args.val_every,
         feature_weight=args.feature_weight,
         resolution=args.resolution,
@@ -143,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         task_weight=args.task_weight,
     )
     last = result.get("last") or {}
-    print(f"trained {args.name}: {result['steps']} iterations; last {last}")
+    print(f"trained {args.name}: {result['steps']} steps; last {last}")
     if "weights" in result:
         print(f"inference weights: {result['weights']}")
     return 0

@@ -15,26 +15,24 @@ DESCRIPTION = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .train_options import add_training_arguments
+
     parser.add_argument("model", choices=["dce", "darklighter"], help="network to train")
     parser.add_argument("--images", required=True, help="folder of dark training images")
-    parser.add_argument("--out", required=True, help="output folder (checkpoints, log.csv, final weights)")
     parser.add_argument(
         "--preset", default=None, help="training preset (default: dce-cpu / darklighter-official)"
     )
-    parser.add_argument("--steps", type=int, default=None, help="total optimiser steps")
-    parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--crop-size", type=int, default=None, help="training crop side (pixels)")
     parser.add_argument(
         "--image-size", type=int, default=None, help="images are resized to this square at load"
     )
-    parser.add_argument("--lr", type=float, default=None)
-    parser.add_argument("--seed", type=int, default=None)
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    parser.add_argument(
-        "--no-resume", action="store_true", help="start again even if <out>/checkpoint.pt exists"
+    add_training_arguments(
+        parser,
+        out_help="output folder (checkpoints, log.csv, final weights)",
+        steps=True,
+        batch_size=True,
+        lr=True,
     )
-    parser.add_argument("--max-steps", type=int, default=None, help="stop after this many steps in this call")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -46,16 +44,15 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.errors import ConfigError
     from nighttrack.io import atomic_write_text
 
+    from .train_options import given
+
     torch.set_num_threads(max(1, args.threads))
     preset = args.preset or ("dce-cpu" if args.model == "dce" else "darklighter-official")
     cfg = load_train_config(
         preset,
-        steps=args.steps,
-        batch_size=args.batch_size,
         crop_size=args.crop_size,
         image_size=args.image_size,
-        lr=args.lr,
-        seed=args.seed,
+        **given(args, "steps", "batch_size", "lr", "seed", "checkpoint_every", "log_every"),
     )
     if cfg.model != args.model:
         raise ConfigError(f"preset '{preset}' trains {cfg.model}, not {args.model}")
@@ -71,9 +68,10 @@ def run(args: argparse.Namespace) -> int:
         cfg,
         args.images,
         out,
-        resume=not args.no_resume,
-        progress=not args.no_progress,
+        resume=args.resume,
+        progress=args.progress is not False,
         max_steps=args.max_steps,
+        device=args.device,
     )
     print(f"{cfg.model}: wrote {result}")
     return 0

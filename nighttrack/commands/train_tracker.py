@@ -7,8 +7,6 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nighttrack.precision import PRECISIONS
-
 if TYPE_CHECKING:
     from nighttrack.types import TrackSequence
 
@@ -22,6 +20,9 @@ DESCRIPTION = (
 )
 
 
+#: The shared flags that set a field of the training configuration (flag dest -> field).
+CONFIG_FLAGS = {"batch_size": "batch_size", "lr": "base_lr"}
+
 #: The variant each family trains by default (siamrpnpp: alex-narrow); the training config is its name.
 DEFAULT_VARIANT = {"siamcar": "r50", "siamban": "r50", "siamgat": "googlenet"}
 
@@ -30,6 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from nighttrack.trackers import trainable_trackers
 
     from .names import variants_help
+    from .train_options import add_renamed_flag, add_training_arguments
 
     parser.add_argument(
         "name",
@@ -43,12 +45,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--data", action="append", required=True, help="training sequences (repeatable)")
     parser.add_argument(
-        "--out", required=True, help="output folder (checkpoint.pt, log.csv, model.safetensors)"
-    )
-    parser.add_argument(
-        "--config",
+        "--preset",
         default=None,
-        help="training config in presets/train.yaml (default siamrpnpp-cpu / siamcar / siamban / siamgat)",
+        help="training configuration in presets/train.yaml (default siamrpnpp-cpu / siamcar / siamban / "
+        "siamgat)",
     )
     parser.add_argument(
         "--set",
@@ -57,16 +57,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override a training config field, e.g. --set batch_size=32 (repeatable)",
     )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--precision", choices=PRECISIONS, default="fp32", help="autocast precision (default fp32; auto too)"
-    )
-    parser.add_argument("--device", default="cpu")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    parser.add_argument("--max-steps", type=int, default=None, help="stop after this step (resumable)")
-    parser.add_argument("--checkpoint-every", type=int, default=50)
-    parser.add_argument("--log-every", type=int, default=10)
     parser.add_argument("--fp32-weights", action="store_true", help="store the final weights in fp32")
+    add_training_arguments(
+        parser,
+        out_help="output folder (checkpoint.pt, log.csv, model.safetensors)",
+        batch_size=True,
+        lr=True,
+        precision=True,
+        helps={  # pysot's configs hold no seed, precision or intervals: trackers.train.train's defaults
+            "seed": "run seed (default 0)",
+            "lr": "base_lr of the schedule, after the warm-up (default: the preset's)",
+            "precision": "autocast precision (default fp32; auto too)",
+            "checkpoint_every": "steps between checkpoints (default 50)",
+            "log_every": "steps between log.csv rows (default 10)",
+        },
+    )
+    add_renamed_flag(parser, "--config", "--preset")
 
 
 def _overrides(items: list[str]) -> dict[str, object]:
@@ -110,27 +116,35 @@ def load_training_sequences(paths: Iterable[str | Path], skip_bad: bool = True) 
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from nighttrack.errors import ConfigError
     from nighttrack.paths import check_not_input
     from nighttrack.trackers.train import train
+
+    from .train_options import given
 
     for data in args.data:
         check_not_input(data, args.out, "--out")  # checkpoints never land inside the training data
     torch.set_num_threads(max(1, args.threads))
+    overrides = _overrides(args.set)
+    for flag, key in CONFIG_FLAGS.items():
+        if getattr(args, flag) is not None:
+            if key in overrides:
+                raise ConfigError(f"--{flag.replace('_', '-')} and --set {key}=... both given; give one")
+            overrides[key] = getattr(args, flag)
     sequences = load_training_sequences(args.data)
     final = train(
         sequences,
         args.out,
         variant=args.variant or DEFAULT_VARIANT.get(args.name, "alex-narrow"),
-        config=args.config or (args.name if args.name in DEFAULT_VARIANT else "siamrpnpp-cpu"),
+        config=args.preset or (args.name if args.name in DEFAULT_VARIANT else "siamrpnpp-cpu"),
         family=args.name,
-        overrides=_overrides(args.set),
-        seed=args.seed,
-        precision=args.precision,
+        overrides=overrides,
+        **given(args, "seed", "precision", "checkpoint_every", "log_every"),
         device=args.device,
         max_steps=args.max_steps,
-        checkpoint_every=args.checkpoint_every,
-        log_every=args.log_every,
         half_weights=not args.fp32_weights,
+        resume=args.resume,
+        progress=args.progress is not False,
     )
     print(f"trained on {len(sequences)} sequences; weights: {final if final.exists() else '(not finished)'}")
     return 0

@@ -10,7 +10,7 @@ noise comes from a generator seeded the same way, so a run killed at any point a
 last checkpoint (model, optimiser, RNG states, step) continues bit for bit. ``torchrun`` launches
 DDP (gloo on CPU, nccl on CUDA); each rank draws its own batches and the gradients are averaged.
 
-Outputs in ``out``: ``checkpoint.pt`` (atomic, every ``ckpt_every`` iterations; the layout every trainer
+Outputs in ``out``: ``checkpoint.pt`` (atomic, every ``checkpoint_every`` steps; the layout every trainer
 writes, :mod:`nighttrack.training`), ``log.csv``,
 ``model.safetensors`` (fp16 inference weights, DPE dropped) and ``train.json`` (preset, command).
 """
@@ -48,7 +48,9 @@ from ..training import (
     find_checkpoint,
     init_distributed,
     load_training_state,
+    rename_hyperparameters,
     save_training_state,
+    stop_step,
 )
 from ..weights import save_state_dict
 from .config import REDUCTION
@@ -77,7 +79,7 @@ LOG_FIELDS = [
     "batch",
     "feature",
     "task",
-    "sec_per_iter",
+    "sec_per_step",
     "val_psnr",
     "val_ssim",
 ]
@@ -88,7 +90,7 @@ class TrainPreset:
     """Hyperparameters of one training run (see ``presets/train.yaml``).
 
     Attributes:
-        iters: total iterations.
+        steps: total optimiser steps (iterations).
         lr, min_lr: peak and final learning rate (AdamW).
         betas, weight_decay: AdamW.
         grad_clip: max global gradient norm (0: off).
@@ -97,7 +99,7 @@ class TrainPreset:
         loss: ``cgd`` (summed squared error + kl_weight * KL), ``mse_sum``, ``mse`` or ``l1`` (the last
             two: means).
         stages: progressive schedule, (fraction of the run, patch, batch) each.
-        val_every, ckpt_every, log_every: in iterations.
+        val_every, checkpoint_every, log_every: in steps.
         precision: ``auto`` (see :mod:`nighttrack.precision`), ``fp32``, ``bf16`` or ``fp16`` (CUDA) autocast.
         seed: run seed.
         init: ``default`` (PyTorch's initialisation, as the official code) or ``identity`` (ours: the
@@ -119,7 +121,7 @@ class TrainPreset:
     """
 
     name: str
-    iters: int
+    steps: int
     lr: float
     min_lr: float
     betas: tuple[float, float]
@@ -130,7 +132,7 @@ class TrainPreset:
     loss: str
     stages: tuple[tuple[float, int, int], ...]
     val_every: int
-    ckpt_every: int
+    checkpoint_every: int
     log_every: int
     precision: str
     seed: int
@@ -144,7 +146,7 @@ class TrainPreset:
         """(patch, batch) at ``step``."""
         edge = 0.0
         for fraction, patch, batch in self.stages:
-            edge += fraction * self.iters
+            edge += fraction * self.steps
             if step < round(edge):
                 return int(patch), int(batch)
         return int(self.stages[-1][1]), int(self.stages[-1][2])
@@ -152,7 +154,7 @@ class TrainPreset:
     def lr_at(self, step: int) -> float:
         return float(
             cosine_with_warmup(
-                step, self.iters, self.lr, self.min_lr, flat=int(self.flat_fraction * self.iters)
+                step, self.steps, self.lr, self.min_lr, flat=int(self.flat_fraction * self.steps)
             )
         )
 
@@ -163,12 +165,17 @@ def _train_presets() -> dict[str, dict[str, Any]]:
 
 
 def get_train_preset(name: str, **overrides: Any) -> TrainPreset:
-    """A stored training preset, with overrides (``iters=...``, ``precision=...``)."""
+    """A stored training preset, with overrides (``steps=...``, ``precision=...``).
+
+    A preset key or an override under a name of earlier versions (``iters``, ``ckpt_every``:
+    :data:`nighttrack.training.RENAMED_HYPERPARAMETERS`) is read under today's name, with a warning.
+    """
     presets = _train_presets()
     if name not in presets:
         raise UnknownNameError("training preset", name, presets)
-    values = {**presets[name], **{k: v for k, v in overrides.items() if v is not None}}
     source = f"presets/train.yaml: preset '{name}'"
+    given = rename_hyperparameters({k: v for k, v in overrides.items() if v is not None}, "overrides")
+    values = {**rename_hyperparameters(presets[name], source), **given}
     hp = from_mapping(TrainPreset, {**values, "name": name}, source)
     if hp.init not in ("default", "identity"):
         raise ConfigError(f"{source}: init must be default or identity")
@@ -327,7 +334,7 @@ def train(
     val_limit: int = 0,
     progress: bool = True,
     command: str | None = None,
-    stop_after: int | None = None,
+    max_steps: int | None = None,
     features: Features | None = None,
     task: Task | None = None,
     init_weights: str | Path | None = None,
@@ -335,7 +342,8 @@ def train(
 ) -> dict[str, Any]:
     """Train ``model`` on the pairs under ``data``; returns a summary (steps, last metrics, paths).
 
-    ``overrides`` replace preset fields (``iters``, ``precision``, ``seed``, ``ckpt_every``, ...).
+    ``overrides`` replace preset fields (``steps``, ``lr``, ``precision``, ``seed``, ``checkpoint_every``,
+    ``log_every``, ...).
     ``features``: the frozen feature network of the preset's feature term (required when its
     ``feature_weight`` > 0; the CLI builds it from a tracker with ``--feature-tracker``).
     ``task``: the task term (required when ``task_weight`` > 0): called with the network as the stage
@@ -343,8 +351,8 @@ def train(
     from a frozen tracker's loss on annotated night sequences with ``--task-tracker``.
     ``init_weights``: start from these inference weights (a fine-tune; ignored when resuming).
     A checkpoint in ``out/checkpoint.pt`` (or an earlier layout's ``out/checkpoints/last.pt``) is
-    resumed unless ``resume=False``. ``stop_after`` ends the run early at that step (checkpointed)
-    without changing its schedule, as a kill would.
+    resumed unless ``resume=False``. ``max_steps`` ends this call after that many steps (checkpointed)
+    without changing the run's schedule, as a kill would; the same call again continues it.
     """
     hp = get_train_preset(preset, **overrides)
     if hp.feature_weight > 0 and features is None:
@@ -400,12 +408,12 @@ def train(
     if progress and dist.is_main:
         from tqdm import tqdm
 
-        bar = tqdm(total=hp.iters, initial=start, desc=f"train {model}", dynamic_ncols=True, leave=False)
+        bar = tqdm(total=hp.steps, initial=start, desc=f"train {model}", dynamic_ncols=True, leave=False)
     net.train()
     last: dict[str, Any] = {}
     val_psnr = val_ssim = float("nan")
     tick = time.perf_counter()
-    end = hp.iters if stop_after is None else min(hp.iters, int(stop_after))
+    end = stop_step(start, hp.steps, max_steps)
     for step in range(start, end):
         lr = hp.lr_at(step)
         for group in opt.param_groups:
@@ -445,21 +453,21 @@ def train(
         grad_norm = float(torch.nn.utils.clip_grad_norm_(net.parameters(), clip))
         opt.step()
         done = step + 1
-        if dist.is_main and hp.val_every and val_pairs and (done % hp.val_every == 0 or done == hp.iters):
+        if dist.is_main and hp.val_every and val_pairs and (done % hp.val_every == 0 or done == hp.steps):
             val_psnr, val_ssim = validate(net, val_pairs, dev, val_limit, hp.resolution)
             log.info("step %d: val PSNR %.3f dB, SSIM %.4f", done, val_psnr, val_ssim)
-        if dist.is_main and (done % hp.log_every == 0 or done == hp.iters):
+        if dist.is_main and (done % hp.log_every == 0 or done == hp.steps):
             now = time.perf_counter()
             last = dict(
                 step=done, lr=lr, loss=loss.item(), recon=recon.item(), kl=kl.item(),
                 feature=feature.item(), task=task_loss.item(), grad_norm=grad_norm,
-                patch=patch, batch=batch, sec_per_iter=(now - tick) / hp.log_every,
+                patch=patch, batch=batch, sec_per_step=(now - tick) / hp.log_every,
                 val_psnr=val_psnr, val_ssim=val_ssim,
             )  # fmt: skip
             tick = now
             csv.write(**last)
             val_psnr = val_ssim = float("nan")
-        if dist.is_main and (done % hp.ckpt_every == 0 or done in (hp.iters, end)):
+        if dist.is_main and (done % hp.checkpoint_every == 0 or done in (hp.steps, end)):
             save_training_state(ckpt, done, net, opt, config=run_config)
         if bar is not None:
             bar.update(1)

@@ -111,7 +111,7 @@ def test_denoiser_trainer_writes_the_layout_and_resumes_its_old_one(tmp_path):
     root = make_pairs(tmp_path / "p")
     kw = dict(preset="smoke", config="tiny", progress=False, val_every=0)
     train("cgd", root, tmp_path / "a", **kw)
-    train("cgd", root, tmp_path / "b", stop_after=2, **kw)
+    train("cgd", root, tmp_path / "b", max_steps=2, **kw)
     state = read_training_state(checkpoint_path(tmp_path / "b"))
     assert state["step"] == 2 and state["config"]["preset"] == "smoke" and state["config"]["model"] == "cgd"
     _write_legacy(tmp_path / "b", "checkpoints/last.pt", lambda s: {"preset": "smoke", "model": "cgd"})
@@ -138,5 +138,5 @@ def test_tracker_trainer_writes_the_layout_and_resumes_its_old_one(tmp_path):
     _write_legacy(tmp_path / "b", "checkpoint.pt.old", lambda s: {"sampler": s["data_rng"]})
     (tmp_path / "b" / "checkpoint.pt.old").rename(checkpoint_path(tmp_path / "b"))  # same name, old keys
     assert "format" not in torch.load(checkpoint_path(tmp_path / "b"), weights_only=True)
-    train(seqs, tmp_path / "b", max_steps=4, **kw)
+    train(seqs, tmp_path / "b", max_steps=2, **kw)  # two more steps: to step 4
     assert _same_model(checkpoint_path(tmp_path / "a"), checkpoint_path(tmp_path / "b"))

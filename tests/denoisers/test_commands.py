@@ -68,7 +68,7 @@ def test_train_denoiser_with_a_tracker_task_term(tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "x"), "--task-weight", "0.5"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--task-data" in err[0]
-    argv += ["--task-data", str(got), "--task-batch", "1", "--task-weight", "0.5", "--iters", "2"]
+    argv += ["--task-data", str(got), "--task-batch", "1", "--task-weight", "0.5", "--steps", "2"]
     assert main([*argv, "--out", str(tmp_path / "o"), "--no-progress"]) == 0
     with open(tmp_path / "o" / "log.csv") as f:
         rows = list(csv.DictReader(f))

@@ -59,11 +59,11 @@ def test_sampler_is_a_function_of_step_and_augments(tmp_path):
 
 def test_presets():
     hp = get_train_preset("official")
-    assert hp.iters == 600_000 and hp.lr == 3e-4 and hp.grad_clip == 0.01 and hp.kl_weight == 100
-    assert hp.stage_at(0) == (256, 8) and hp.stage_at(hp.iters - 1) == (256, 1)
-    assert hp.lr_at(0) == pytest.approx(3e-4) and hp.lr_at(hp.iters - 1) == pytest.approx(1e-6, abs=1e-8)
+    assert hp.steps == 600_000 and hp.lr == 3e-4 and hp.grad_clip == 0.01 and hp.kl_weight == 100
+    assert hp.stage_at(0) == (256, 8) and hp.stage_at(hp.steps - 1) == (256, 1)
+    assert hp.lr_at(0) == pytest.approx(3e-4) and hp.lr_at(hp.steps - 1) == pytest.approx(1e-6, abs=1e-8)
     small = get_train_preset("cpu-small")
-    assert small.stage_at(0)[0] < small.stage_at(small.iters - 1)[0]  # patches really grow
+    assert small.stage_at(0)[0] < small.stage_at(small.steps - 1)[0]  # patches really grow
     with pytest.raises(ConfigError, match="unknown"):
         get_train_preset("smoke", bogus=1)
 
@@ -76,7 +76,7 @@ def test_killed_run_resumes_exactly(tmp_path):
     root = make_pairs(tmp_path / "p")
     kw = dict(preset="smoke", config="tiny", progress=False, val_every=0)
     train("cgd", root, tmp_path / "straight", **kw)
-    train("cgd", root, tmp_path / "killed", stop_after=2, **kw)  # as if killed after step 2's checkpoint
+    train("cgd", root, tmp_path / "killed", max_steps=2, **kw)  # as if killed after step 2's checkpoint
     log_rows = (tmp_path / "killed" / "log.csv").read_text().splitlines()
     assert len(log_rows) == 3
     result = train("cgd", root, tmp_path / "killed", **kw)  # resumes at step 2
@@ -101,7 +101,7 @@ def test_ablation_variants_train(tmp_path, variant):
         preset="smoke",
         config="tiny",
         variant=variant,
-        iters=2,
+        steps=2,
         progress=False,
     )
     assert np.isfinite(result["last"]["loss"]) and np.isfinite(result["last"]["val_psnr"])
@@ -122,7 +122,7 @@ def _ddp_worker(rank: int, world: int, port: int, root: str, out: str) -> None:
         MASTER_PORT=str(port),
     )
     torch.set_num_threads(1)
-    result = train("cgd", root, out, preset="smoke", config="tiny", iters=2, progress=False, val_every=0)
+    result = train("cgd", root, out, preset="smoke", config="tiny", steps=2, progress=False, val_every=0)
     torch.save(result["model"].state_dict(), f"{out}/rank{rank}.pt")
 
 
@@ -136,7 +136,7 @@ def test_ddp_two_gloo_processes_keep_identical_weights(tmp_path):
     r1 = torch.load(out / "rank1.pt", weights_only=True)
     assert r0.keys() == r1.keys() and all(torch.equal(r0[k], r1[k]) for k in r0)
     # The ranks drew different batches and DDP averaged the gradients: not what one process does.
-    single = train("cgd", root, tmp_path / "single", preset="smoke", config="tiny", iters=2, progress=False)
+    single = train("cgd", root, tmp_path / "single", preset="smoke", config="tiny", steps=2, progress=False)
     one = single["model"].state_dict()
     assert any(not torch.equal(r0[k], one[k]) for k in r0)
 
@@ -169,7 +169,7 @@ def test_half_resolution_training_matches_the_stage_and_feature_term_needs_a_net
 
     result = train(
         "cgd", root, tmp_path / "half", preset="smoke", config="tiny", resolution="half",
-        feature_weight=2.0, features=features, iters=2, progress=False,
+        feature_weight=2.0, features=features, steps=2, progress=False,
     )  # fmt: skip
     last = result["last"]
     assert last["feature"] > 0 and np.isfinite(last["val_psnr"])
@@ -232,7 +232,7 @@ def test_task_term_sees_the_network_as_the_stage_runs_it(tmp_path):
 
     result = train(
         "cgd", root, tmp_path / "t", preset="smoke", config="tiny", resolution="quarter", loss="mse",
-        task_weight=3.0, task=task, init_weights=init, iters=2, progress=False, latents="mean",
+        task_weight=3.0, task=task, init_weights=init, steps=2, progress=False, latents="mean",
     )  # fmt: skip
     last = result["last"]
     assert [s for s, _ in calls] == [0, 1]

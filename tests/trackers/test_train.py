@@ -95,7 +95,7 @@ def test_resume_is_exact(tmp_path):
     seqs = [_memory_sequence(seed=0), _memory_sequence(seed=1)]
     train(seqs, tmp_path / "a", overrides=TINY, max_steps=4, checkpoint_every=2, log_every=1)
     train(seqs, tmp_path / "b", overrides=TINY, max_steps=2, checkpoint_every=2, log_every=1)
-    train(seqs, tmp_path / "b", overrides=TINY, max_steps=4, checkpoint_every=2, log_every=1)
+    train(seqs, tmp_path / "b", overrides=TINY, max_steps=2, checkpoint_every=2, log_every=1)  # 2 more
     a = torch.load(tmp_path / "a" / "checkpoint.pt", weights_only=True)["model"]
     b = torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=True)["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)
