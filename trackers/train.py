@@ -147,9 +147,9 @@ def _targets(boxes, negative, anchors, cfg, rng):
 
 def train(
     sequences: Seq[TrackSequence],
-    out_dir: str | Path,
+    out: str | Path,
     variant: str = "alex-narrow",
-    config: str = "siamrpnpp-cpu",
+    preset: str = "siamrpnpp-cpu",
     overrides: dict[str, Any] | None = None,
     seed: int = 0,
     precision: str = "fp32",
@@ -164,16 +164,17 @@ def train(
 ) -> Path:
     """Train (or resume) a SiamRPN++ ``variant`` on ``sequences``; returns the final weights file.
 
-    Writes into ``out_dir``: ``checkpoint.pt`` (resumable), ``log.csv``, ``config.json`` and, at the end,
+    Writes into ``out``: ``checkpoint.pt`` (resumable), ``log.csv``, ``config.json`` and, at the end,
     ``model.safetensors`` (a plain state_dict with the official keys, fp16 if ``half_weights``).
+    ``preset``: the training configuration in ``presets/train.yaml``, ``overrides`` fields of it.
     ``max_steps``: stop after that many steps in this call (the run stays resumable; the same call
-    again continues it). ``resume``: continue from ``out_dir/checkpoint.pt`` when it exists (``False``:
+    again continues it). ``resume``: continue from ``out/checkpoint.pt`` when it exists (``False``:
     start again). ``progress``: a tqdm progress bar. ``checkpoint_every``, ``log_every``: in steps.
     """
     from nighttrack.io import atomic_write_json
     from nighttrack.precision import precision_record
 
-    cfg = load_train_config(config, overrides)
+    cfg = load_train_config(preset, overrides)
     spec = load_variant(family, variant)
     p = spec.params
     base = getattr(p, "base_size", 8)  # SiamCAR: (255 - 127) // 8 + 1 + 8 = 25; SiamGAT: 4 (25 at 287)
@@ -184,7 +185,7 @@ def train(
             f" + 1 + base_size {base} = {score}, but output_size is {cfg.output_size}"
         )
     dist = init_distributed(device)
-    out = Path(out_dir)
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     seed_everything(seed + dist.rank)
     net = build_network(family, spec.model).to(device)
@@ -208,7 +209,7 @@ def train(
         anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
     steps_per_epoch = max(1, cfg.pairs_per_epoch // (cfg.batch_size * dist.world_size))
     total = cfg.epochs * steps_per_epoch
-    run_config = {"family": family, "variant": variant, "config": config, "seed": seed,
+    run_config = {"family": family, "variant": variant, "preset": preset, "seed": seed,
                   "precision": precision, "train": dataclasses.asdict(cfg)}  # fmt: skip
     ckpt = checkpoint_path(out)
     found = find_checkpoint(out) if resume else None
@@ -223,7 +224,7 @@ def train(
             out / "config.json",
             {
                 "variant": variant,
-                "config": config,
+                "preset": preset,
                 "seed": seed,
                 "precision": precision,
                 "precision_record": precision_record(precision, device),  # what auto became, on what CPU

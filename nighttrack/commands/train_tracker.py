@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
         sequences,
         args.out,
         variant=args.variant or DEFAULT_VARIANT.get(args.name, "alex-narrow"),
-        config=args.preset or (args.name if args.name in DEFAULT_VARIANT else "siamrpnpp-cpu"),
+        preset=args.preset or (args.name if args.name in DEFAULT_VARIANT else "siamrpnpp-cpu"),
         family=args.name,
         overrides=overrides,
         **given(args, "seed", "precision", "checkpoint_every", "log_every"),

@@ -262,7 +262,7 @@ def test_training_runs_on_the_ban_head(tmp_path, monkeypatch):
         [seq],
         tmp_path,
         variant="tiny",
-        config="siamban",
+        preset="siamban",
         overrides={"batch_size": 2, "epochs": 1, "warmup_epochs": 0, "pairs_per_epoch": 2},
         family="siamban",
         log_every=1,

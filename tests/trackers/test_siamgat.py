@@ -305,7 +305,7 @@ def test_one_training_step_with_the_template_mask(tmp_path):
         [_memory_sequence(6, 0), _memory_sequence(6, 1)],
         tmp_path / "run",
         variant="tiny",
-        config="siamgat",
+        preset="siamgat",
         family="siamgat",
         overrides=overrides,
         max_steps=1,
