@@ -77,7 +77,7 @@ fi
 if has "$STAGES" tracker; then
   $NT train tracker siamrpnpp --variant alex-narrow --data "$RUNS/sd-train-s101/day" --out "$RUNS/tracker-day" \
     --preset siamrpnpp-cpu --precision fp32 --seed 0 --device "$DEVICE" "${TRACK_SET[@]}" \
-    --checkpoint-every 25 --log-every 5
+    --checkpoint-every 25 --log-every 5 --no-progress
   TRACKER_W="$RUNS/tracker-day/model.safetensors"
 fi
 

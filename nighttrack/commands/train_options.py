@@ -115,7 +115,9 @@ def add_training_arguments(
             default=None,
             help=helps.get("precision", "autocast precision (default: the preset's)"),
         )
-    g.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N (default cpu)")
+    g.add_argument(
+        "--device", default="cpu", help="cpu or cuda (default cpu; under torchrun, each rank its GPU)"
+    )
     g.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     g.add_argument(
         "--resume",

@@ -146,7 +146,8 @@ def test_max_steps_counts_the_steps_of_this_call():
         stop_step(0, 10, 0)
 
 
-def _data(family, tmp_path):
+def _data(family, tmp_path, skip=()):
+    """Arguments of a tiny run of ``family`` (the tracker's TINY overrides but those in ``skip``)."""
     if family == "enhancer":
         import numpy as np
 
@@ -165,7 +166,7 @@ def _data(family, tmp_path):
         for i, f in enumerate(frames):
             cv2.imwrite(str(root / name / f"{i + 1:08d}.jpg"), f)
         (root / name / "groundtruth.txt").write_text("\n".join(",".join(map(str, b)) for b in boxes) + "\n")
-    return ["siamrpnpp", "--data", str(root), *[f"--set={k}={v}" for k, v in TINY.items()]]
+    return ["siamrpnpp", "--data", str(root), *[f"--set={k}={v}" for k, v in TINY.items() if k not in skip]]
 
 
 @pytest.mark.parametrize("family", FAMILIES)
@@ -214,3 +215,36 @@ def test_the_bundled_denoisers_recorded_recipes_are_still_their_presets():
         assert "iters" in preset  # written before the rename
         name = preset.pop("name")
         assert get_train_preset(name, **preset) == get_train_preset(name), record.name
+
+
+#: Where each trainer's checkpoint records the value of --steps, --batch-size and --lr (None: no flag).
+RECORDED = {
+    "enhancer": {"steps": ("steps",), "batch_size": ("batch_size",), "lr": ("lr",)},
+    "denoiser": {"steps": ("train", "steps"), "batch_size": None, "lr": ("train", "lr")},
+    "tracker": {"steps": None, "batch_size": ("train", "batch_size"), "lr": ("train", "base_lr")},
+}
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_steps_batch_size_and_lr_reach_the_run_configuration(family, tmp_path, capsys):
+    out = tmp_path / "run"
+    values = {"steps": "3", "batch_size": "2", "lr": "0.0031"}
+    flags = [
+        f
+        for dest, at in RECORDED[family].items()
+        if at
+        for f in ("--" + dest.replace("_", "-"), values[dest])
+    ]
+    argv = ["-q", "train", family, *_data(family, tmp_path, skip=("batch_size",)), "--out", str(out)]
+    argv += ["--max-steps", "1", *flags]
+    assert main(argv) == 0
+    config = read_training_state(checkpoint_path(out))["config"]
+    for dest, at in RECORDED[family].items():
+        if at is not None:
+            value = config
+            for key in at:
+                value = value[key]
+            assert value == pytest.approx(float(values[dest])), dest
+    if family == "tracker":  # one value, given twice: refused
+        assert main([*argv, "--set", "batch_size=4", "--no-resume"]) == 2
+        assert "--batch-size and --set batch_size=... both given" in capsys.readouterr().err
