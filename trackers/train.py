@@ -37,6 +37,7 @@ from nighttrack.training import (
     load_training_state,
     save_training_state,
     set_generator_state,
+    stop_step,
 )
 from nighttrack.types import TrackSequence
 from nighttrack.weights import save_state_dict
@@ -146,9 +147,9 @@ def _targets(boxes, negative, anchors, cfg, rng):
 
 def train(
     sequences: Seq[TrackSequence],
-    out_dir: str | Path,
+    out: str | Path,
     variant: str = "alex-narrow",
-    config: str = "siamrpnpp-cpu",
+    preset: str = "siamrpnpp-cpu",
     overrides: dict[str, Any] | None = None,
     seed: int = 0,
     precision: str = "fp32",
@@ -158,17 +159,22 @@ def train(
     log_every: int = 10,
     half_weights: bool = True,
     family: str = "siamrpnpp",
+    resume: bool = True,
+    progress: bool = False,
 ) -> Path:
     """Train (or resume) a SiamRPN++ ``variant`` on ``sequences``; returns the final weights file.
 
-    Writes into ``out_dir``: ``checkpoint.pt`` (resumable), ``log.csv``, ``config.json`` and, at the end,
+    Writes into ``out``: ``checkpoint.pt`` (resumable), ``log.csv``, ``config.json`` and, at the end,
     ``model.safetensors`` (a plain state_dict with the official keys, fp16 if ``half_weights``).
-    ``max_steps`` stops early (the run stays resumable).
+    ``preset``: the training configuration in ``presets/train.yaml``, ``overrides`` fields of it.
+    ``max_steps``: stop after that many steps in this call (the run stays resumable; the same call
+    again continues it). ``resume``: continue from ``out/checkpoint.pt`` when it exists (``False``:
+    start again). ``progress``: a tqdm progress bar. ``checkpoint_every``, ``log_every``: in steps.
     """
     from nighttrack.io import atomic_write_json
     from nighttrack.precision import precision_record
 
-    cfg = load_train_config(config, overrides)
+    cfg = load_train_config(preset, overrides)
     spec = load_variant(family, variant)
     p = spec.params
     base = getattr(p, "base_size", 8)  # SiamCAR: (255 - 127) // 8 + 1 + 8 = 25; SiamGAT: 4 (25 at 287)
@@ -179,7 +185,7 @@ def train(
             f" + 1 + base_size {base} = {score}, but output_size is {cfg.output_size}"
         )
     dist = init_distributed(device)
-    out = Path(out_dir)
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     seed_everything(seed + dist.rank)
     net = build_network(family, spec.model).to(device)
@@ -203,10 +209,10 @@ def train(
         anchors = training_anchors(cfg.output_size, cfg.search_size, cfg.stride, p.ratios, p.scales)
     steps_per_epoch = max(1, cfg.pairs_per_epoch // (cfg.batch_size * dist.world_size))
     total = cfg.epochs * steps_per_epoch
-    run_config = {"family": family, "variant": variant, "config": config, "seed": seed,
+    run_config = {"family": family, "variant": variant, "preset": preset, "seed": seed,
                   "precision": precision, "train": dataclasses.asdict(cfg)}  # fmt: skip
     ckpt = checkpoint_path(out)
-    found = find_checkpoint(out)
+    found = find_checkpoint(out) if resume else None
     start = 0
     if found is not None:
         state = load_training_state(found, net, opt)
@@ -218,7 +224,7 @@ def train(
             out / "config.json",
             {
                 "variant": variant,
-                "config": config,
+                "preset": preset,
                 "seed": seed,
                 "precision": precision,
                 "precision_record": precision_record(precision, device),  # what auto became, on what CPU
@@ -228,7 +234,12 @@ def train(
             },
         )
     csv = CSVLog(out / "log.csv", LOG_FIELDS, resume_step=start) if dist.is_main else None
-    stop = total if max_steps is None else min(total, max_steps)
+    stop = stop_step(start, total, max_steps)
+    bar = None
+    if progress and dist.is_main:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=start, desc=f"train {family}", unit="step", dynamic_ncols=True)
     model.train()
     t0, seen, skipped = time.perf_counter(), 0, 0
     step = start
@@ -297,6 +308,11 @@ def train(
             )
         if done % checkpoint_every == 0 or done == stop:
             _checkpoint(ckpt, done, net, opt, sampler, dist, run_config)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{float(loss.detach()):.4f}")
+    if bar is not None:
+        bar.close()
     final = out / "model.safetensors"
     if dist.is_main and stop == total:
         save_state_dict(net, final, half=half_weights)
