@@ -9,7 +9,7 @@
 
 Template kernels are computed once at ``init`` in every mode (pysot recomputes them each frame).
 The folded network is numerically equal to the original up to float rounding; with ``precision="bf16"``
-the boxes move by the amounts ``scripts/bench_trackers.py`` reports. The copy's state_dict keys are not
+the boxes move by the amounts ``nighttrack bench --part trackers`` reports. The copy's state_dict keys are not
 the official ones: load weights into the original network first, then optimise.
 """
 
