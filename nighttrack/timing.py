@@ -100,3 +100,78 @@ def median_ms(
 
 
 __all__ = ["interleaved_clocks_ms", "interleaved_ms", "median_ms"]
+
+
+def module_times_ms(
+    fn: Callable[[], Any],
+    modules: Mapping[str, Any],
+    repeats: int,
+    warmup: int = 1,
+    clock: Clock = time.perf_counter,
+) -> tuple[float, dict[str, float]]:
+    """Where the time of one call of ``fn`` goes: the median milliseconds spent inside each module.
+
+    A forward pre-hook and a forward hook on every module read ``clock`` as the module starts and ends;
+    one call of ``fn`` adds up a module's calls (a module run twice in a call counts twice), and the
+    medians are over ``repeats`` calls after ``warmup`` untimed ones. Nested modules include their
+    children, so the rows do not add up to the whole; the hooks themselves cost a little (a few % on
+    small modules), which the whole, timed with the hooks on, includes. On CUDA the device is
+    synchronised at each hook once CUDA is in use.
+
+    Args:
+        fn: a function of no arguments that calls (some of) the modules.
+        modules: name -> a ``torch.nn.Module`` (anything with ``register_forward_pre_hook`` and
+            ``register_forward_hook``); the hooks are removed before returning, also on an error.
+        repeats: timed calls (at least 1).
+        warmup: untimed calls first.
+        clock: seconds; e.g. ``time.thread_time`` (this thread's CPU time).
+
+    Returns:
+        (median ms of the whole call with the hooks on, name -> median ms inside that module per call;
+        0.0 for a module the call never ran).
+    """
+    sync = _sync()
+    starts: dict[str, list[float]] = {name: [] for name in modules}
+    spent: dict[str, float] = dict.fromkeys(modules, 0.0)
+
+    def pre(name: str) -> Callable[..., None]:
+        def hook(*_: Any) -> None:
+            if sync:
+                sync()
+            starts[name].append(clock())  # a stack: a module may be re-entered within its own call
+
+        return hook
+
+    def post(name: str) -> Callable[..., None]:
+        def hook(*_: Any) -> None:
+            if sync:
+                sync()
+            spent[name] += clock() - starts[name].pop()
+
+        return hook
+
+    handles = []
+    try:
+        for name, module in modules.items():
+            handles.append(module.register_forward_pre_hook(pre(name)))
+            handles.append(module.register_forward_hook(post(name)))
+        for _ in range(warmup):
+            fn()
+        whole: list[float] = []
+        per_call: dict[str, list[float]] = {name: [] for name in modules}
+        for _ in range(max(1, repeats)):
+            for name in spent:
+                spent[name] = 0.0
+            if sync:
+                sync()
+            tic = clock()
+            fn()
+            if sync:
+                sync()
+            whole.append((clock() - tic) * 1000.0)
+            for name, seconds in spent.items():
+                per_call[name].append(seconds * 1000.0)
+    finally:
+        for handle in handles:
+            handle.remove()
+    return statistics.median(whole), {name: statistics.median(ms) for name, ms in per_call.items()}

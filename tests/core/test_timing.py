@@ -48,3 +48,60 @@ def test_interleaved_rounds_pair_the_calls_and_median_ratio_reads_them():
     assert [round(r[0], 6) for r in rounds["ref"]] == [4.0, 40.0, 6.0] and len(rounds["ref"][1]) == 2
     # per-round ratios 2, 4, 3: median 3 (the ratio of the medians would be 6 / 2 = 3 too, but not in general)
     assert abs(median_ratio(rounds["ref"], rounds["new"]) - 3.0) < 1e-9
+
+
+class FakeModule:
+    """A module-like object: calling it runs its forward pre-hooks, its body, its forward hooks."""
+
+    def __init__(self, body):
+        self.body, self.pre, self.post = body, {}, {}
+
+    def register_forward_pre_hook(self, hook):
+        return self._register(self.pre, hook)
+
+    def register_forward_hook(self, hook):
+        return self._register(self.post, hook)
+
+    def _register(self, table, hook):
+        key = object()
+        table[key] = hook
+
+        class Handle:
+            def remove(_self):
+                del table[key]
+
+        return Handle()
+
+    def __call__(self):
+        for hook in list(self.pre.values()):
+            hook(self, ())
+        self.body()
+        for hook in list(self.post.values()):
+            hook(self, (), None)
+
+
+def test_module_times_sum_a_modules_calls_nest_children_and_take_medians():
+    from nighttrack.timing import module_times_ms
+
+    clock = FakeClock()
+    leaf_costs = iter([9.0, 9.0, 1.0, 1.0, 3.0, 3.0, 2.0, 2.0])  # two leaf calls per outer call
+    leaf = FakeModule(lambda: clock.spend(next(leaf_costs)))
+    idle = FakeModule(lambda: None)
+
+    def outer_body():
+        clock.spend(0.5)
+        leaf()
+        leaf()
+
+    outer = FakeModule(outer_body)
+
+    def fn():
+        outer()
+        clock.spend(0.25)  # outside every module: only the whole sees it
+
+    whole, per = module_times_ms(fn, {"outer": outer, "outer.leaf": leaf, "idle": idle}, 3, 1, clock)
+    # the warm-up call (leaf 9 + 9) is not counted; per call the leaf sums its two calls: 2, 6, 4
+    assert abs(per["outer.leaf"] - 4.0) < 1e-9
+    assert abs(per["outer"] - 4.5) < 1e-9 and abs(whole - 4.75) < 1e-9
+    assert per["idle"] == 0.0
+    assert not outer.pre and not outer.post and not leaf.pre and not leaf.post, "hooks removed"
