@@ -1,6 +1,6 @@
 """A faithful eager CGDenoiser forward written independently from the spec (cgdenoiser.md §3-4).
 
-The parity reference for the tests and the speed reference of ``scripts/bench_denoisers.py``. It reads
+The parity reference for the tests and the speed reference of ``nighttrack bench --part denoisers``. It reads
 parameters from a state_dict by their official keys and does every step the plain way, as the official
 code does: LayerNorm by mean/variance over a (B, HW, C) view, attention per head with an explicit
 softmax, MKCR as 20 separate depthwise convolutions followed by the ConvTranspose2d integration, NCHW

@@ -4,7 +4,10 @@ Everything runs in one process on one 1 x 3 x S x S search crop (287 by default)
 **CPU time of this thread** (``time.thread_time``; with ``--threads`` above 1, the CPU time of the
 process, ``time.process_time``), as medians of ``--repeats`` calls after ``--warmup`` calls, interleaved
 round by round (every candidate once per round): on a shared, loaded machine wall times drift with the
-load, the ratios of interleaved thread times much less.
+load, the ratios of interleaved thread times much less. It runs in a nighttrack process: one OpenCV thread
+and glibc keeping freed memory (``nighttrack.allocator``), which makes the larger maps faster than in a
+plain Python process with the defaults (``half`` at 287 on a 2-core AMD EPYC, AVX2: 31-35 against 48 ms,
+``ref`` 14-16 ms in both).
 
 1. ``--profile``: the bundled ``small`` configuration at its ``quarter`` resolution (the reference), its
    time per module (forward hooks, :func:`nighttrack.timing.module_times_ms`; nested modules include
