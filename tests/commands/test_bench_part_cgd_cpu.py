@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from nighttrack.commands.bench_parts import run_part
-from nighttrack.errors import UnknownNameError
+from nighttrack.errors import InputContractError, UnknownNameError
 
 
 def test_profile_reports_the_whole_and_each_module_and_ref_is_the_reference(capsys):
@@ -29,6 +29,8 @@ def test_profile_reports_the_whole_and_each_module_and_ref_is_the_reference(caps
     assert result["clock"] == "CPU time of this thread"
 
 
-def test_unknown_candidate_is_one_line():
+def test_unknown_candidate_and_more_threads_are_one_line():
     with pytest.raises(UnknownNameError, match="did you mean 'eighth'"):
         run_part("cgd-cpu", ["--only", "eigth"])
+    with pytest.raises(InputContractError, match="--threads must be 1"):
+        run_part("cgd-cpu", ["--threads", "2"])

@@ -1,13 +1,12 @@
 """The small CGDenoiser on the CPU: where its time goes, and candidate redesigns against cgd/small's network.
 
 Everything runs in one process on one 1 x 3 x S x S search crop (287 by default) and is measured in
-**CPU time of this thread** (``time.thread_time``; with ``--threads`` above 1, the CPU time of the
-process, ``time.process_time``), as medians of ``--repeats`` calls after ``--warmup`` calls, interleaved
-round by round (every candidate once per round): on a shared, loaded machine wall times drift with the
-load, the ratios of interleaved thread times much less. It runs in a nighttrack process: one OpenCV thread
-and glibc keeping freed memory (``nighttrack.allocator``), which makes the larger maps faster than in a
-plain Python process with the defaults (``half`` at 287 on a 2-core AMD EPYC, AVX2: 31-35 against 48 ms,
-``ref`` 14-16 ms in both).
+**CPU time of this thread** (``time.thread_time``, 1 torch thread: ``--threads`` must be 1), as medians
+of ``--repeats`` calls after ``--warmup`` calls, interleaved round by round (every candidate once per
+round): on a shared, loaded machine wall times drift with the load, the ratios of interleaved thread
+times much less. It runs in a nighttrack process: one OpenCV thread and glibc keeping freed memory
+(``nighttrack.allocator``), which makes the larger maps faster than in a plain Python process with the
+defaults (``half`` at 287 on a 2-core AMD EPYC, AVX2: 31-35 against 48 ms, ``ref`` 14-16 ms in both).
 
 1. ``--profile``: the bundled ``small`` configuration at its ``quarter`` resolution (the reference), its
    time per module (forward hooks, :func:`nighttrack.timing.module_times_ms`; nested modules include
@@ -133,16 +132,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
     import torch
 
-    from nighttrack.errors import UnknownNameError
+    from nighttrack.errors import InputContractError, UnknownNameError
     from nighttrack.timing import interleaved_rounds_ms, median_ms, median_ratio, module_times_ms
 
     from . import check_positive
 
     check_positive(args, "size")
-    if args.threads == 1:
-        clock, clock_name = time.thread_time, "CPU time of this thread"
-    else:  # the other torch threads' work is not this thread's
-        clock, clock_name = time.process_time, f"CPU time of the process ({args.threads} threads)"
+    if args.threads != 1:  # other threads' work is not this thread's; their spin-waits inflate process time
+        raise InputContractError(
+            f"bench --part cgd-cpu: it times one thread's CPU time: --threads must be 1, got {args.threads}"
+        )
+    clock, clock_name = time.thread_time, "CPU time of this thread"
     chosen = CANDIDATES + (COMPILED if args.compile else [])
     if args.only:
         names = [c[0] for c in chosen]
