@@ -99,7 +99,14 @@ def median_ms(
     return interleaved_ms({"fn": fn}, repeats, warmup, clock)["fn"]
 
 
-__all__ = ["interleaved_clocks_ms", "interleaved_ms", "median_ms"]
+__all__ = [
+    "interleaved_clocks_ms",
+    "interleaved_ms",
+    "interleaved_rounds_ms",
+    "median_ms",
+    "median_ratio",
+    "module_times_ms",
+]
 
 
 def module_times_ms(
