@@ -3,8 +3,8 @@
 # trained on the GPU.
 #   1. installs this package offline into /tmp/site beside the machine's torch (it needs torch, OpenCV,
 #      scikit-image, PyYAML and safetensors; neither step imports kornia or PyWavelets);
-#   2. scripts/bench_gpu.py (CGD official at 256 x 256, the tracker step and the chain; fp32 / fp16 /
-#      bf16; eager, torch.compile, CUDA graphs) -> $OUT/bench_gpu.json and bench_gpu.txt;
+#   2. nighttrack bench --part gpu (CGD official at 256 x 256, the tracker step and the chain; fp32 /
+#      fp16 / bf16; eager, torch.compile, CUDA graphs) -> $OUT/bench_gpu.json and bench_gpu.txt;
 #   3. the bundled CGD recipe trained on the GPU for 4x the CPU iterations (scripts/train_chain.sh with
 #      STAGES=cgd VARIANTS=full: the bundled tracker and DCE++ stay), its data made with 16 workers
 #      -> $OUT/cgd-gpu-full.safetensors, train.json and log.csv, and train_chain.txt.
@@ -12,8 +12,8 @@
 # $OUT stays when the call is cut short. Evaluate the weights on a tuning split first and, only if they
 # are chosen, once on the held-out splits (docs/denoisers.md says how).
 #
-#   on the GPU machine:  bash scripts/gpu_bench_train.sh     (QUICK=1: bench_gpu --quick, SMOKE training)
-#   a check of the script on a CPU (a few minutes):
+#   on the GPU machine:  bash scripts/gpu_bench_train.sh     (QUICK=1: bench --part gpu --quick, SMOKE training)
+#   a check of the script on a CPU (a few minutes; step 2 needs CUDA and says so in bench_gpu.txt):
 #                 OUT=/tmp/gpu-bench-train PY=.venv/bin/python DEVICE=cpu QUICK=1 bash scripts/gpu_bench_train.sh
 set -uo pipefail
 cd "$(dirname "$0")/.."
@@ -39,9 +39,9 @@ fi
 
 quick=()
 [ "$QUICK" = 1 ] && quick=(--quick --no-compile)
-timeout "$BENCH_S" "$PY" scripts/bench_gpu.py --device "$DEVICE" --json "$OUT/bench_gpu.json" "${quick[@]}" \
-  >"$OUT/bench_gpu.txt" 2>&1
-echo "bench_gpu: exit $? (output in $OUT/bench_gpu.txt)"
+timeout "$BENCH_S" "$PY" -m nighttrack bench --part gpu --device "$DEVICE" --json "$OUT/bench_gpu.json" \
+  "${quick[@]}" >"$OUT/bench_gpu.txt" 2>&1
+echo "bench --part gpu: exit $? (output in $OUT/bench_gpu.txt)"
 
 RUNS=/tmp/chain-gpu
 smoke=0

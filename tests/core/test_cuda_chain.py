@@ -2,7 +2,7 @@
 
 Nothing in the chain, the stages or the tracker may assume the CPU: the same chain on ``cuda`` gives the
 CPU's boxes (fp32, to float rounding), seeded CGD latents are the same samples on both devices, and the
-GPU benchmark script runs.
+GPU benchmark (``nighttrack bench --part gpu``) runs.
 """
 
 from __future__ import annotations
@@ -89,9 +89,10 @@ def test_seeded_cgd_latents_are_the_same_samples_on_cuda():
     torch.testing.assert_close(outs["cuda"], outs["cpu"], atol=1e-4, rtol=0)
 
 
-def test_bench_gpu_script_quick():
+def test_bench_part_gpu_quick():
     out = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "bench_gpu.py"), "--quick"],
+        [sys.executable, "-m", "nighttrack", "bench", "--part", "gpu", "--quick"],
+        cwd=ROOT,
         capture_output=True,
         text=True,
         timeout=1800,

@@ -59,9 +59,14 @@ def parts_help() -> str:
 
 
 def add_common_arguments(
-    parser: argparse.ArgumentParser, repeats: int = 7, warmup: int = 1, threads: int = 1, device: bool = False
+    parser: argparse.ArgumentParser,
+    repeats: int = 7,
+    warmup: int = 1,
+    threads: int = 1,
+    device: bool | str = False,
 ) -> None:
-    """The options of every part: ``--repeats``, ``--warmup``, ``--threads``, ``--json`` (``--device``)."""
+    """The options of every part: ``--repeats``, ``--warmup``, ``--threads``, ``--json`` (``--device``:
+    ``device=True`` gives it the default ``cpu``, a string names another default, e.g. ``"cuda"``)."""
     parser.add_argument("--repeats", type=int, default=repeats, help=f"timed rounds (default {repeats})")
     parser.add_argument("--warmup", type=int, default=warmup, help=f"untimed calls first (default {warmup})")
     parser.add_argument(
@@ -72,7 +77,8 @@ def add_common_arguments(
     )
     parser.add_argument("--json", type=Path, default=None, help="write the measurements to this JSON file")
     if device:
-        parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
+        default = device if isinstance(device, str) else "cpu"
+        parser.add_argument("--device", default=default, help=f"torch device (default {default})")
 
 
 def part_parser(name: str) -> argparse.ArgumentParser:
