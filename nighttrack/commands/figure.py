@@ -1,5 +1,5 @@
-"""``nighttrack figure rainbow|cle|denoisers|heatmap|readme``: the CGDenoiser paper's figures from our
-results, and the README's.
+"""``nighttrack figure rainbow|cle|denoisers|heatmap|readme|strip``: the CGDenoiser paper's figures from
+our results, the README's, and a strip of trackers' boxes on footage without annotations.
 
 * ``rainbow`` (Fig. 2): success against precision for every run found in the ``--results`` folders
   (any mix of them), an arrow from each run without the denoiser to the same run with it, Δ% labels.
@@ -11,8 +11,11 @@ results, and the README's.
   tracker alone, with the enhancer and with the enhancer and the denoiser (runs the chains).
 * ``readme`` (the README figure): the success plot of the runs found beside the search region of one
   frame through the chain's stages.
+* ``strip``: each tracker's box on a strip of frames of one image folder or video, one strip per chain
+  (runs the trackers; :mod:`.figure_strip`), for footage without annotations.
 
-Each writes ``--out`` as PNG and PDF (one paper column wide) and prints the numbers it drew.
+Each but ``strip`` writes ``--out`` as PNG and PDF (one paper column wide) and prints the numbers it
+drew; ``strip`` writes JPEG strips and the boxes into the folder ``--out``.
 
 A run is a results folder ``<results>/<benchmark>/<run>/``. What it is (tracker, enhancer, denoiser,
 their weights and options) is read from its ``manifest.json`` when there is one, else from its name
@@ -31,7 +34,10 @@ from typing import Any
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
 from .names import DEFAULT_RULE, rule_names
 
-HELP = "the paper's figures: rainbow (Fig. 2), cle (Figs. 1, 12), denoisers (speed), heatmap (Fig. 6), readme"
+HELP = (
+    "the paper's figures: rainbow (Fig. 2), cle (Figs. 1, 12), denoisers (speed), heatmap (Fig. 6), readme; "
+    "strip (trackers' boxes on unannotated frames)"
+)
 DESCRIPTION = __doc__.split("\n\n")[0] if __doc__ else HELP
 
 log = logging.getLogger(__name__)
@@ -114,6 +120,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     figure_readme.add_arguments(m)
     _out_argument(m, "figures/nighttrack")
     m.set_defaults(_figure_run=run_readme)
+    from . import figure_strip
+
+    s = sub.add_parser(
+        "strip", help="each tracker's box on a strip of frames of one folder or video, one strip per chain"
+    )
+    figure_strip.add_arguments(s)
+    s.set_defaults(_figure_run=figure_strip.run)
 
 
 def run(args: argparse.Namespace) -> int:
