@@ -13,8 +13,9 @@ seeded from the source's name, so a run gives the same boxes whatever the order)
 * ``boxes_<tracker>_<chain>.txt``: that run's boxes, ``x,y,w,h`` per frame (pixels, 0-based; frame 0
   is the initial box).
 
-It prints each run's mean wall time per frame (the ``init`` and ``track`` calls; frame reading not
-included): one pass on a possibly busy machine, not a benchmark (``nighttrack bench`` gives ratios).
+It prints the CPU and each run's mean wall time per frame (the ``init`` and ``track`` calls; frame
+reading not included): one pass on a possibly busy machine, not a benchmark (``nighttrack bench``
+gives ratios).
 A chain is ``raw``, an enhancer (``dce``), a denoiser (``cgd``) or ``ENHANCER+DENOISER`` (``dce+cgd``).
 
 Example (a real night sequence of a walking person, 1080p)::
@@ -183,6 +184,7 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.loop import run_sequence, sequence_seed
     from nighttrack.paths import check_name, check_not_input
     from nighttrack.pipeline import RunSpec
+    from nighttrack.precision import cpu_info
     from nighttrack.types import TrackSequence
 
     from .frame_sources import parse_init, source_label
@@ -212,6 +214,7 @@ def run(args: argparse.Namespace) -> int:
     frames = read_frames(args.source, args.max_frames)
     init = check_box(init, frames[0].shape, name="--init")
     name = source_label(args.source)
+    print(cpu_info().header())  # the per-frame times below read beside it
     paths = [Path(f"{i:06d}") for i in range(len(frames))]  # keys of the frames held in memory
     sequence = TrackSequence(
         name=name,
