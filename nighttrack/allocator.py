@@ -21,9 +21,9 @@ def keep_freed_memory() -> bool:
     Why: per frame the chain allocates and frees tensors of 0.1-1 MB (crops, curve maps, activations).
     With glibc's defaults many of them get a fresh ``mmap`` or a heap top that was just given back, so
     their pages are faulted in again: hundreds to thousands of minor page faults per chain step on the CPU
-    (``scripts/bench_allocator.py`` measures what that costs against an untouched process). With this
-    setting the process holds on to its peak heap instead (a few hundred MB for the chain), which is what
-    an inference or training worker wants. Every command calls it once (``nighttrack.cli``), and so do
+    (``nighttrack bench --part allocator`` measures what that costs against an untouched process). With
+    this setting the process holds on to its peak heap instead (a few hundred MB for the chain), which is
+    what an inference or training worker wants. Every command calls it once (``nighttrack.cli``), and so do
     the runner's worker processes (not a library caller's own process); ``NIGHTTRACK_KEEP_FREED_MEMORY=0``
     leaves the allocator alone. Numerics are unchanged.
 

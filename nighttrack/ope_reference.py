@@ -1,8 +1,9 @@
 """A deliberately plain OPE scorer: one Python loop over frames, rules read field by field.
 
-It is the slow, obvious counterpart of :mod:`nighttrack.ope` (the oracle the tests compare
-against, and the reference that ``scripts/bench_ope.py`` times). Written from the rule table of
-shared/specs/benchmarks.md §3.3, without numpy vectorisation or threshold-index tricks.
+It is the slow, obvious counterpart of :mod:`nighttrack.ope`: the oracle the tests compare against
+(``nighttrack bench --part ope`` times the scorer against a pysot-toolkit-style numpy reference, one
+pass per threshold, instead). Written from the rule table of shared/specs/benchmarks.md §3.3, without
+numpy vectorisation or threshold-index tricks.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """``nighttrack.allocator``: glibc keeps freed memory in the process (its effect on speed is measured by
-``scripts/bench_allocator.py``, not here)."""
+``nighttrack bench --part allocator``, not here)."""
 
 from __future__ import annotations
 
