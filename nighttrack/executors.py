@@ -36,12 +36,20 @@ def set_threads(threads: int) -> None:
         cv2.setNumThreads(threads)
 
 
-def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and terminates the pool
-    for name in ("SIGTERM", "SIGHUP"):  # a forked worker inherits the parent's Python handlers: the
-        number = getattr(signal, name, None)  # default action again, so that terminate() ends it (an
-        if number is not None and callable(signal.getsignal(number)):  # ignored one, nohup's, stays so)
+def pool_worker_signals() -> None:
+    """A pool worker's signals (its ``initializer``): Ctrl-C ignored, the parent handles it and terminates
+    the pool; SIGTERM and SIGHUP back to their default action, so that ``terminate()`` ends the worker
+    quietly instead of raising in it the handler a forked worker inherits from the command (an ignored
+    signal, nohup's, stays ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in ("SIGTERM", "SIGHUP"):
+        number = getattr(signal, name, None)
+        if number is not None and callable(signal.getsignal(number)):
             signal.signal(number, signal.SIG_DFL)
+
+
+def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
+    pool_worker_signals()
     keep_freed_memory()  # a spawned worker does not inherit the parent's allocator setting
     set_threads(threads)
     _WORKER.clear()

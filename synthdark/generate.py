@@ -204,7 +204,9 @@ def generate_benchmark(
         if workers > 1 and n_seq > 1:
             import multiprocessing as mp
 
-            with mp.get_context("fork").Pool(min(workers, n_seq)) as pool:
+            from nighttrack.executors import pool_worker_signals
+
+            with mp.get_context("fork").Pool(min(workers, n_seq), pool_worker_signals) as pool:
                 records = pool.map(_write_sequence, jobs, chunksize=1)
         else:
             records = [_write_sequence(job) for job in jobs]
@@ -309,7 +311,9 @@ def write_clean_copy(root: str | os.PathLike, workers: int = 1, target: str = "e
         if workers > 1 and len(jobs) > 1:
             import multiprocessing as mp
 
-            with mp.get_context("fork").Pool(min(workers, len(jobs))) as pool:
+            from nighttrack.executors import pool_worker_signals
+
+            with mp.get_context("fork").Pool(min(workers, len(jobs)), pool_worker_signals) as pool:
                 pool.map(_write_clean_sequence, jobs, chunksize=1)
         else:
             for job in jobs:

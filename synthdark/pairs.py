@@ -310,7 +310,9 @@ def generate_pairs(
         if workers > 1:
             import multiprocessing as mp
 
-            with mp.get_context("fork").Pool(workers) as pool:
+            from nighttrack.executors import pool_worker_signals
+
+            with mp.get_context("fork").Pool(workers, pool_worker_signals) as pool:
                 records = [r for part in pool.map(_write_range, jobs) for r in part]
         else:
             records = [r for job in jobs for r in _write_range(job)]
