@@ -12,8 +12,8 @@ The reference scores sequence by sequence, with numpy per sequence and one pass 
 repair and NaN-dropping steps are applied per sequence. The rules whose reference toolkit refuses NaN
 ground truth or bad boxes (pytracking) get the same case with those filled in.
 
-Like every command, this process keeps freed memory (``nighttrack.allocator``), which roughly halves the
-vectorised scorer's time on its 100,000-frame arrays; ``NIGHTTRACK_KEEP_FREED_MEMORY=0`` times both
+Like every command, this process keeps freed memory (``nighttrack.allocator``), which makes the
+vectorised scorer 2-3x faster on its 100,000-frame arrays; ``NIGHTTRACK_KEEP_FREED_MEMORY=0`` times both
 scorers with glibc's default allocator, as in a library caller's own process.
 
 Usage: nighttrack bench --part ope [--repeats 7] [--frames 100000] [--sequences 110] [--seed 0]
