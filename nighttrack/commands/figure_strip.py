@@ -60,14 +60,11 @@ def _names(values: Sequence[str]) -> list[str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .frame_sources import INIT_HELP
     from .run_options import THREADS
 
     parser.add_argument("source", help="image folder or video file (one sequence)")
-    parser.add_argument(
-        "--init",
-        required=True,
-        help="initial box x,y,w,h (pixels, 0-based) or an annotation file (first row)",
-    )
+    parser.add_argument("--init", required=True, help=INIT_HELP)
     parser.add_argument("--out", type=Path, required=True, help="output folder (created)")
     parser.add_argument(
         "--trackers", nargs="+", default=list(TRACKERS), metavar="NAME",

@@ -43,12 +43,10 @@ LOW_SCORE_FRAMES = 30
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from .frame_sources import INIT_HELP
+
     parser.add_argument("source", help="video file, image folder, camera index (0) or stream URL")
-    parser.add_argument(
-        "--init",
-        required=True,
-        help="initial box x,y,w,h (pixels, 0-based) or an annotation file (first row)",
-    )
+    parser.add_argument("--init", required=True, help=INIT_HELP)
     add_chain_arguments(parser)
     parser.add_argument(
         "--out", type=Path, default=None, help="annotated output: a .mp4/.avi file or a folder"
