@@ -9,9 +9,10 @@ weights before the workers start), so "loaded <weights>" is not repeated per wor
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 #: ``extra=`` of an INFO line shown by default (not only with ``-v``).
 PERSON = {"person": True}
@@ -86,3 +87,16 @@ def setup_logging(verbose: int = 0, quiet: bool = False) -> Callable[[], None]:
             logging.getLogger(name).setLevel(old)
 
     return undo
+
+
+@contextlib.contextmanager
+def quieter(name: str = "nighttrack", level: int = logging.ERROR) -> Iterator[None]:
+    """Raise logger ``name`` to ``level`` inside the block (e.g. a benchmark building random-weight
+    networks, whose "randomly initialised" notices would fill its table), and restore it afterwards."""
+    logger = logging.getLogger(name)
+    before = logger.level
+    logger.setLevel(level)
+    try:
+        yield
+    finally:
+        logger.setLevel(before)

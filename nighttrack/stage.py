@@ -77,9 +77,12 @@ def _linear_weights(
     key = (n_in, n_out, align_corners, dtype, device)
     m = _LINEAR_WEIGHTS.get(key)
     if m is None:
-        eye = torch.eye(n_in, dtype=dtype, device=device)[:, None, :]
-        m = F.interpolate(eye, scale_factor=n_out // n_in, mode="linear", align_corners=align_corners)
-        m = m[:, 0, :].t().contiguous()
+        # a normal tensor even when first built under inference_mode: the cache also serves training,
+        # where an inference tensor cannot be saved for backward
+        with torch.inference_mode(False), torch.no_grad():
+            eye = torch.eye(n_in, dtype=dtype, device=device)[:, None, :]
+            m = F.interpolate(eye, scale_factor=n_out // n_in, mode="linear", align_corners=align_corners)
+            m = m[:, 0, :].t().contiguous()
         if len(_LINEAR_WEIGHTS) > 64:  # a few crop sizes per process; never grow without bound
             _LINEAR_WEIGHTS.clear()
         _LINEAR_WEIGHTS[key] = m

@@ -29,10 +29,12 @@ from __future__ import annotations
 import argparse
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 #: Box colours (BGR), one per tracker in ``--trackers`` order (the first is ``track``'s box colour).
 COLOURS = ((0, 255, 0), (0, 200, 255), (255, 120, 0), (255, 0, 255), (0, 0, 255), (255, 255, 0))
@@ -60,8 +62,7 @@ def _names(values: Sequence[str]) -> list[str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .frame_sources import INIT_HELP
-    from .run_options import THREADS
+    from .run_options import INIT_HELP, THREADS
 
     parser.add_argument("source", help="image folder or video file (one sequence)")
     parser.add_argument("--init", required=True, help=INIT_HELP)
@@ -105,6 +106,8 @@ def chain_parts(chain: str) -> tuple[str, str]:
 
 
 def display_lut(gamma: float = DISPLAY_GAMMA) -> np.ndarray:
+    import numpy as np
+
     """The 256-entry uint8 lookup table ``255 * (v / 255) ** gamma`` (gamma < 1 brightens)."""
     return np.clip(((np.arange(256) / 255.0) ** gamma) * 255 + 0.5, 0, 255).astype(np.uint8)
 
@@ -124,6 +127,7 @@ def draw_strip(
     (:func:`display_lut`), each run's boxes (N x 4, x, y, w, h px) drawn in its colour, labelled
     ``frame <1-based index>``, :data:`COLUMNS` to a row, the legend (run names in their colours) above."""
     import cv2
+    import numpy as np
 
     lut = display_lut()
     scale = width / frames[0].shape[1]
@@ -173,6 +177,7 @@ def read_frames(source: str, max_frames: int | None) -> list[np.ndarray]:
 
 def run(args: argparse.Namespace) -> int:
     import cv2
+    import numpy as np
 
     from nighttrack.checks import check_box
     from nighttrack.executors import set_threads

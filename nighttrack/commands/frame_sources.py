@@ -23,8 +23,6 @@ log = logging.getLogger(__name__)
 STREAM_TIMEOUT_MS = 5000
 #: Consecutive failed reads after which a stream or camera is taken to have ended.
 STREAM_MAX_FAILURES = 25
-#: the help of ``--init``, the first box of a sequence (:func:`parse_init`), in every command that takes it.
-INIT_HELP = "initial box x,y,w,h (pixels, 0-based) or an annotation file (first row)"
 
 Frame = tuple[int, "np.ndarray | None", str]
 

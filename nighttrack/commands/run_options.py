@@ -10,6 +10,10 @@ from pathlib import Path
 
 from .names import DEFAULT_RULE, rule_names
 
+#: the help of ``--init``, the first box of a sequence (``frame_sources.parse_init``), in every command
+#: that takes it (``track``, ``figure strip``).
+INIT_HELP = "initial box x,y,w,h (pixels, 0-based) or an annotation file (first row)"
+
 #: CPU threads (torch and OpenCV) per process in every command. One: on a busy 2-core machine two
 #: threads made ``track`` 5-10x slower than one (each step waits for a core other processes hold), and
 #: parallel runs get their speed from worker processes (docs/usage.md, "Threads").

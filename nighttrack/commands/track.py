@@ -43,7 +43,7 @@ LOW_SCORE_FRAMES = 30
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .frame_sources import INIT_HELP
+    from .run_options import INIT_HELP
 
     parser.add_argument("source", help="video file, image folder, camera index (0) or stream URL")
     parser.add_argument("--init", required=True, help=INIT_HELP)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import pytest
 
@@ -34,7 +35,9 @@ def _runs_here(name: str) -> bool:
 @pytest.mark.parametrize("name", [n for n in PARTS if _runs_here(n)])
 def test_every_part_runs_on_its_smoke_arguments_and_writes_json(name, tmp_path, capsys):
     out = tmp_path / "part.json"
+    level = logging.getLogger("nighttrack").level
     result = run_part(name, [*part_module(name).SMOKE, "--json", str(out)])
+    assert logging.getLogger("nighttrack").level == level, "a part leaves the log level as it found it"
     text = capsys.readouterr().out
     assert text.startswith("CPU: ") and f"wrote {out}" in text
     saved = json.loads(out.read_text())

@@ -64,6 +64,16 @@ def test_upsample_bilinear_passes_gradients_and_keeps_dtype():
     assert torch.allclose(x.grad, torch.full_like(x, 16.0))
 
 
+def test_upsample_bilinear_first_called_in_inference_mode_still_trains():
+    # the interpolation matrices are cached per size: a stage run under inference_mode (a benchmark)
+    # first must not leave an inference tensor that a later training step cannot save for backward
+    with torch.inference_mode():
+        upsample_bilinear(torch.rand(1, 1, 7, 5), 3)
+    x = torch.rand(1, 1, 7, 5, requires_grad=True)
+    upsample_bilinear(x, 3, add_to=torch.zeros(1, 1, 21, 15)).sum().backward()
+    assert x.grad is not None and torch.isfinite(x.grad).all()
+
+
 def test_chain_runs_stages_without_a_second_range_check(monkeypatch):
     import nighttrack.stage as stage_mod
     from nighttrack.chain import build_chain

@@ -81,8 +81,13 @@ def _sizes(value: str) -> list[int]:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    import logging
+    from nighttrack.logs import quieter
 
+    with quieter():  # the "randomly initialised" notices of the random-weight networks
+        return _measure(args)
+
+
+def _measure(args: argparse.Namespace) -> dict[str, Any]:
     import torch
 
     from nighttrack.enhancers import build_enhancer
@@ -98,7 +103,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             f"bench --part enhancers: --reference {args.reference!r} is not one of "
             f"--enhancers {args.enhancers!r}"
         )
-    logging.getLogger("nighttrack").setLevel(logging.ERROR)  # "randomly initialised" notices
     torch.manual_seed(0)
     stages = {
         name: build_enhancer(name, weights="random") if name in LEARNED else build_enhancer(name)

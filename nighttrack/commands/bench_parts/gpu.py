@@ -29,14 +29,16 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import statistics
 from collections.abc import Callable
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from nighttrack.errors import InputContractError
 
 from . import add_common_arguments
+
+if TYPE_CHECKING:
+    import numpy as np
 
 HELP = "CGD official 256 (eager, compile, CUDA graphs), the tracker step and the chain on CUDA, per precision"
 #: None: the part needs a CUDA device, so the generic smoke test does not run it.
@@ -148,7 +150,7 @@ def bench_cgd(
     rounds = interleaved_rounds_ms(fns, repeats, warmup)
     reference = rounds.get(("eager", "fp32"))
     for key, times in rounds.items():
-        rows[key]["ms"] = float(np.median([t[0] for t in times]))
+        rows[key]["ms"] = statistics.median(t[0] for t in times)
         if reference is not None:
             rows[key]["vs_reference"] = median_ratio(reference, times)
     return list(rows.values())
@@ -157,6 +159,8 @@ def bench_cgd(
 def frames_and_box(n: int = 40) -> tuple[list[np.ndarray], tuple[float, float, float, float]]:
     """``n`` synthetic dark 640 x 360 BGR uint8 frames with a bright 60 x 60 square moving 3 px per frame
     to the right, and its first box (x, y, w, h pixels)."""
+    import numpy as np
+
     rng = np.random.default_rng(0)
     frames = []
     for i in range(n):
@@ -203,7 +207,7 @@ def bench_chain(
         rounds = interleaved_rounds_ms(fns, repeats, warmup)
         base = rounds.get(TRACKER_PART)
         for part, times in rounds.items():
-            own[part]["ms"] = float(np.median([t[0] for t in times]))
+            own[part]["ms"] = statistics.median(t[0] for t in times)
             if base is not None and part != TRACKER_PART:
                 own[part]["vs_tracker"] = median_ratio(times, base)
         rows += own.values()

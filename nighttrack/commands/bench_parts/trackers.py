@@ -160,8 +160,13 @@ def time_modes(
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
-    import logging
+    from nighttrack.logs import quieter
 
+    with quieter():  # the "randomly initialised" notices of the random-weight networks
+        return _measure(args)
+
+
+def _measure(args: argparse.Namespace) -> dict[str, Any]:
     import numpy as np
 
     from nighttrack.errors import InputContractError
@@ -180,7 +185,6 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             f"bench --part trackers: --frames must be at least --warmup + 2 (init and one timed step), "
             f"got --frames {args.frames} --warmup {args.warmup}"
         )
-    logging.getLogger("nighttrack").setLevel(logging.ERROR)  # "randomly initialised" notices
     frames, box = make_sequence(args.frames)
     steps = args.frames - 1 - args.warmup
     print(
