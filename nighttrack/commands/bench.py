@@ -27,6 +27,9 @@ When the ``--onnx-dir`` folder holds int8 files (``nighttrack export --quantize 
 gives per network torch fp32, ORT fp32 and ORT int8 ms per crop (interleaved), the PSNR of the int8 output
 against the fp32 output on the crops of the timed sequence, and the tracker step with the chain for all
 three.
+
+``--part NAME [OPTIONS]`` times one part against its reference instead of the chain
+(:mod:`nighttrack.commands.bench_parts`; ``nighttrack bench --part NAME --help`` lists its options).
 """
 
 from __future__ import annotations
@@ -45,7 +48,10 @@ from .chain_options import add_benchmark_argument, add_chain_arguments, load_ben
 from .run_options import THREADS
 
 HELP = "time each stage, the chain, the tracker step and the end-to-end fps (JSON output)"
-DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
+#: ``--help``: what the chain timing measures, and ``--part`` (the docstring's first and last paragraphs).
+DESCRIPTION = (
+    " ".join(__doc__.split("\n\n")[i].replace("\n", " ").strip() for i in (1, -1)) if __doc__ else HELP
+)
 
 log = logging.getLogger(__name__)
 

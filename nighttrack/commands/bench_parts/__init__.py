@@ -64,11 +64,14 @@ def add_common_arguments(
     warmup: int = 1,
     threads: int = 1,
     device: bool | str = False,
+    repeats_help: str = "timed rounds",
+    warmup_help: str = "untimed calls first",
 ) -> None:
     """The options of every part: ``--repeats``, ``--warmup``, ``--threads``, ``--json`` (``--device``:
-    ``device=True`` gives it the default ``cpu``, a string names another default, e.g. ``"cuda"``)."""
-    parser.add_argument("--repeats", type=int, default=repeats, help=f"timed rounds (default {repeats})")
-    parser.add_argument("--warmup", type=int, default=warmup, help=f"untimed calls first (default {warmup})")
+    ``device=True`` gives it the default ``cpu``, a string names another default, e.g. ``"cuda"``);
+    ``repeats_help`` and ``warmup_help`` say what a round and a warm-up are in this part."""
+    parser.add_argument("--repeats", type=int, default=repeats, help=f"{repeats_help} (default {repeats})")
+    parser.add_argument("--warmup", type=int, default=warmup, help=f"{warmup_help} (default {warmup})")
     parser.add_argument(
         "--threads",
         type=int,

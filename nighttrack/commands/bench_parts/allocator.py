@@ -38,7 +38,13 @@ WARMUP_FRAMES = 6
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_common_arguments(parser, repeats=4, warmup=1)
+    add_common_arguments(
+        parser,
+        repeats=4,
+        warmup=1,
+        repeats_help="rounds, each a default and a kept child process",
+        warmup_help="untimed passes over 6 frames in each child first",
+    )
     parser.add_argument("--frames", type=int, default=40, help="timed track calls per child (default 40)")
     parser.add_argument("--enhancer", default="dce", help="the chain's enhancer (default dce)")
     parser.add_argument("--denoiser", default="cgd", help="the chain's denoiser (default cgd)")

@@ -39,7 +39,13 @@ MODES = ("reference", "exact", "fast-fp32", "fast-bf16")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    add_common_arguments(parser, repeats=3, warmup=0)
+    add_common_arguments(
+        parser,
+        repeats=3,
+        warmup=0,
+        repeats_help="runs over the frames (the modes' steps interleaved)",
+        warmup_help="first steps of each run tracked but not timed",
+    )
     parser.add_argument(
         "--variants",
         default="alex,mobilev2,r50",
