@@ -155,11 +155,9 @@ def machine_info(device: str) -> dict[str, Any]:
 
 
 def machine_header(machine: dict[str, Any]) -> str:
-    """One line naming the CPU (and GPU) beside which every figure of a part reads."""
-    line = (
-        f"CPU: {machine['cpu_model']} ({machine['capability']}; {machine['cores']} cores, "
-        f"{machine['logical_cpus']} logical), {machine['torch_threads']} torch thread(s)"
-    )
-    if "gpu" in machine:
-        line += f"; GPU: {machine['gpu']}"
-    return line
+    """The CPU line every benchmark starts with (:meth:`nighttrack.precision.CPUInfo.header`), and the GPU
+    on CUDA: the kind beside which every figure of a part reads."""
+    from nighttrack.precision import cpu_info
+
+    line = cpu_info().header(machine["torch_threads"])
+    return line + (f"; GPU: {machine['gpu']}" if "gpu" in machine else "")
