@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from nighttrack.timing import median_ms
+from nighttrack.timing import interleaved_rounds_ms, median_ms
 
 from .bench_parts import machine_info
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
@@ -188,15 +188,14 @@ def time_stages(chain: Any, sizes: tuple[int, int], device: str, repeats: int, w
 
 
 def step_ms(tracker: Any, frames: list, box, warmup: int) -> float:
-    """Median ms of ``tracker.track`` over preloaded frames (after ``init`` on the first)."""
+    """Median ms of ``tracker.track`` over preloaded frames (after ``init`` on the first); the first
+    ``warmup`` steps are tracked but not timed."""
     tracker.init(frames[0], box)
-    times = []
-    for i, frame in enumerate(frames[1:]):
-        tic = time.perf_counter()
-        tracker.track(frame)
-        if i >= warmup:
-            times.append((time.perf_counter() - tic) * 1000.0)
-    return statistics.median(times) if times else float("nan")
+    steps = len(frames) - 1 - warmup
+    if steps < 1:
+        return float("nan")
+    following = iter(frames[1:])
+    return median_ms(lambda: tracker.track(next(following)), steps, warmup)
 
 
 def per_frame(
@@ -219,20 +218,25 @@ def per_frame(
     With ``gpu`` the host's CPU time is not the cost of a step: the projections use the wall time, and
     one GPU is shared by the workers, so the 2-worker projection is left out (``None``).
     """
+    clocks = (time.perf_counter, time.process_time)
     samples = {n: {"init_cpu": [], "init_wall": [], "cpu": [], "wall": []} for n in trackers}
+    timed_steps = len(frames) - 1 - warmup
     for _ in range(max(1, passes)):
         for name, tracker in trackers.items():  # interleaved: drifting load hits both alike
             rec = samples[name]
-            w, c = time.perf_counter(), time.process_time()
-            tracker.init(frames[0], box)
-            rec["init_wall"].append((time.perf_counter() - w) * 1000.0)
-            rec["init_cpu"].append((time.process_time() - c) * 1000.0)
-            for i, frame in enumerate(frames[1:]):
-                w, c = time.perf_counter(), time.process_time()
-                tracker.track(frame)
-                if i >= warmup:
-                    rec["wall"].append((time.perf_counter() - w) * 1000.0)
-                    rec["cpu"].append((time.process_time() - c) * 1000.0)
+            ((wall, cpu),) = interleaved_rounds_ms(
+                {0: lambda t=tracker: t.init(frames[0], box)}, 1, 0, clocks
+            )[0]
+            rec["init_wall"].append(wall)
+            rec["init_cpu"].append(cpu)
+            if timed_steps < 1:
+                continue
+            following = iter(frames[1:])  # the first ``warmup`` steps are tracked, not timed
+            timed = interleaved_rounds_ms(
+                {0: lambda t=tracker, it=following: t.track(next(it))}, timed_steps, warmup, clocks
+            )[0]
+            rec["wall"] += [w for w, _ in timed]
+            rec["cpu"] += [c for _, c in timed]
     workers = min(2, cores or 2)
     out: dict[str, Any] = {"passes": max(1, passes), "frames": len(frames), "gpu": gpu, "parts": {}}
     for name, rec in samples.items():
@@ -333,9 +337,9 @@ def measure(
         if precisions
         else {}
     )
-    tic = time.perf_counter()
-    _, times = run_sequence(tracker, short)
-    wall = time.perf_counter() - tic
+    run: dict[str, Any] = {}
+    wall = median_ms(lambda: run.update(times=run_sequence(tracker, short)[1]), 1, 0) / 1000.0
+    times = run["times"]
     result["end_to_end"] = {
         "sequence": sequence.name,
         "frames": n,
@@ -552,13 +556,13 @@ def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[s
                 for _ in range(max(0, warmup)):
                     method(*calls[0]), ort32.run(samples[0]), ort8.run(samples[0])
                 for c, f in zip(calls, samples):  # interleaved, crop by crop; CPU time of this process
-                    tic = time.process_time()
-                    method(*c)
-                    times["torch"].append((time.process_time() - tic) * 1000.0)
-                    for k, o in (("ort_fp32", ort32), ("ort_int8", ort8)):
-                        tic = time.process_time()
-                        o.run(f)
-                        times[k].append((time.process_time() - tic) * 1000.0)
+                    one = {
+                        "torch": lambda c=c, m=method: m(*c),
+                        "ort_fp32": lambda f=f, o=ort32: o.run(f),
+                        "ort_int8": lambda f=f, o=ort8: o.run(f),
+                    }
+                    for k, ms in interleaved_rounds_ms(one, 1, 0, (time.process_time,)).items():
+                        times[k].append(ms[0][0])
                 ref = [a for f in samples for a in ort32.run(f)]
                 got = [a for f in samples for a in ort8.run(f)]
                 want = [to_numpy(t) for c in calls for t in _leaves(method(*c))]
