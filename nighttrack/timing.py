@@ -99,16 +99,6 @@ def median_ms(
     return interleaved_ms({"fn": fn}, repeats, warmup, clock)["fn"]
 
 
-__all__ = [
-    "interleaved_clocks_ms",
-    "interleaved_ms",
-    "interleaved_rounds_ms",
-    "median_ms",
-    "median_ratio",
-    "module_times_ms",
-]
-
-
 def module_times_ms(
     fn: Callable[[], Any],
     modules: Mapping[str, Any],
@@ -157,28 +147,34 @@ def module_times_ms(
 
         return hook
 
+    per_call: dict[str, list[float]] = {name: [] for name in modules}
+
+    def call() -> None:
+        for name in spent:
+            spent[name] = 0.0
+        fn()
+        for name, seconds in spent.items():
+            per_call[name].append(seconds * 1000.0)
+
     handles = []
     try:
         for name, module in modules.items():
             handles.append(module.register_forward_pre_hook(pre(name)))
             handles.append(module.register_forward_hook(post(name)))
-        for _ in range(warmup):
-            fn()
-        whole: list[float] = []
-        per_call: dict[str, list[float]] = {name: [] for name in modules}
-        for _ in range(max(1, repeats)):
-            for name in spent:
-                spent[name] = 0.0
-            if sync:
-                sync()
-            tic = clock()
-            fn()
-            if sync:
-                sync()
-            whole.append((clock() - tic) * 1000.0)
-            for name, seconds in spent.items():
-                per_call[name].append(seconds * 1000.0)
+        rounds = interleaved_rounds_ms({0: call}, repeats, warmup, (clock,))[0]
     finally:
         for handle in handles:
             handle.remove()
+    whole = [r[0] for r in rounds]
+    per_call = {name: ms[warmup:] for name, ms in per_call.items()}  # the warm-up calls ran it too
     return statistics.median(whole), {name: statistics.median(ms) for name, ms in per_call.items()}
+
+
+__all__ = [
+    "interleaved_clocks_ms",
+    "interleaved_ms",
+    "interleaved_rounds_ms",
+    "median_ms",
+    "median_ratio",
+    "module_times_ms",
+]

@@ -26,9 +26,9 @@ def test_both_settings_are_measured_in_children_and_the_ratios_are_positive(caps
     assert "default / kept" in text and result["frames"] == 3
 
 
-def test_a_failing_child_is_one_line(monkeypatch):
+def test_a_failing_child_is_one_line():
     from nighttrack.errors import NightTrackError
 
-    monkeypatch.setattr(allocator.sys, "executable", "/bin/false")
-    with pytest.raises(NightTrackError, match="the default child failed"):
+    # a real child process that fails at once: its options lack the frame count and the chain
+    with pytest.raises(NightTrackError, match="the default child failed: TypeError: .*missing"):
         allocator.run_child({"setting": "default"})

@@ -14,6 +14,19 @@ import torch
 from nighttrack.types import TrackResult, TrackSequence
 
 H, W, SIDE = 48, 64, 10
+#: ``RunSpec`` fields of the smallest whole chain: SiamRPN++ alex-narrow, DCE++ and the tiny CGD, random
+#: weights, fp32 (builds in a second; for the precision, export and int8 tests).
+TINY_CHAIN = dict(
+    tracker="siamrpnpp",
+    variant="alex-narrow",
+    tracker_weights="random",
+    enhancer="dce",
+    enhancer_weights="random",
+    denoiser="cgd",
+    denoiser_weights="random",
+    denoiser_options={"config": "tiny"},
+    precision="fp32",
+)
 
 
 def square_box(i: int, speed: float) -> tuple[float, float, float, float]:

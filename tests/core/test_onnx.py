@@ -19,18 +19,7 @@ pytest.importorskip("nighttrack.trackers")
 from nighttrack import onnx_backend as ob  # noqa: E402
 from nighttrack.errors import MissingPackageError  # noqa: E402
 from nighttrack.pipeline import RunSpec  # noqa: E402
-
-TINY = dict(
-    tracker="siamrpnpp",
-    variant="alex-narrow",
-    tracker_weights="random",
-    enhancer="dce",
-    enhancer_weights="random",
-    denoiser="cgd",
-    denoiser_weights="random",
-    denoiser_options={"config": "tiny"},
-    precision="fp32",
-)
+from tests.core.runner_fixtures import TINY_CHAIN as TINY  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

@@ -19,7 +19,7 @@ from nighttrack import onnx_backend as ob  # noqa: E402
 from nighttrack.errors import InputContractError  # noqa: E402
 from nighttrack.pipeline import RunSpec  # noqa: E402
 from tests.commands.bench_fixture import make_benchmark  # noqa: E402
-from tests.core.test_onnx import TINY  # noqa: E402
+from tests.core.runner_fixtures import TINY_CHAIN as TINY  # noqa: E402
 
 GENERATOR = "nighttrack.synthdark.generate_benchmark"
 

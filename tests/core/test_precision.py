@@ -280,17 +280,9 @@ def test_a_runs_precision_is_what_every_network_computes_in(monkeypatch, request
     and the run name and the manifest record say the same."""
     pytest.importorskip("nighttrack.trackers")
     use_cpu(monkeypatch, "AMX")
-    spec = RunSpec(
-        tracker="siamrpnpp",
-        variant="alex-narrow",
-        tracker_weights="random",
-        enhancer="dce",
-        enhancer_weights="random",
-        denoiser="cgd",
-        denoiser_weights="random",
-        denoiser_options={"config": "tiny"},
-        precision=requested,
-    )
+    from tests.core.runner_fixtures import TINY_CHAIN
+
+    spec = RunSpec(**{**TINY_CHAIN, "precision": requested})
     tracker = spec.build_tracker()
     chain = tracker.preprocess
     enhancer, denoiser = chain.search_stages
