@@ -48,6 +48,20 @@ def pool_worker_signals() -> None:
             signal.signal(number, signal.SIG_DFL)
 
 
+def fork_map(fn: Callable[[Any], Any], jobs: list, workers: int, chunksize: int = 1) -> list:
+    """``[fn(job) for job in jobs]``, in the order of ``jobs``: in this process when ``workers <= 1`` or
+    fewer than two jobs, else in a forked pool of ``min(workers, len(jobs))`` processes started with
+    :func:`pool_worker_signals`. ``fn`` is a module-level function; jobs and results are pickled."""
+    import multiprocessing  # the module attribute, looked up per call
+
+    jobs = list(jobs)
+    if workers <= 1 or len(jobs) < 2:
+        return [fn(job) for job in jobs]
+    processes = min(workers, len(jobs))
+    with multiprocessing.get_context("fork").Pool(processes, initializer=pool_worker_signals) as pool:
+        return pool.map(fn, jobs, chunksize=chunksize)
+
+
 def _worker_init(factory: TrackerFactory, threads: int, queue: Any) -> None:
     pool_worker_signals()
     keep_freed_memory()  # a spawned worker does not inherit the parent's allocator setting

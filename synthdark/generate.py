@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from nighttrack.errors import DataFormatError, InputContractError, UnknownNameError
+from nighttrack.executors import fork_map
 from nighttrack.io import atomic_dir, atomic_write_json, make_temp_dir
 from nighttrack.logs import PERSON
 from nighttrack.paths import check_output_dir, check_replaceable
@@ -201,15 +202,7 @@ def generate_benchmark(
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_dir(out) as tmp:
         jobs = [(tmp, seed, k, cfg, frames, light) for k in range(n_seq)]
-        if workers > 1 and n_seq > 1:
-            import multiprocessing as mp
-
-            from nighttrack.executors import pool_worker_signals
-
-            with mp.get_context("fork").Pool(min(workers, n_seq), pool_worker_signals) as pool:
-                records = pool.map(_write_sequence, jobs, chunksize=1)
-        else:
-            records = [_write_sequence(job) for job in jobs]
+        records = fork_map(_write_sequence, jobs, workers)
         manifest = {
             "generator": "nighttrack.synthdark.generate_benchmark",
             "version": GENERATOR_VERSION,
@@ -308,16 +301,7 @@ def write_clean_copy(root: str | os.PathLike, workers: int = 1, target: str = "e
     with atomic_dir(out) as tmp:
         light = manifest.get("light")
         jobs = [(tmp, seed, k, cfg, frames, light, name, target) for seed, k, frames, name in jobs_of]
-        if workers > 1 and len(jobs) > 1:
-            import multiprocessing as mp
-
-            from nighttrack.executors import pool_worker_signals
-
-            with mp.get_context("fork").Pool(min(workers, len(jobs)), pool_worker_signals) as pool:
-                pool.map(_write_clean_sequence, jobs, chunksize=1)
-        else:
-            for job in jobs:
-                _write_clean_sequence(job)
+        fork_map(_write_clean_sequence, jobs, workers)
         shutil.copytree(root / "anno", tmp / "anno")
         shutil.copy2(root / "attribute_names.txt", tmp / "attribute_names.txt")
     return out

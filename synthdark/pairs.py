@@ -44,6 +44,7 @@ from nighttrack.errors import (
     MissingDataError,
     UnknownNameError,
 )
+from nighttrack.executors import fork_map
 from nighttrack.io import IMAGE_EXTENSIONS, atomic_dir, atomic_write_json
 from nighttrack.paths import check_output_dir, check_replaceable
 
@@ -307,15 +308,7 @@ def generate_pairs(
         chunk = max(1, math.ceil(count / max(1, workers) / 4))
         starts = range(0, count, chunk)
         jobs = [(tmp, s, min(s + chunk, count), size, mode, seed, n_val, clean_target) for s in starts]
-        if workers > 1:
-            import multiprocessing as mp
-
-            from nighttrack.executors import pool_worker_signals
-
-            with mp.get_context("fork").Pool(workers, pool_worker_signals) as pool:
-                records = [r for part in pool.map(_write_range, jobs) for r in part]
-        else:
-            records = [r for job in jobs for r in _write_range(job)]
+        records = [r for part in fork_map(_write_range, jobs, workers) for r in part]
         manifest = {
             "generator": "nighttrack.synthdark.generate_pairs",
             "mode": mode,
