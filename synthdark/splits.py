@@ -12,7 +12,9 @@ import os
 from functools import cache
 from pathlib import Path
 
-from nighttrack.errors import DataFormatError, InputContractError
+from nighttrack.errors import InputContractError
+
+from .cache import MANIFEST, read_manifest
 
 #: The roles, in order.
 ROLES = ("training", "validation", "tuning", "held-out")
@@ -29,23 +31,22 @@ def split_of(folder: str | os.PathLike) -> tuple[int, str | None]:
     """The seed of a generated SynthDark folder and its role (``None``: a seed the table does not list).
 
     Raises:
-        InputContractError: ``folder`` is not a SynthDark folder (no generator manifest).
+        InputContractError: ``folder`` is not a SynthDark folder (no readable generator manifest, or one
+            without an integer seed).
     """
-    from .generate import MANIFEST
-
     path = Path(folder) / MANIFEST
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    manifest = read_manifest(folder)
+    if manifest is None:
+        why = f"no {MANIFEST}" if not path.exists() else f"{MANIFEST} is not a readable JSON object"
         raise InputContractError(
-            f"{folder}: not a generated SynthDark folder (no {MANIFEST}); "
+            f"{folder}: not a generated SynthDark folder ({why}); "
             "make one with nighttrack data synth-benchmark --seed S"
-        ) from None
-    except ValueError as exc:
-        raise DataFormatError(f"{path}: not valid JSON ({exc})") from None
+        )
     if "synthdark" not in str(manifest.get("generator", "")) or "seed" not in manifest:
         raise InputContractError(f"{folder}: not a generated SynthDark folder (its manifest has no seed)")
-    seed = int(manifest["seed"])
+    seed = manifest["seed"]
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise InputContractError(f"{path}: key 'seed': expected an integer, got {seed!r:.40}")
     return seed, split_roles().get(seed)
 
 
