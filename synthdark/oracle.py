@@ -17,14 +17,15 @@ bound into its parts, each written as a benchmark folder (``data_seq/``, ``anno/
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 
-from nighttrack.errors import InputContractError, MissingDataError
+from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
+
+from .cache import MANIFEST, read_manifest
 
 #: The oracle variants, in the order of the headroom table.
 VARIANTS = ("luma", "chroma", "coded")
@@ -53,40 +54,65 @@ def swap_planes(night: np.ndarray, clean: np.ndarray, keep_clean: str) -> np.nda
 def write_variant(bench: str | os.PathLike, variant: str, out: str | os.PathLike) -> int:
     """Write ``variant`` of every frame of ``bench`` (with ``bench/clean``) into ``out``; returns frames.
 
+    ``out`` is built beside itself and renamed into place when complete (complete or absent); it must
+    not exist, or be an empty folder.
+
     Raises:
-        InputContractError: an unknown variant; MissingDataError: no ``synthdark.json`` or no clean copy.
+        InputContractError: an unknown variant, or ``out`` exists and is not empty; MissingDataError: no
+            ``synthdark.json`` or no clean copy; DataFormatError: an unreadable manifest or frame.
     """
-    import cv2
+    from nighttrack.io import atomic_dir
 
     from .camera import encode_jpeg, jpeg_roundtrip
 
     if variant not in VARIANTS:
         raise InputContractError(f"oracle variant {variant!r}: expected one of {', '.join(VARIANTS)}")
     bench, out = Path(bench), Path(out)
-    if not (bench / "synthdark.json").is_file():
-        raise MissingDataError(f"{bench}/synthdark.json: not found (expected a SynthDark benchmark)")
-    manifest = json.loads((bench / "synthdark.json").read_text())
-    video = {s["name"]: int(s["camera"]["video_quality"]) for s in manifest["sequences"]}
-    stored = int(manifest["preset_values"]["jpeg_quality"])
+    path = bench / MANIFEST
+    if not path.is_file():
+        raise MissingDataError(f"{path}: not found (expected a SynthDark benchmark)")
+    manifest = read_manifest(bench)
+    if manifest is None:
+        raise DataFormatError(f"{path}: not a readable JSON object (expected a SynthDark manifest)")
+    try:
+        video = {s["name"]: int(s["camera"]["video_quality"]) for s in manifest["sequences"]}
+        stored = int(manifest["preset_values"]["jpeg_quality"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DataFormatError(f"{path}: not a SynthDark manifest ({exc!r:.80})") from None
     clean_root = bench / "clean"
     if not (clean_root / "data_seq").is_dir():
         raise MissingDataError(
             f"{clean_root}: no noise-free copy; run `nighttrack data synth-clean-copy {bench}`"
         )
+    if out.exists() and not (out.is_dir() and not any(out.iterdir())):
+        raise InputContractError(f"{out}: exists and is not empty; choose another folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
     n = 0
-    for seq in sorted(p.name for p in (bench / "data_seq").iterdir() if p.is_dir()):
-        dst = out / "data_seq" / seq
-        dst.mkdir(parents=True, exist_ok=True)
-        for frame in sorted((bench / "data_seq" / seq).glob("*.jpg")):
-            clean = cv2.imread(str(clean_root / "data_seq" / seq / frame.name), cv2.IMREAD_COLOR)
-            if variant == "coded":
-                coded = jpeg_roundtrip(clean, video[seq]) if video[seq] else clean
-                data = encode_jpeg(coded, stored)
-            else:
-                night = cv2.imread(str(frame), cv2.IMREAD_COLOR)
-                data = encode_jpeg(swap_planes(night, clean, variant), SWAP_QUALITY)
-            (dst / frame.name).write_bytes(data.tobytes())
-            n += 1
-    shutil.copytree(bench / "anno", out / "anno", dirs_exist_ok=True)
-    shutil.copy2(bench / "attribute_names.txt", out / "attribute_names.txt")
+    with atomic_dir(out) as tmp:
+        for seq in sorted(p.name for p in (bench / "data_seq").iterdir() if p.is_dir()):
+            if seq not in video:
+                raise DataFormatError(f"{path}: no sequence {seq!r} (a folder of {bench / 'data_seq'})")
+            dst = tmp / "data_seq" / seq
+            dst.mkdir(parents=True)
+            for frame in sorted((bench / "data_seq" / seq).glob("*.jpg")):
+                clean = _read_frame(clean_root / "data_seq" / seq / frame.name)
+                if variant == "coded":
+                    coded = jpeg_roundtrip(clean, video[seq]) if video[seq] else clean
+                    data = encode_jpeg(coded, stored)
+                else:
+                    data = encode_jpeg(swap_planes(_read_frame(frame), clean, variant), SWAP_QUALITY)
+                (dst / frame.name).write_bytes(data.tobytes())
+                n += 1
+        shutil.copytree(bench / "anno", tmp / "anno")
+        shutil.copy2(bench / "attribute_names.txt", tmp / "attribute_names.txt")
     return n
+
+
+def _read_frame(path: Path) -> np.ndarray:
+    """A BGR uint8 frame; DataFormatError naming the file when OpenCV cannot read it."""
+    import cv2
+
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise DataFormatError(f"{path}: missing or not a readable image")
+    return image

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import shutil
 from pathlib import Path
 
 from .chain_options import add_chain_arguments, run_spec
@@ -74,10 +73,7 @@ def condition_folder(bench: Path, frames: Path, condition: str, workers: int = 1
         write_clean_copy(bench, workers=workers, target="exposure")
     folder = frames / condition
     if not (folder / "anno").is_dir():
-        partial = frames / f".{condition}.partial"
-        shutil.rmtree(partial, ignore_errors=True)  # our own unfinished folder of an interrupted run
-        write_variant(bench, condition, partial)
-        partial.rename(folder)
+        write_variant(bench, condition, folder)  # built beside, renamed into place when complete
     return folder
 
 

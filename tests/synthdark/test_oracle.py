@@ -9,7 +9,7 @@ from nighttrack.benchmarks import load_benchmark
 from nighttrack.synthdark import generate as gen
 from nighttrack.synthdark import oracle
 
-from nighttrack.errors import InputContractError, MissingDataError
+from nighttrack.errors import DataFormatError, InputContractError, MissingDataError
 
 
 def test_swap_planes_takes_one_part_from_each():
@@ -45,3 +45,29 @@ def test_variants_are_benchmarks_between_night_and_clean(tmp_path):
         oracle.write_variant(bench, "lumen", tmp_path / "x")
     with pytest.raises(MissingDataError, match="synthdark.json"):
         oracle.write_variant(tmp_path / "none", "luma", tmp_path / "y")
+
+
+def test_an_unreadable_clean_frame_is_named_and_no_variant_folder_is_left(tmp_path):
+    bench = gen.generate_benchmark(tmp_path / "b", sequences=1, frames=2, seed=0, size=(64, 48))
+    gen.write_clean_copy(bench)
+    seq = next((bench / "data_seq").iterdir()).name
+    broken = bench / "clean" / "data_seq" / seq / "00002.jpg"
+    broken.write_bytes(b"not a jpeg")
+    out = tmp_path / "frames" / "luma"
+    with pytest.raises(DataFormatError, match="00002.jpg: missing or not a readable image") as info:
+        oracle.write_variant(bench, "luma", out)
+    assert str(broken) in str(info.value)
+    assert not out.exists() and list((tmp_path / "frames").iterdir()) == []  # complete or absent
+
+
+def test_a_folder_with_files_is_not_overwritten(tmp_path):
+    bench = gen.generate_benchmark(tmp_path / "b", sequences=1, frames=2, seed=0, size=(64, 48))
+    gen.write_clean_copy(bench)
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    with pytest.raises(InputContractError, match="exists and is not empty"):
+        oracle.write_variant(bench, "coded", out)
+    assert [p.name for p in out.iterdir()] == ["keep.txt"]
+    (out / "keep.txt").unlink()  # an empty folder is replaced
+    assert oracle.write_variant(bench, "coded", out) == 2
