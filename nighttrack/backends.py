@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 from typing import Any, Protocol
 
-from .errors import InputContractError
+from .modes import check_mode
 
 
 class Backend(Protocol):
@@ -62,8 +62,7 @@ TORCH = TorchBackend()
 
 def get_backend(name: str) -> Backend:
     """The backend named ``name``; a one-line :class:`InputContractError` for an unknown name."""
-    if name not in BACKENDS:
-        raise InputContractError(f"backend: expected one of {', '.join(BACKENDS)}, got {name!r}")
+    check_mode("backend", name, BACKENDS)
     module, attr = BACKENDS[name].split(":")
     return getattr(importlib.import_module(module), attr)
 

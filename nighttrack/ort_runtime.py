@@ -28,6 +28,7 @@ from torch import nn
 
 from .errors import InputContractError
 from .manifest import state_digest
+from .modes import check_mode
 from .onnx_common import (
     ONNX_PRECISIONS,
     chain_record,
@@ -217,10 +218,7 @@ def attach(
     ``torch_spec``, the folder's chain and weights digests must match it. ``precision="int8"`` needs a
     folder exported with ``--quantize int8``.
     """
-    if precision not in ONNX_PRECISIONS:
-        raise InputContractError(
-            f"onnxruntime precision: expected one of {', '.join(ONNX_PRECISIONS)}, got {precision!r}"
-        )
+    check_mode("onnxruntime precision", precision, ONNX_PRECISIONS)
     folder = Path(folder)
     manifest = read_manifest(folder)
     if precision == "int8" and not manifest.get("quantization"):

@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from .errors import InputContractError
+from .modes import check_mode
 
 if TYPE_CHECKING:  # torch is imported where it is used, so the CLI's option parsing stays light
     import torch
@@ -233,8 +234,7 @@ def fake_cpu(label: str = "AVX2", model: str | None = None) -> CPUInfo:
             {"avx2", "avx512f", "avx512_bf16", "avx512_fp16", "amx_tile", "amx_bf16"},
         ),
     }
-    if label not in presets:
-        raise InputContractError(f"fake_cpu label: expected one of {', '.join(presets)}, got {label!r}")
+    check_mode("fake_cpu label", label, presets)
     name, vendor, capability, flags = presets[label]
     return CPUInfo(model or name, vendor, capability, frozenset(flags), 2, 2, "x86_64")
 
@@ -245,15 +245,12 @@ def has_native_bf16(info: CPUInfo | None = None) -> bool:
 
 
 def check_precision(precision: str, option: str = "precision", allowed: Iterable[str] = PRECISIONS) -> str:
-    """``precision`` when it is one of ``allowed``.
+    """``precision`` when it is one of ``allowed`` (:func:`nighttrack.modes.check_mode` for precisions).
 
     Raises:
         InputContractError: another value (names ``option`` and the allowed values).
     """
-    allowed = tuple(allowed)
-    if precision not in allowed:
-        raise InputContractError(f"{option}: expected one of {', '.join(allowed)}, got {precision!r}")
-    return precision
+    return check_mode(option, precision, allowed)
 
 
 # Keys already logged in this process: the auto choice (INFO) and the emulation warning, once each.
