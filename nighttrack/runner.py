@@ -32,7 +32,7 @@ from .errors import InputContractError, NightTrackError
 from .executors import Executor, TrackerFactory, iter_dask, iter_pool, iter_serial
 from .loop import SequenceOutcome
 from .manifest import mark_rewritten, stale_sequences, write_manifest
-from .paths import check_name, name_problem, show
+from .paths import check_name
 from .types import TrackSequence
 
 log = logging.getLogger(__name__)
@@ -174,19 +174,23 @@ def run_benchmark(
     results_root = Path(results_root)
     summary = RunSummary(run_name, benchmark_name, results_root / benchmark_name / run_name)
     start = time.perf_counter()
+    refused: dict[str, str] = {}  # sequence name -> check_name's one-line message
+    for name in names:
+        try:
+            check_name(name, "sequence name")
+        except InputContractError as exc:
+            refused[name] = str(exc)
     stale: set[str] = set()
     if manifest is not None:
-        valid = [n for n in names if name_problem(n) is None]
+        valid = [n for n in names if n not in refused]
         write_manifest(summary.results_dir, manifest, overwrite=overwrite, rerun=valid)
         stale = stale_sequences(summary.results_dir)
 
     todo: list[TrackSequence] = []
     for seq in sequences:
-        problem = name_problem(seq.name)
-        if problem is not None:
-            message = f"sequence name {show(seq.name)}: not usable as a file name ({problem})"
-            summary.failed[seq.name] = message
-            log.error("sequence %s skipped: %s", show(seq.name), message)
+        if seq.name in refused:
+            summary.failed[seq.name] = refused[seq.name]
+            log.error("skipped: %s", refused[seq.name])
             continue
         path = result_path(results_root, benchmark_name, run_name, seq.name)
         if not overwrite and seq.name not in stale and _is_complete(Path(path), len(seq)):
