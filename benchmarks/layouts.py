@@ -25,7 +25,7 @@ import numpy as np
 from nighttrack.boxfile import read_box_file
 from nighttrack.errors import DataFormatError, MissingDataError, NightTrackError, quote
 from nighttrack.io import IMAGE_EXTENSIONS, read_input_text
-from nighttrack.paths import check_name, show
+from nighttrack.paths import check_name
 from nighttrack.types import TrackSequence
 
 log = logging.getLogger(__name__)
@@ -121,7 +121,7 @@ def _guarded(
         except NightTrackError as exc:
             if not skip_bad:
                 raise
-            log.warning("skipping sequence %s: %s", show(item), exc)
+            log.warning("skipping sequence %s: %s", quote(item), exc)
 
 
 def _subdirs(folder: Path) -> list[str]:

@@ -22,22 +22,13 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from .errors import InputContractError
+from .errors import InputContractError, quote
 
 #: Longest name (UTF-8 bytes) accepted as a path component: 255 (NAME_MAX of common file systems) less
 #: ``len("_time.txt")``, the longest suffix the results layout adds.
 MAX_NAME_BYTES = 246
 #: Bytes of a name kept in a temporary file's or folder's prefix (the random part and ``.tmp`` follow).
 TEMP_PREFIX_BYTES = 64
-
-
-def show(name: object, limit: int = 60) -> str:
-    """``name`` as it appears in a one-line message: ``repr`` (control characters escaped), cut to about
-    ``limit`` characters with the full length given."""
-    text = repr(name)
-    if len(text) > limit:
-        text = f"{text[: limit - 10]}...' ({len(str(name))} characters)"
-    return text
 
 
 def name_problem(name: object, hidden_ok: bool = False) -> str | None:
@@ -69,7 +60,7 @@ def check_name(name: str, what: str, error: type[Exception] = InputContractError
     """
     problem = name_problem(name)
     if problem is not None:
-        raise error(f"{what} {show(name)}: not usable as a file name ({problem})")
+        raise error(f"{what} {quote(name)}: not usable as a file name ({problem})")
     return name
 
 
@@ -144,7 +135,7 @@ def check_replaceable(
     unknown = [e for e in entries if e not in known]
     if unknown:
         raise InputContractError(
-            f"{option} {folder}: holds {show(unknown[0])}, which nighttrack did not write; move it or "
+            f"{option} {folder}: holds {quote(unknown[0])}, which nighttrack did not write; move it or "
             f"choose another {option}"
         )
 
