@@ -33,8 +33,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from .errors import CheckpointError, ConfigError
+from .errors import CheckpointError, ConfigError, NightTrackError
 from .io import atomic_write_bytes
+from .weights import load_state_dict_file
 
 log = logging.getLogger(__name__)
 
@@ -194,9 +195,11 @@ def read_training_state(path: str | os.PathLike) -> dict[str, Any]:
         CheckpointError: unreadable, or not a training checkpoint (no ``model`` or ``step``).
     """
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise CheckpointError(f"{path}: not a readable training checkpoint ({exc})") from exc
+        state = load_state_dict_file(path)  # the one checkpoint reader: file checks, weights_only=True
+    except NightTrackError as exc:
+        cause = exc.__cause__ or exc
+        reason = (str(cause).strip().splitlines() or [type(cause).__name__])[0].removeprefix(f"{path}: ")
+        raise CheckpointError(f"{path}: not a readable training checkpoint ({reason})") from exc
     if not isinstance(state, dict) or "model" not in state or "step" not in state:
         raise CheckpointError(f"{path}: not a nighttrack training checkpoint (no 'model'/'step')")
     if state.get("format", 1) > CHECKPOINT_FORMAT:
