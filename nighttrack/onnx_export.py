@@ -31,6 +31,7 @@ import torch
 from torch import nn
 
 from .errors import InputContractError, NightTrackError
+from .loop import one_line
 from .manifest import state_digest
 from .onnx_common import (
     DEFAULT_OPSET,
@@ -251,11 +252,6 @@ def _export_file(
     return out_names, axes
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0][:300]}" if text else type(exc).__name__
-
-
 def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[str, Any]:
     """Export one network (one file, or one per input size when static) and check each file with ORT
     against torch on the recorded real inputs and on random inputs of the same shapes.
@@ -317,7 +313,7 @@ def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[s
             entry["dynamic"] = True
         except (NightTrackError, RuntimeError, ValueError, TypeError, IndexError) as exc:
             # the network's code fixes a size somewhere (a Python int from a shape): static files instead
-            entry["dynamic_reason"] = _one_line(exc)
+            entry["dynamic_reason"] = one_line(exc)
             log.warning(
                 "%s: no dynamic export (%s); one file per input size", net.key, entry["dynamic_reason"]
             )
