@@ -20,7 +20,6 @@ import json
 import logging
 import os
 import shutil
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -31,6 +30,7 @@ import torch
 from torch import nn
 
 from .errors import InputContractError, NightTrackError
+from .io import atomic_write_json, make_temp_dir
 from .loop import one_line
 from .manifest import state_digest
 from .onnx_common import (
@@ -53,7 +53,7 @@ from .onnx_common import (
     unflatten,
 )
 from .onnx_common import session as ort_session
-from .paths import shorten
+from .paths import shorten, temp_prefix
 
 log = logging.getLogger(__name__)
 
@@ -368,7 +368,6 @@ def export_chain(
     onnx, ort = require_onnx("nighttrack export")
 
     from . import __version__
-    from .io import atomic_write_json
 
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     if tracker is None:
@@ -446,8 +445,7 @@ def cached_export(torch_spec: Any, tracker: Any, opset: int = DEFAULT_OPSET, dyn
     folder = cache_root() / f"{shorten(torch_spec.run_name)}-{key[:16]}"  # the key identifies it
     if (folder / MANIFEST).is_file():
         return folder
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    tmp = make_temp_dir(folder.parent, temp_prefix(folder.name))  # 0777 & ~umask, not mkdtemp's 0700
     try:
         log.info("exporting %s to ONNX into %s", torch_spec.run_name, folder)
         export_chain(torch_spec, tmp, opset=opset, dynamic=dynamic, tracker=tracker)

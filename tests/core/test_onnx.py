@@ -164,3 +164,24 @@ def test_export_command_reports_skipped_stage(tmp_path, capsys):
     assert "not exported: enhancer gamma: no network" in text and "template-siamrpnpp_127x127.onnx" in text
     manifest = json.loads((out / "manifest.json").read_text())
     assert [e["role"] for e in manifest["networks"]] == ["template", "track"]
+
+
+def test_cached_export_folder_gets_normal_permissions(monkeypatch):
+    """The cache folder is a renamed temporary folder: it gets mkdir's 0777 & ~umask, not mkdtemp's 0700."""
+    import os
+    from types import SimpleNamespace
+
+    from nighttrack import onnx_export as oe
+
+    def fake_export(spec, out, **kwargs):  # the real export is tested above; only the folder matters here
+        (out / oe.MANIFEST).write_text("{}")
+
+    monkeypatch.setattr(oe, "cache_key", lambda *args: "0" * 64)
+    monkeypatch.setattr(oe, "export_chain", fake_export)
+    old = os.umask(0o022)
+    try:
+        folder = oe.cached_export(SimpleNamespace(run_name="tiny"), tracker=None)
+    finally:
+        os.umask(old)
+    assert (folder / oe.MANIFEST).is_file() and folder.stat().st_mode & 0o777 == 0o755
+    assert [p.name for p in folder.parent.iterdir()] == [folder.name]  # no temporary folder left
