@@ -20,7 +20,6 @@ import json
 import logging
 import os
 import shutil
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -31,6 +30,8 @@ import torch
 from torch import nn
 
 from .errors import InputContractError, NightTrackError
+from .io import atomic_write_json, make_temp_dir
+from .loop import one_line
 from .manifest import state_digest
 from .onnx_common import (
     DEFAULT_OPSET,
@@ -52,7 +53,7 @@ from .onnx_common import (
     unflatten,
 )
 from .onnx_common import session as ort_session
-from .paths import shorten
+from .paths import shorten, temp_prefix
 
 log = logging.getLogger(__name__)
 
@@ -251,11 +252,6 @@ def _export_file(
     return out_names, axes
 
 
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0][:300]}" if text else type(exc).__name__
-
-
 def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[str, Any]:
     """Export one network (one file, or one per input size when static) and check each file with ORT
     against torch on the recorded real inputs and on random inputs of the same shapes.
@@ -317,7 +313,7 @@ def export_network(net: Network, out: Path, opset: int, dynamic: bool) -> dict[s
             entry["dynamic"] = True
         except (NightTrackError, RuntimeError, ValueError, TypeError, IndexError) as exc:
             # the network's code fixes a size somewhere (a Python int from a shape): static files instead
-            entry["dynamic_reason"] = _one_line(exc)
+            entry["dynamic_reason"] = one_line(exc)
             log.warning(
                 "%s: no dynamic export (%s); one file per input size", net.key, entry["dynamic_reason"]
             )
@@ -372,7 +368,6 @@ def export_chain(
     onnx, ort = require_onnx("nighttrack export")
 
     from . import __version__
-    from .io import atomic_write_json
 
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     if tracker is None:
@@ -450,8 +445,7 @@ def cached_export(torch_spec: Any, tracker: Any, opset: int = DEFAULT_OPSET, dyn
     folder = cache_root() / f"{shorten(torch_spec.run_name)}-{key[:16]}"  # the key identifies it
     if (folder / MANIFEST).is_file():
         return folder
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    tmp = make_temp_dir(folder.parent, temp_prefix(folder.name))  # 0777 & ~umask, not mkdtemp's 0700
     try:
         log.info("exporting %s to ONNX into %s", torch_spec.run_name, folder)
         export_chain(torch_spec, tmp, opset=opset, dynamic=dynamic, tracker=tracker)
