@@ -12,7 +12,7 @@ from typing import Any
 from nighttrack.config import from_mapping
 from nighttrack.errors import InputContractError
 from nighttrack.registry import Entry, resolve
-from nighttrack.stage import Identity, Stage, StageOptions
+from nighttrack.stage import Stage
 from nighttrack.weights import load_weights
 
 
@@ -43,11 +43,3 @@ def build_classical(entry: Entry, weights: Any = None, *, stage: str, **options:
     if weights is not None:
         raise InputContractError(f"enhancer '{entry.name}' takes no weights")
     return _stage(entry, stage, options)
-
-
-def build_none(entry: Entry | None = None, weights: str | os.PathLike | None = None, **options: Any) -> Stage:
-    """The ``none`` enhancer: no weights, no options but ``check_inputs``."""
-    if weights is not None:
-        raise InputContractError("enhancer 'none' takes no weights")
-    typed = from_mapping(StageOptions, options, "enhancer none options", noun="option")
-    return Identity(check_inputs=typed.check_inputs)

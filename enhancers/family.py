@@ -64,7 +64,9 @@ _DARKLIGHTER_WEIGHTS = (
 )
 
 ENHANCERS = Registry("enhancer")
-ENHANCERS.add("none", f"{_B}:build_none", help="no enhancement", options="nighttrack.stage:StageOptions")
+ENHANCERS.add(
+    "none", "nighttrack.stage:build_identity", help="no enhancement", options="nighttrack.stage:StageOptions"
+)
 ENHANCERS.add(
     "dce",
     f"{_B}:build_learned",

@@ -75,6 +75,14 @@ def record_interval_text(record: Mapping | None, decimals: int = 1) -> str:
     return f"[{record['low']:+.{decimals}f}, {record['high']:+.{decimals}f}]"
 
 
+def record_cell_text(record: Mapping | None, decimals: int = 2, interval_decimals: int = 1) -> str:
+    """A table cell of an effect: ``+8.77 [+3.1, +14.2]`` from a :meth:`PairedBootstrap.to_dict` record
+    (``+8.77`` when its interval is undefined), ``-`` when there is no record or no estimate."""
+    if not record or record.get("estimate") is None:
+        return "-"
+    return f"{record['estimate']:+.{decimals}f} {record_interval_text(record, interval_decimals)}".rstrip()
+
+
 def align_scores(
     base: Mapping[str, float], variant: Mapping[str, float], what: str = "scores"
 ) -> tuple[list[str], np.ndarray, np.ndarray]:

@@ -54,14 +54,28 @@ def interleaved_rounds_ms(
     times: dict[Any, list[tuple[float, ...]]] = {name: [] for name in fns}
     for _ in range(max(1, repeats)):
         for name, fn in fns.items():
-            if sync:
-                sync()
-            tics = [clock() for clock in clocks]
-            fn()
-            if sync:
-                sync()
-            times[name].append(tuple((clock() - tic) * 1000.0 for clock, tic in zip(clocks, tics)))
+            times[name].append(_timed(fn, clocks, sync)[1])
     return times
+
+
+def _timed(
+    fn: Callable[[], Any], clocks: tuple[Clock, ...], sync: Callable[[], None] | None
+) -> tuple[Any, tuple[float, ...]]:
+    if sync:
+        sync()
+    tics = [clock() for clock in clocks]
+    result = fn()
+    if sync:
+        sync()
+    return result, tuple((clock() - tic) * 1000.0 for clock, tic in zip(clocks, tics))
+
+
+def timed_call(
+    fn: Callable[[], Any], clocks: tuple[Clock, ...] = (time.perf_counter,)
+) -> tuple[Any, tuple[float, ...]]:
+    """One call of ``fn``, timed: ``(its result, milliseconds on each clock)`` (a whole run, a template
+    ``init``: calls that happen once; repeated calls go through :func:`interleaved_rounds_ms`)."""
+    return _timed(fn, clocks, _sync())
 
 
 def interleaved_clocks_ms(
@@ -177,4 +191,5 @@ __all__ = [
     "median_ms",
     "median_ratio",
     "module_times_ms",
+    "timed_call",
 ]

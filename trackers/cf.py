@@ -20,7 +20,7 @@ OpenCV's own threads follow the run's thread count (``nighttrack.executors.set_t
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -118,26 +118,29 @@ class MOSSEOptions(RegionOptions):
     window_padding: float = 2.0
 
 
+def opencv_fields(options: RegionOptions) -> tuple[str, ...]:
+    """The fields of a CF options class that are OpenCV's parameters (all but :class:`RegionOptions`')."""
+    region = {f.name for f in fields(RegionOptions)}
+    return tuple(f.name for f in fields(options) if f.name not in region)
+
+
+def _params(params: Any, options: RegionOptions) -> Any:
+    """OpenCV's parameter object with every OpenCV field of ``options`` set (an unknown name raises)."""
+    for key in opencv_fields(options):
+        setattr(params, key, getattr(options, key))
+    return params
+
+
 def _create_csrt(options: CSRTOptions) -> Any:
     import cv2
 
-    params = cv2.TrackerCSRT_Params()
-    for key in (
-        "padding", "template_size", "use_hog", "use_color_names", "use_gray", "use_rgb", "use_segmentation",
-        "filter_lr", "number_of_scales", "scale_step", "scale_lr", "psr_threshold",
-    ):  # fmt: skip
-        setattr(params, key, getattr(options, key))
-    return cv2.TrackerCSRT.create(params)
+    return cv2.TrackerCSRT.create(_params(cv2.TrackerCSRT_Params(), options))
 
 
 def _create_kcf(options: KCFOptions) -> Any:
     import cv2
 
-    params = cv2.TrackerKCF_Params()
-    for key in ("interp_factor", "detect_thresh", "sigma", "output_sigma_factor", "max_patch_size"):
-        setattr(params, key, getattr(options, key))
-    params.compressed_size = options.compressed_size
-    return cv2.TrackerKCF.create(params)
+    return cv2.TrackerKCF.create(_params(cv2.TrackerKCF_Params(), options))
 
 
 def _create_mosse(options: MOSSEOptions) -> Any:
@@ -146,12 +149,8 @@ def _create_mosse(options: MOSSEOptions) -> Any:
     return cv2.legacy.TrackerMOSSE_create()
 
 
-#: kind -> (options class, OpenCV tracker factory).
-KINDS = {
-    "csrt": (CSRTOptions, _create_csrt),
-    "kcf": (KCFOptions, _create_kcf),
-    "mosse": (MOSSEOptions, _create_mosse),
-}
+#: kind -> the OpenCV tracker factory of its options (the options class is the family row's).
+KINDS = {"csrt": _create_csrt, "kcf": _create_kcf, "mosse": _create_mosse}
 
 
 def grey_patch(frame: np.ndarray, box: Sequence[float], side: int = SCORE_PATCH) -> np.ndarray | None:
@@ -250,7 +249,7 @@ class CFTracker:
         check_frame(frame)
         box = check_box(box, frame.shape, "init box")
         view = self.view(frame, box, "template")
-        self._cv = KINDS[self.name][1](self.options)
+        self._cv = KINDS[self.name](self.options)
         ok = self._cv.init(view, tuple(int(round(v)) for v in box))
         if ok is False:  # the legacy API says so; the new one returns None
             raise InputContractError(f"tracker {self.name}: OpenCV could not start on the init box {box}")

@@ -30,7 +30,13 @@ from .chain_options import (
     run_spec,
 )
 from .report import wrote_line
-from .run_options import add_run_arguments, check_run_arguments, run_on_benchmark
+from .run_options import (
+    add_bootstrap_arguments,
+    add_run_arguments,
+    check_bootstrap_arguments,
+    check_run_arguments,
+    run_on_benchmark,
+)
 
 HELP = "run the chains of the paper's ablation (day, raw, baseline, MKCR only, NRTC only, full CGD)"
 DESCRIPTION = __doc__.split("\n\n")[1].replace("\n", " ") if __doc__ else HELP
@@ -107,15 +113,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="only these rows, e.g. raw base full for raw / + enhancer / + enhancer + CGD (default: all; "
         "the baseline, base, is always run): " + ", ".join(key for key, _ in ROWS),
     )
-    parser.add_argument(
-        "--bootstrap",
-        type=int,
-        default=10_000,
-        metavar="N",
-        help="paired bootstrap resamples over sequences for the Δ intervals (default 10000; 0 = off)",
-    )
-    parser.add_argument(
-        "--bootstrap-seed", type=int, default=0, help="seed of the bootstrap resamples (default 0)"
+    add_bootstrap_arguments(
+        parser,
+        "paired bootstrap resamples over sequences for the Δ intervals",
+        "seed of the bootstrap resamples (default 0)",
     )
     parser.add_argument(
         "--pool",
@@ -348,8 +349,7 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.errors import InputContractError
 
     check_run_arguments(args)
-    if args.bootstrap < 0:
-        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
+    check_bootstrap_arguments(args)
     if args.pool and args.sequences:
         raise InputContractError(
             "--sequences and --pool: choose sequences of one benchmark, or pool whole benchmarks"

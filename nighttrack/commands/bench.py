@@ -41,7 +41,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from nighttrack.timing import interleaved_rounds_ms, median_ms
+from nighttrack.timing import interleaved_rounds_ms, median_ms, timed_call
 
 from .bench_parts import machine_info
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
@@ -224,9 +224,7 @@ def per_frame(
     for _ in range(max(1, passes)):
         for name, tracker in trackers.items():  # interleaved: drifting load hits both alike
             rec = samples[name]
-            ((wall, cpu),) = interleaved_rounds_ms(
-                {0: lambda t=tracker: t.init(frames[0], box)}, 1, 0, clocks
-            )[0]
+            _, (wall, cpu) = timed_call(lambda t=tracker: t.init(frames[0], box), clocks)
             rec["init_wall"].append(wall)
             rec["init_cpu"].append(cpu)
             if timed_steps < 1:
@@ -337,9 +335,8 @@ def measure(
         if precisions
         else {}
     )
-    run: dict[str, Any] = {}
-    wall = median_ms(lambda: run.update(times=run_sequence(tracker, short)[1]), 1, 0) / 1000.0
-    times = run["times"]
+    (_, times), (wall_ms,) = timed_call(lambda: run_sequence(tracker, short))
+    wall = wall_ms / 1000.0
     result["end_to_end"] = {
         "sequence": sequence.name,
         "frames": n,
@@ -528,7 +525,9 @@ def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[s
     on the crops the torch chain makes on ``sequence``: up to ``repeats``),
     the PSNR (dB) of the int8 output against the ORT fp32 output on those crops (peak: the fp32 output's
     max |value|), and per frame the median tracker step with the chain (wall; interleaved passes)."""
-    from nighttrack.onnx_common import networks_of, read_manifest, to_numpy
+    import torch
+
+    from nighttrack.onnx_common import flatten, networks_of, read_manifest, to_numpy
     from nighttrack.onnx_quantize import psnr_db, record_crops
     from nighttrack.ort_runtime import OrtNetwork
 
@@ -552,7 +551,7 @@ def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[s
                 continue
             calls = [_torch_call(net, flat) for flat in samples]
             times: dict[str, list[float]] = {"torch": [], "ort_fp32": [], "ort_int8": []}
-            with torch_inference():
+            with torch.inference_mode():
                 for _ in range(max(0, warmup)):
                     method(*calls[0]), ort32.run(samples[0]), ort8.run(samples[0])
                 for c, f in zip(calls, samples):  # interleaved, crop by crop; CPU time of this process
@@ -565,7 +564,7 @@ def int8_table(spec, sequence, frames: int, repeats: int, warmup: int) -> dict[s
                         times[k].append(ms[0][0])
                 ref = [a for f in samples for a in ort32.run(f)]
                 got = [a for f in samples for a in ort8.run(f)]
-                want = [to_numpy(t) for c in calls for t in _leaves(method(*c))]
+                want = [to_numpy(t) for c in calls for t in flatten(method(*c))[0]]
             med = {k: statistics.median(v) for k, v in times.items()}
             rows[f"{net.key} {shape[2]}x{shape[3]}"] = {
                 "torch_fp32_ms": med["torch"],
@@ -614,18 +613,6 @@ def _torch_call(net, flat):
     if tree is None:
         return tuple(tensors) if net.method == "template" else (tensors[0], tensors[1:])
     return tuple(unflatten(tree, tensors))
-
-
-def _leaves(out):
-    from nighttrack.onnx_common import flatten
-
-    return flatten(out)[0]
-
-
-def torch_inference():
-    import torch
-
-    return torch.inference_mode()
 
 
 def format_int8(r: dict[str, Any]) -> str:

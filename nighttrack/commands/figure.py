@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from .chain_options import add_benchmark_argument, add_chain_arguments, load_benchmark_arg, run_spec
-from .names import DEFAULT_RULE, rule_names
+from .names import add_rule_argument
 
 HELP = (
     "the paper's figures: rainbow (Fig. 2), cle (Figs. 1, 12), denoisers (speed), heatmap (Fig. 6), readme; "
@@ -56,9 +56,7 @@ def _results_arguments(p: argparse.ArgumentParser) -> None:
         "--runs", nargs="+", default=None, metavar="NAME",
         help="only these runs (their labels, as printed; default: every run found)",
     )  # fmt: skip
-    p.add_argument(
-        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
-    )
+    add_rule_argument(p)
     p.add_argument("--skip-bad", action="store_true", help="skip malformed sequences with a warning")
 
 

@@ -20,11 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sequence", default=None, help="sequence of the strip (default: the first)")
     p.add_argument("--sequences", nargs="+", default=None, help="score only these sequences")
     p.add_argument("--frame", type=int, default=30, help="frame index of the strip (default 30)")
-    from .names import DEFAULT_RULE, rule_names
+    from .names import add_rule_argument
 
-    p.add_argument(
-        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"OPE rule set (default {DEFAULT_RULE})"
-    )
+    add_rule_argument(p)
 
 
 def readme_figure(curves: list[tuple[str, object]], strip, thresholds, benchmark: str, caption: str):

@@ -106,9 +106,9 @@ def chain_parts(chain: str) -> tuple[str, str]:
 
 
 def display_lut(gamma: float = DISPLAY_GAMMA) -> np.ndarray:
+    """The 256-entry uint8 lookup table ``255 * (v / 255) ** gamma`` (gamma < 1 brightens)."""
     import numpy as np
 
-    """The 256-entry uint8 lookup table ``255 * (v / 255) ** gamma`` (gamma < 1 brightens)."""
     return np.clip(((np.arange(256) / 255.0) ** gamma) * 255 + 0.5, 0, 255).astype(np.uint8)
 
 

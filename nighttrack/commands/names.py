@@ -2,36 +2,31 @@
 
 * plug-in names: the family tables (``ENHANCERS``, ``DENOISERS``, ``TRACKERS``; listing names imports no
   torch) and the tracker preset files (variants);
-* OPE rule sets: ``nighttrack/rules.json``, read as JSON without importing the OPE modules, so that
-  building the parser stays light and a rule added to the file is offered by every command.
+* OPE rule sets: ``nighttrack/rules.json``, through the kernel's ``nighttrack.rules`` (light: building
+  the parser imports no torch), so a rule added to the file is offered by every command.
 
 Not a command itself (it is not in the CLI's table).
 """
 
 from __future__ import annotations
 
-import json
-from functools import lru_cache
-from pathlib import Path
+from nighttrack.rules import DEFAULT_RULE, list_rules
 
-#: The rule set every command defaults to (``nighttrack/rules.py`` holds the same name as DEFAULT_RULE).
-DEFAULT_RULE = "pysot"
-
-
-def rules_file() -> Path:
-    """``rules.json`` of the installed kernel package (beside ``nighttrack/rules.py``)."""
-    return Path(__file__).resolve().parents[1] / "rules.json"
-
-
-@lru_cache(maxsize=4)
-def _rule_names(path: Path) -> tuple[str, ...]:
-    names = list(json.loads(path.read_text(encoding="utf-8"))["rules"])
-    return tuple([DEFAULT_RULE] + [n for n in names if n != DEFAULT_RULE])
+__all__ = ["DEFAULT_RULE", "add_rule_argument", "plugin_names", "rule_names"]
 
 
 def rule_names() -> tuple[str, ...]:
-    """Every rule set of ``rules.json``, the default (``pysot``) first."""
-    return _rule_names(rules_file())
+    """Every rule set of ``nighttrack/rules.json``, the default (``pysot``) first (the kernel's
+    :func:`nighttrack.rules.list_rules`, which imports neither torch nor numpy)."""
+    return tuple(list_rules())
+
+
+def add_rule_argument(parser, what: str = "OPE rule set") -> None:
+    """``--rule``: the rule sets of ``rules.json`` as choices, :data:`DEFAULT_RULE` by default
+    (``parser``: a parser or an argument group; ``what``: the help before "(default pysot)")."""
+    parser.add_argument(
+        "--rule", default=DEFAULT_RULE, choices=rule_names(), help=f"{what} (default {DEFAULT_RULE})"
+    )
 
 
 def plugin_names(kind: str) -> list[str]:

@@ -27,19 +27,15 @@ FORMAT_CHOICES = ("table", "csv", "json", "latex")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .names import DEFAULT_RULE, rule_names
+    from .names import add_rule_argument
+    from .run_options import add_bootstrap_arguments
 
     parser.add_argument("--results", required=True, type=Path, help="results root (pysot layout)")
     parser.add_argument(
         "--benchmark", required=True, help="benchmark folder, pysot .json index, or registered name"
     )
     parser.add_argument("--trackers", nargs="+", default=None, metavar="NAME", help="default: all found")
-    parser.add_argument(
-        "--rule",
-        default=DEFAULT_RULE,
-        choices=rule_names(),
-        help=f"OPE rule set of nighttrack/rules.json (default {DEFAULT_RULE}, the STVIR rule)",
-    )
+    add_rule_argument(parser, "OPE rule set of nighttrack/rules.json (pysot: the STVIR rule)")
     parser.add_argument("--attributes", action="store_true", help="per-attribute tables, JSON and plots")
     parser.add_argument(
         "--out",
@@ -65,14 +61,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--base", default=None, help="comparison: the tracker without the stage")
     parser.add_argument("--stage", nargs="+", default=None, metavar="NAME", help="comparison: with the stage")
-    parser.add_argument(
-        "--bootstrap",
-        type=int,
-        default=10_000,
-        metavar="N",
-        help="comparison: paired bootstrap resamples over sequences for the gains' intervals (0 = none)",
+    add_bootstrap_arguments(
+        parser,
+        "comparison: paired bootstrap resamples over sequences for the gains' intervals",
+        "seed of the bootstrap resamples (default 0)",
     )
-    parser.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap resamples")
     parser.add_argument(
         "--pool",
         nargs="+",
@@ -139,12 +132,13 @@ def run(args: argparse.Namespace) -> int:
     from nighttrack.errors import InputContractError
     from nighttrack.reports import compare, report
 
+    from .run_options import check_bootstrap_arguments
+
     if (args.base is None) != (args.stage is None):
         raise InputContractError("report: --base and --stage go together")
     if args.pool and args.base is None:
         raise InputContractError("report: --pool pools the comparison; give --base and --stage with it")
-    if args.bootstrap < 0:
-        raise InputContractError(f"--bootstrap: expected resamples >= 0, got {args.bootstrap}")
+    check_bootstrap_arguments(args)
     benchmark = load_benchmark(args.benchmark, skip_bad=args.skip_bad)
     out = args.out or reports_dir(args.results, benchmark.name, args.rule)
     if not args.skip_bad:

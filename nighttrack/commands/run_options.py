@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .names import DEFAULT_RULE, rule_names
+from .names import add_rule_argument
 
 #: the help of ``--init``, the first box of a sequence (``frame_sources.parse_init``), in every command
 #: that takes it (``track``, ``figure strip``).
@@ -61,12 +61,7 @@ def add_run_arguments(
     g.add_argument(seed_flag, type=int, default=0, help="base seed of the per-sequence seeding (default 0)")
     if sequences:
         g.add_argument("--sequences", nargs="+", default=None, metavar="SEQ", help="run only these sequences")
-    g.add_argument(
-        "--rule",
-        default=DEFAULT_RULE,
-        choices=rule_names(),
-        help=f"OPE rule set of the report (default {DEFAULT_RULE})",
-    )
+    add_rule_argument(g, "OPE rule set of the report")
     if report:
         g.add_argument("--no-report", action="store_true", help="only run; skip the report")
     if plots:
@@ -75,11 +70,21 @@ def add_run_arguments(
     return g
 
 
-def add_bootstrap_arguments(group: argparse._ArgumentGroup) -> None:
-    """``--bootstrap N`` and ``--bootstrap-seed`` of a study's paired bootstrap intervals."""
-    group.add_argument("--bootstrap", type=int, default=10_000, metavar="N",
-                       help="bootstrap resamples for the Δ intervals (default 10000; 0 = off)")  # fmt: skip
-    group.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+#: ``--bootstrap``'s default: ``nighttrack.bootstrap.DEFAULT_RESAMPLES`` (written here as well so that
+#: building the parser imports no numpy; a test checks that the two agree).
+BOOTSTRAP_RESAMPLES = 10_000
+
+
+def add_bootstrap_arguments(
+    group: argparse.ArgumentParser | argparse._ArgumentGroup,
+    what: str = "bootstrap resamples for the Δ intervals",
+    seed_help: str = "seed of the bootstrap (default 0)",
+) -> None:
+    """``--bootstrap N`` and ``--bootstrap-seed`` of the paired bootstrap intervals (``what``: the help
+    before "(default 10000; 0 = off)"); :func:`check_bootstrap_arguments` checks them."""
+    group.add_argument("--bootstrap", type=int, default=BOOTSTRAP_RESAMPLES, metavar="N",
+                       help=f"{what} (default {BOOTSTRAP_RESAMPLES}; 0 = off)")  # fmt: skip
+    group.add_argument("--bootstrap-seed", type=int, default=0, help=seed_help)
 
 
 def check_bootstrap_arguments(args: argparse.Namespace) -> None:

@@ -196,13 +196,9 @@ def study_rows(
 
 
 def _gain_cell(gain: dict) -> str:
-    est = gain.get("estimate")
-    if est is None:
-        return "-"
-    cell = f"{est:+.2f}"
-    if gain.get("low") is not None and gain.get("high") is not None:
-        cell += f" [{gain['low']:+.1f}, {gain['high']:+.1f}]"
-    return cell
+    from nighttrack.bootstrap import record_cell_text
+
+    return record_cell_text(gain, decimals=2)
 
 
 def format_study_table(rows: list[dict], labels: dict[str, str], title: str) -> str:

@@ -100,12 +100,9 @@ def headroom_rows(evals: dict, resamples: int, seed: int) -> list[dict]:
 
 
 def _cell(gain: dict | None) -> str:
-    if gain is None:
-        return "-"
-    cell = f"{gain['estimate']:+.1f}"
-    if gain.get("low") is not None and gain.get("high") is not None:
-        cell += f" [{gain['low']:+.1f}, {gain['high']:+.1f}]"
-    return cell
+    from nighttrack.bootstrap import record_cell_text
+
+    return record_cell_text(gain, decimals=1)
 
 
 def headroom_table(rows: list[dict], title: str) -> str:

@@ -69,17 +69,16 @@ LINESTYLES = ("-", "--", "-.", ":")
 #: Headroom above the highest curve (pysot: +0.03).
 Y_MARGIN = 0.03
 
-#: kind -> (x values, x label, title word, x ticks step, legend location, score getter)
+#: kind -> (x values, x label, title word, x ticks step); the legends go under the axes (``legend_under``)
 KINDS = ("success", "precision", "norm_precision")
 _KINDS = {
-    "success": (SUCCESS_THRESHOLDS, "Overlap threshold", "Success", 0.1, "lower left"),
-    "precision": (PRECISION_THRESHOLDS, "Location error threshold", "Precision", 5.0, "lower right"),
+    "success": (SUCCESS_THRESHOLDS, "Overlap threshold", "Success", 0.1),
+    "precision": (PRECISION_THRESHOLDS, "Location error threshold", "Precision", 5.0),
     "norm_precision": (
         NORM_PRECISION_THRESHOLDS,
         "Normalized location error threshold",
         "Normalized precision",
         0.05,
-        "lower right",
     ),  # fmt: skip
 }
 
@@ -116,7 +115,7 @@ def save_figure(fig, stem: Path, formats: Iterable[str] = PLOT_FORMATS, dpi: int
 def _axes(kind: str, title: str):
     from matplotlib.figure import Figure
 
-    xs, xlabel, word, step, _ = _KINDS[kind]
+    xs, xlabel, word, step = _KINDS[kind]
     fig = Figure(figsize=FIGSIZE)
     ax = fig.add_subplot(1, 1, 1)
     ax.set_xlabel(xlabel, fontsize=LABEL_PT)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -32,9 +33,8 @@ def _choices(parser, command: str, option: str) -> tuple[str, ...]:
 
 
 def test_every_rule_of_rules_json_is_offered_by_every_command_that_scores():
-    from nighttrack.benchmarks import DEFAULT_RULE, list_rules
+    from nighttrack.rules import list_rules
 
-    assert names.DEFAULT_RULE == DEFAULT_RULE and names.rule_names() == tuple(list_rules())
     found = _options(build_parser(), "--rule")
     assert {"eval", "report", "ablate"} <= set(found) and any(c.startswith("figure") for c in found)
     for command, action in found.items():
@@ -42,11 +42,12 @@ def test_every_rule_of_rules_json_is_offered_by_every_command_that_scores():
 
 
 def test_a_rule_added_to_rules_json_is_accepted_by_report_and_figure(tmp_path, monkeypatch):
-    data = json.loads(names.rules_file().read_text(encoding="utf-8"))
+    from nighttrack import rules as R
+
+    data = json.loads(Path(R.__file__).with_name("rules.json").read_text(encoding="utf-8"))
     data["rules"]["pysot-copy"] = dict(data["rules"]["pysot"])
-    path = tmp_path / "rules.json"
-    path.write_text(json.dumps(data), encoding="utf-8")
-    monkeypatch.setattr(names, "rules_file", lambda: path)
+    text = json.dumps(data)
+    monkeypatch.setattr(R, "rule_sets", lambda: R.parse_rules(text))  # rules.json with one more rule
     parser = build_parser()
     args = parser.parse_args(["report", "--results", "r", "--benchmark", "b", "--rule", "pysot-copy"])
     assert args.rule == "pysot-copy"
@@ -57,7 +58,7 @@ def test_a_rule_added_to_rules_json_is_accepted_by_report_and_figure(tmp_path, m
 def test_help_lists_what_the_family_tables_hold(monkeypatch, capsys):
     from nighttrack.enhancers import ENHANCERS
 
-    row = Entry("logcurve", "nighttrack.enhancers.builders:build_none", "a new row", kind="enhancer")
+    row = Entry("logcurve", "nighttrack.stage:build_identity", "a new row", kind="enhancer")
     monkeypatch.setitem(ENHANCERS._entries, "logcurve", row)  # as a row added by docs/extending.md
     monkeypatch.setenv("COLUMNS", "2000")  # no line breaks inside hyphenated names
     with pytest.raises(SystemExit):
@@ -94,3 +95,13 @@ def test_train_tracker_offers_every_family_with_a_training_configuration():
     train = next(a for a in sub._actions if isinstance(a, argparse._SubParsersAction)).choices["tracker"]
     name = next(a for a in train._actions if a.dest == "name")
     assert list(name.choices) == trainable_trackers()
+
+
+def test_the_bootstrap_default_of_the_commands_is_the_kernels():
+    from nighttrack.bootstrap import DEFAULT_RESAMPLES
+    from nighttrack.commands.run_options import BOOTSTRAP_RESAMPLES
+
+    assert BOOTSTRAP_RESAMPLES == DEFAULT_RESAMPLES
+    found = _options(build_parser(), "--bootstrap")
+    assert {"ablate", "report"} <= set(found)
+    assert all(action.default == DEFAULT_RESAMPLES for action in found.values())

@@ -10,6 +10,7 @@ from nighttrack.bootstrap import (
     bootstrap_from_indices,
     paired_bootstrap,
     paired_bootstrap_arrays,
+    record_cell_text,
     record_interval_text,
     resample_indices,
 )
@@ -115,3 +116,9 @@ def test_record_interval_text_of_a_record():
     assert record_interval_text(record.to_dict()) == record.interval_text()
     assert record_interval_text(None) == "" and record_interval_text({"low": None, "high": 2.0}) == ""
     assert record_interval_text({"low": -1.25, "high": 3.0}, decimals=2) == "[-1.25, +3.00]"
+
+
+def test_record_cell_text_is_the_estimate_and_its_interval():
+    assert record_cell_text({"estimate": 8.771, "low": 3.12, "high": 14.2}) == "+8.77 [+3.1, +14.2]"
+    assert record_cell_text({"estimate": 8.771, "low": None, "high": 14.2}, decimals=1) == "+8.8"
+    assert record_cell_text(None) == "-" and record_cell_text({"estimate": None}) == "-"

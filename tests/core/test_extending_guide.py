@@ -115,17 +115,14 @@ def test_the_guides_rule_set_works_in_eval_and_report(tmp_path, monkeypatch, cap
 
     from nighttrack import rules as R
     from nighttrack.cli import main
-    from nighttrack.commands import names
     from tests.commands.bench_fixture import make_benchmark
 
     text = GUIDE.read_text(encoding="utf-8")
     (block,) = re.findall(r"```json\n(.*?)```", text, flags=re.S)
-    rules = json.loads(names.rules_file().read_text(encoding="utf-8"))
+    rules = json.loads(Path(R.__file__).with_name("rules.json").read_text(encoding="utf-8"))
     rules["rules"].update(json.loads(block))  # the guide's entry, added to rules.json (a copy)
-    copy = tmp_path / "rules.json"
-    copy.write_text(json.dumps(rules), encoding="utf-8")
-    monkeypatch.setattr(names, "rules_file", lambda: copy)
-    monkeypatch.setattr(R, "rule_sets", lambda: R.parse_rules(copy.read_text(encoding="utf-8")))
+    copy = json.dumps(rules)
+    monkeypatch.setattr(R, "rule_sets", lambda: R.parse_rules(copy))
     (name,) = json.loads(block)
     assert R.get_rule(name).bad_prediction == "error"
     bench, res = make_benchmark(tmp_path, sequences=1, frames=3), tmp_path / "r"

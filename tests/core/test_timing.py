@@ -105,3 +105,17 @@ def test_module_times_sum_a_modules_calls_nest_children_and_take_medians():
     assert abs(per["outer"] - 4.5) < 1e-9 and abs(whole - 4.75) < 1e-9
     assert per["idle"] == 0.0
     assert not outer.pre and not outer.post and not leaf.pre and not leaf.post, "hooks removed"
+
+
+def test_timed_call_returns_the_result_and_one_time_per_clock():
+    from nighttrack.timing import timed_call
+
+    wall, cpu = FakeClock(), FakeClock()
+
+    def fn():
+        wall.spend(5.0)
+        cpu.spend(2.0)
+        return "done"
+
+    result, (w, c) = timed_call(fn, (wall, cpu))
+    assert result == "done" and abs(w - 5.0) < 1e-9 and abs(c - 2.0) < 1e-9

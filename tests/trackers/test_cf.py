@@ -50,13 +50,14 @@ def _run(tracker, frames, box):
 
 def test_options_are_opencvs_defaults():
     """The options dataclasses hold OpenCV's own defaults (written once, here; checked against OpenCV)."""
-    csrt, kcf = cv2.TrackerCSRT_Params(), cv2.TrackerKCF_Params()
-    for f in dataclasses.fields(CSRTOptions):
-        if hasattr(csrt, f.name):
-            assert getattr(csrt, f.name) == pytest.approx(f.default), f.name
-    for f in dataclasses.fields(KCFOptions):
-        if hasattr(kcf, f.name):
-            assert getattr(kcf, f.name) == pytest.approx(f.default), f.name
+    from nighttrack.trackers.cf import opencv_fields
+
+    for cls, params in ((CSRTOptions, cv2.TrackerCSRT_Params()), (KCFOptions, cv2.TrackerKCF_Params())):
+        defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+        names = opencv_fields(cls)
+        assert names and all(hasattr(params, n) for n in names), cls  # every one is OpenCV's
+        for name in names:
+            assert getattr(params, name) == pytest.approx(defaults[name]), name
 
 
 @pytest.mark.parametrize("name", ["csrt", "kcf"])
@@ -93,7 +94,20 @@ def test_options_reach_opencv_and_bad_ones_are_one_line_errors(monkeypatch):
     assert (p.padding, p.number_of_scales, p.use_color_names) == (2.0, 5, False)
     assert p.filter_lr == pytest.approx(0.1)
     monkeypatch.undo()
-    assert cf.KINDS["kcf"][1](KCFOptions(interp_factor=0.2)) is not None
+    real_kcf = cv2.TrackerKCF
+
+    class SpyKCF:
+        Params = real_kcf.Params
+
+        @staticmethod
+        def create(params):
+            made["kcf"] = params
+            return real_kcf.create(params)
+
+    monkeypatch.setattr(cv2, "TrackerKCF", SpyKCF)
+    assert cf.KINDS["kcf"](KCFOptions(interp_factor=0.2, compressed_size=3)) is not None
+    assert made["kcf"].interp_factor == pytest.approx(0.2) and made["kcf"].compressed_size == 3
+    monkeypatch.undo()
     with pytest.raises(ConfigError, match="padding"):
         build_tracker("csrt", paddin=2)
     with pytest.raises(InputContractError, match="no variant, weights or preset"):
