@@ -136,9 +136,13 @@ def software_versions() -> dict[str, str]:
 def _load(path: Path) -> dict[str, Any]:
     """The manifest object of ``path``; :class:`DataFormatError` (naming the file and the way out) when it
     is not JSON holding a ``chain`` object (e.g. a file cut short by a full disk)."""
+    from .io import read_input_text
+
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, ValueError) as exc:
+        data = json.loads(read_input_text(path, "manifest"))
+    except DataFormatError as exc:  # a FIFO, a device, a huge file, not UTF-8: named as the others are
+        problem = str(exc).removeprefix(f"{path}: ")
+    except ValueError as exc:
         where = f" at line {exc.lineno}" if isinstance(exc, json.JSONDecodeError) else ""
         problem = f"not JSON{where}"
     else:

@@ -412,9 +412,12 @@ def export_chain(
 
 
 # -- the cache -----------------------------------------------------------------------------------------
-def cache_key(torch_spec: Any, tracker: Any, opset: int, dynamic: bool) -> str:
+def cache_key(
+    torch_spec: Any, tracker: Any, opset: int, dynamic: bool, digests: dict[str, str | None] | None = None
+) -> str:
     """sha256 over what the exported files depend on: the chain, the weights actually loaded, the export
-    options and the exporter's versions."""
+    options and the exporter's versions. ``digests``: network key -> :func:`state_digest`, when the
+    caller has them already (hashing a ResNet-50 tracker's weights takes about 0.2 s)."""
 
     from . import __version__
 
@@ -422,7 +425,7 @@ def cache_key(torch_spec: Any, tracker: Any, opset: int, dynamic: bool) -> str:
     nets, _ = networks_of(tracker)
     record = {
         "chain": chain_record(torch_spec),
-        "weights": [state_digest(n.module) for n in nets],
+        "weights": [digests[n.key] if digests else state_digest(n.module) for n in nets],
         "opset": opset,
         "dynamic": dynamic,
         "format": FORMAT,
@@ -438,10 +441,16 @@ def cache_root() -> Path:
     return nighttrack_home() / "onnx"
 
 
-def cached_export(torch_spec: Any, tracker: Any, opset: int = DEFAULT_OPSET, dynamic: bool = False) -> Path:
+def cached_export(
+    torch_spec: Any,
+    tracker: Any,
+    opset: int = DEFAULT_OPSET,
+    dynamic: bool = False,
+    digests: dict[str, str | None] | None = None,
+) -> Path:
     """The cache folder of this chain's export, exported (atomically: a temporary folder renamed) first
-    when it is not there yet."""
-    key = cache_key(torch_spec, tracker, opset, dynamic)
+    when it is not there yet (``digests``: as :func:`cache_key`'s)."""
+    key = cache_key(torch_spec, tracker, opset, dynamic, digests)
     folder = cache_root() / f"{shorten(torch_spec.run_name)}-{key[:16]}"  # the key identifies it
     if (folder / MANIFEST).is_file():
         return folder

@@ -210,13 +210,18 @@ def network_precision(entry: dict[str, Any], precision: str) -> str:
 
 
 def attach(
-    tracker: Any, folder: str | os.PathLike, torch_spec: Any | None = None, precision: str = "fp32"
+    tracker: Any,
+    folder: str | os.PathLike,
+    torch_spec: Any | None = None,
+    precision: str = "fp32",
+    digests: dict[str, str | None] | None = None,
 ) -> Any:
     """Swap the tracker's networks for ORT sessions of the export ``folder`` (in place); returns it.
 
     The stages and networks listed as skipped keep running in torch (a warning names each). With
-    ``torch_spec``, the folder's chain and weights digests must match it. ``precision="int8"`` needs a
-    folder exported with ``--quantize int8``.
+    ``torch_spec``, the folder's chain and weights digests must match it (``digests``: network key ->
+    :func:`~nighttrack.manifest.state_digest` of the loaded weights, when the caller has them).
+    ``precision="int8"`` needs a folder exported with ``--quantize int8``.
     """
     check_mode("onnxruntime precision", precision, ONNX_PRECISIONS)
     folder = Path(folder)
@@ -238,7 +243,7 @@ def attach(
         entry = entries.get((net.role, net.name))
         if entry is None:
             continue
-        digest = state_digest(net.module)
+        digest = digests[net.key] if digests else state_digest(net.module)
         if entry.get("weights_sha256") not in (None, digest):
             raise InputContractError(
                 f"{folder}: {net.key} was exported from other weights "
@@ -271,5 +276,7 @@ def build_tracker(spec: Any) -> Any:
     torch_spec = spec.replace(backend="torch", onnx_dir=None, precision="fp32")
     tracker = torch_spec.build_tracker()
     torch_spec = torch_spec.resolved()
-    folder = Path(spec.onnx_dir) if spec.onnx_dir else cached_export(torch_spec, tracker)
-    return attach(tracker, folder, torch_spec, precision=precision)
+    # the weights are hashed once, for the cache key and for the check of the folder's files
+    digests = {net.key: state_digest(net.module) for net in networks_of(tracker)[0]}
+    folder = Path(spec.onnx_dir) if spec.onnx_dir else cached_export(torch_spec, tracker, digests=digests)
+    return attach(tracker, folder, torch_spec, precision=precision, digests=digests)

@@ -71,6 +71,25 @@ def test_ort_chain_gives_the_torch_boxes(exported, tmp_path):
     assert "backend" not in spec.describe()  # torch manifests unchanged: old results folders still match
 
 
+def test_an_ort_tracker_from_the_cache_hashes_each_network_once(exported, monkeypatch):
+    from nighttrack import manifest, onnx_export, ort_runtime
+
+    calls = []
+
+    def counting(module):
+        calls.append(type(module).__name__)
+        return manifest.state_digest(module)
+
+    monkeypatch.setattr(ort_runtime, "state_digest", counting)
+    monkeypatch.setattr(onnx_export, "state_digest", counting)
+    _, exported_manifest = exported
+    spec = RunSpec(**TINY).replace(backend="onnxruntime")  # through the cache: exported on first use
+    spec.build_tracker()
+    calls.clear()
+    spec.build_tracker()  # from the cache: one hash per network for the key and the files' check
+    assert len(calls) == len(exported_manifest["networks"])
+
+
 def test_sampled_latent_is_an_input_and_matches_torch(tmp_path):
     pytest.importorskip("nighttrack.denoisers")
     from nighttrack.denoisers import build_denoiser

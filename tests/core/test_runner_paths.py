@@ -5,6 +5,7 @@ overwrite another's, and no other chain's files are ever counted as done."""
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -120,6 +121,18 @@ def test_interrupted_overwrite_never_counts_the_other_chains_files_as_done(tmp_p
     assert "stale" not in json.loads((tmp_path / "toy" / "shared" / "manifest.json").read_text())
     with pytest.raises(InputContractError, match="another chain"):  # chain A cannot take them back
         run_benchmark(CentroidFactory(), seqs, tmp_path, "toy", "shared", manifest=chain_a)
+
+
+def test_a_manifest_that_is_a_fifo_is_named_not_waited_on(tmp_path):
+    seqs = [memory_sequence("seq0", n=4)]
+    run_benchmark(CentroidFactory(), seqs, tmp_path, "toy", "t", executor="serial", manifest={"tracker": "A"})
+    path = tmp_path / "toy" / "t" / "manifest.json"
+    path.unlink()
+    os.mkfifo(path)  # reading it would block until a writer came
+    with pytest.raises(DataFormatError, match=r"manifest\.json: unreadable manifest \(manifest is a FIFO"):
+        run_benchmark(
+            CentroidFactory(), seqs, tmp_path, "toy", "t", executor="serial", manifest={"tracker": "A"}
+        )
 
 
 def test_a_truncated_manifest_stops_the_run_naming_the_file_and_the_way_out(tmp_path):
