@@ -95,7 +95,7 @@ FORMATS.add(
 )
 FORMATS.add(
     "pysot_json",
-    f"{_LAYOUTS}:read_pysot_index",
+    f"{_LAYOUTS}:read_pysot_json",
     help="a pysot-toolkit JSON index <name>.json (img_names, gt_rect, attr)",
     detect=f"{_LAYOUTS}:detect_pysot_json",
     order=40,

@@ -235,15 +235,10 @@ def _json_strings(value: object, key: str, where: str, what: str) -> list[str]:
     return value
 
 
-def read_pysot_json(
-    path: Path, attribute_names: list[str], skip_bad: bool = False
-) -> tuple[list[TrackSequence], list[str]]:
-    """A pysot-toolkit JSON index ``<name>.json``: image paths relative to its folder.
-
-    Returns:
-        The sequences and the attribute names (``attribute_names`` if given, else the union of the
-        ``attr`` lists in first-seen order).
-    """
+def read_pysot_json(path: Path, attribute_names: list[str], skip_bad: bool = False) -> list[TrackSequence]:
+    """A pysot-toolkit JSON index ``<name>.json``: image paths relative to its folder (the reader of the
+    ``pysot_json`` row). Every sequence gets the same attribute names: ``attribute_names`` if given, else
+    the union of the ``attr`` lists in first-seen order."""
     data = load_json_index(path)
     root = path.parent
     seen: list[str] = list(attribute_names)
@@ -272,7 +267,7 @@ def read_pysot_json(
     sequences = list(_guarded(sorted(data), build, skip_bad, path))
     for seq in sequences:  # every sequence knows every flag
         seq.attributes = {a: seq.attributes.get(a, False) for a in seen}
-    return sequences, seen
+    return sequences
 
 
 # Detectors of the rows of ``benchmarks/family.py``: ``detect(path) -> Path | None``, the folder or file the
@@ -323,11 +318,6 @@ def detect_per_sequence(path: Path) -> Path | None:
     if not path.is_dir():
         return None
     return path if any(is_per_sequence_dir(p) for p in path.iterdir() if p.is_dir()) else None
-
-
-def read_pysot_index(path: Path, attribute_names: list[str], skip_bad: bool = False) -> list[TrackSequence]:
-    """The sequences of :func:`read_pysot_json` (the reader of the ``pysot_json`` row)."""
-    return read_pysot_json(path, attribute_names, skip_bad)[0]
 
 
 # Samples of the rows of ``benchmarks/family.py``: ``sample(root) -> Path`` writes a tiny benchmark in the

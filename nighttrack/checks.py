@@ -56,6 +56,23 @@ def check_frame(frame: np.ndarray, name: str = "frame") -> None:
         raise InputContractError(f"{name}: expected uint8 pixels, got {frame.dtype}")
 
 
+def tracker_frame(frame: np.ndarray, first_shape: tuple[int, int] | None = None) -> np.ndarray:
+    """A frame as every tracker takes it: grayscale, BGRA, 16-bit and float frames converted to
+    H x W x 3 uint8 BGR (:func:`nighttrack.io.to_bgr_uint8`, logged), then checked (:func:`check_frame`);
+    with ``first_shape`` (H, W of the sequence's first frame) a frame of another size is refused."""
+    if isinstance(frame, np.ndarray) and (frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8):
+        from .io import to_bgr_uint8
+
+        frame = to_bgr_uint8(frame, "frame")
+    check_frame(frame)
+    if first_shape is not None and frame.shape[:2] != tuple(first_shape):
+        raise InputContractError(
+            f"frame: size {frame.shape[1]}x{frame.shape[0]} differs from the first frame's "
+            f"{first_shape[1]}x{first_shape[0]}; call init() again for a new sequence"
+        )
+    return frame
+
+
 def check_box(box: Sequence[float], frame_shape: Sequence[int] | None = None, name: str = "box") -> tuple:
     """Check an (x, y, w, h) box: four finite numbers, w > 0 and h > 0, overlapping the frame if given."""
     try:

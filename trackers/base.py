@@ -16,10 +16,9 @@ import torch
 from torch import nn
 
 from nighttrack.chain import StageChain, patch_planes
-from nighttrack.checks import check_box, check_frame
+from nighttrack.checks import check_box, tracker_frame
 from nighttrack.crop import context_size, get_subwindow, pad_colour
 from nighttrack.errors import ConfigError, InputContractError
-from nighttrack.io import to_bgr_uint8
 from nighttrack.precision import PRECISIONS, autocast, check_precision, resolve_precision
 from nighttrack.types import Box, TrackResult
 
@@ -81,17 +80,7 @@ class SiameseTracker:
 
     # -- input checks -----------------------------------------------------------------------------
     def _frame(self, frame: np.ndarray) -> np.ndarray:
-        if isinstance(frame, np.ndarray) and (
-            frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8
-        ):
-            frame = to_bgr_uint8(frame, "frame")  # grayscale, BGRA, 16-bit, float: converted (logged)
-        check_frame(frame)
-        if self._shape is not None and frame.shape[:2] != self._shape:
-            raise InputContractError(
-                f"frame: size {frame.shape[1]}x{frame.shape[0]} differs from the first frame's "
-                f"{self._shape[1]}x{self._shape[0]}; call init() again for a new sequence"
-            )
-        return frame
+        return tracker_frame(frame, self._shape)
 
     # -- crops ------------------------------------------------------------------------------------
     def crop(

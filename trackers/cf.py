@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from nighttrack.checks import check_box, check_frame
+from nighttrack.checks import check_box, tracker_frame
 from nighttrack.config import from_mapping
 from nighttrack.crop import process_region, region_rect
 from nighttrack.errors import InputContractError, MissingPackageError
+from nighttrack.modes import check_mode
 from nighttrack.precision import check_precision
 from nighttrack.types import Box, TrackResult
 
@@ -204,11 +205,7 @@ class CFTracker:
             raise InputContractError(
                 f"correlation-filter tracker: unknown kind {kind!r}; valid: {', '.join(KINDS)}"
             )
-        if options.chain_region not in CHAIN_REGIONS:
-            raise InputContractError(
-                f"tracker {kind} option chain_region: expected one of {', '.join(CHAIN_REGIONS)}, "
-                f"got {options.chain_region!r}"
-            )
+        check_mode(f"tracker {kind} option chain_region", options.chain_region, CHAIN_REGIONS)
         if options.stage_size < 0 or options.window_padding < 0:
             raise InputContractError(f"tracker {kind}: stage_size and window_padding must be >= 0")
         self.name = kind
@@ -217,6 +214,7 @@ class CFTracker:
         self.preprocess = preprocess.to(device).eval() if preprocess is not None else None
         self._cv: Any = None
         self._box: Box | None = None
+        self._shape: tuple[int, int] | None = None  # the first frame's (H, W): later frames must match
         self._reference: np.ndarray | None = None
         self.last_view: np.ndarray | None = None
         self.last_window: tuple[int, int, int, int] | None = None
@@ -246,8 +244,9 @@ class CFTracker:
     # -- the tracker API ------------------------------------------------------------------------------
     def init(self, frame: np.ndarray, box: Sequence[float]) -> None:
         """Start on ``frame`` (H x W x 3 uint8 BGR) with the target at ``box`` (x, y, w, h px)."""
-        check_frame(frame)
+        frame = tracker_frame(frame)
         box = check_box(box, frame.shape, "init box")
+        self._shape = frame.shape[:2]
         view = self.view(frame, box, "template")
         self._cv = KINDS[self.name](self.options)
         ok = self._cv.init(view, tuple(int(round(v)) for v in box))
@@ -261,7 +260,7 @@ class CFTracker:
         """Locate the target in ``frame``; a failed update keeps the last box with score 0."""
         if self._cv is None or self._box is None:
             raise InputContractError("track() called before init()")
-        check_frame(frame)
+        frame = tracker_frame(frame, self._shape)
         view = self.view(frame, self._box, "search")
         self.last_view = view
         ok, found = self._cv.update(view)

@@ -202,3 +202,14 @@ def test_set_threads_sets_opencvs_threads_too():
     finally:
         torch.set_num_threads(before[0])
         cv2.setNumThreads(before[1])
+
+
+def test_cf_trackers_take_frames_as_the_siamese_trackers_do():
+    """The one frame rule of every tracker (checks.tracker_frame): a grey frame is converted, a frame of
+    another size than the first is refused in one line."""
+    frames, boxes = _scene(n=3)
+    tracker = build_tracker("csrt")
+    tracker.init(cv2.cvtColor(frames[0], cv2.COLOR_BGR2GRAY), boxes[0])
+    assert np.isfinite(tracker.track(frames[1]).box).all()
+    with pytest.raises(InputContractError, match="differs from the first frame's"):
+        tracker.track(frames[2][:-8])
